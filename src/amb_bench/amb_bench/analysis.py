@@ -1,0 +1,152 @@
+"""Linear analysis of the closed loop: model matrices, recollocation, stability (no rclpy).
+
+Stability of the continuous loop with ideal PD follows seed 000 §3.4 (eqs. 35-45):
+the closed loop is stable when every eigenvalue of A - B K has a negative real
+part; the stability border of a sensor plane is where the largest real part,
+taken over the given speeds, changes sign.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+import numpy as np
+from scipy.optimize import brentq
+
+from amb_controller.pd import DecentralizedPD
+from amb_observer.static_recollocation import recollocation_matrix
+from amb_plant.config import BenchConfig, config_from_tree
+from amb_plant.rigid_rotor import (
+    BEARING_AXES,
+    COORDINATES,
+    SENSOR_AXES,
+    RigidRotorModel,
+    both_planes,
+    discretize,
+)
+
+
+def measurement_map(config: BenchConfig, model: RigidRotorModel) -> tuple[np.ndarray, np.ndarray]:
+    """Output matrices (positions, velocities) of what the controller sees."""
+    ss = model.state_space()
+    c_pos, c_vel = ss.C_sensor, ss.C_sensor_velocity
+    if config.controller.input == "collocated":
+        p = both_planes(recollocation_matrix(config.bearings.positions, config.sensors.positions))
+        c_pos, c_vel = p @ c_pos, p @ c_vel
+    return c_pos, c_vel
+
+
+def continuous_closed_loop(config: BenchConfig, speed: float) -> np.ndarray:
+    """A - B (k_p C + k_d C') of the loop with ideal PD (eq. 17) at rotor speed [rad/s]."""
+    model = RigidRotorModel(config, speed)
+    ss = model.state_space()
+    c_pos, c_vel = measurement_map(config, model)
+    gain = config.controller.k_p * c_pos + config.controller.k_d * c_vel
+    return ss.A - ss.B @ gain
+
+
+def sampled_closed_loop(config: BenchConfig, speed: float) -> np.ndarray:
+    """Transition matrix of the sampled-data loop: ZOH plant at sample_time, discrete PD."""
+    model = RigidRotorModel(config, speed)
+    ss = model.state_space()
+    phi, gamma = discretize(ss.A, ss.B, config.sample_time)
+    c_pos, c_vel = measurement_map(config, model)
+    measured = np.vstack([c_pos, c_vel]) if config.sensors.velocity else c_pos
+    a_c, b_c, c_c, d_c = DecentralizedPD(config).discrete_system(config.sensors.velocity)
+    return np.block([
+        [phi + gamma @ d_c @ measured, gamma @ c_c],
+        [b_c @ measured, a_c],
+    ])
+
+
+def max_real_part(config: BenchConfig, speed: float) -> float:
+    return float(np.max(np.linalg.eigvals(continuous_closed_loop(config, speed)).real))
+
+
+def with_overrides(config: BenchConfig, **dotted: object) -> BenchConfig:
+    """A copy of the config with some dotted keys replaced, validated again."""
+    tree = {k: (dict(v) if isinstance(v, dict) else v) for k, v in config.raw.items()}
+    for key, value in dotted.items():
+        section, leaf = key.split(".")
+        tree[section] = {**tree[section], leaf: value}
+    return config_from_tree(tree, source=config.source)
+
+
+def sensor_border_positions(config: BenchConfig, index: int, speeds: Sequence[float],
+                            points: int = 241) -> list[float]:
+    """Axial positions of sensor plane ``index`` where the PD loop changes stability.
+
+    Scans the sensor plane over the bearing span extended by one span on each
+    side, then refines each sign change of max over speeds of the largest real
+    part with Brent's method.
+    """
+    if index not in (0, 1):
+        raise ValueError(f"--sensor-border: sensor plane index must be 0 or 1, got {index}")
+    positions = list(config.sensors.positions) + list(config.bearings.positions)
+    span = abs(config.bearings.positions[1] - config.bearings.positions[0])
+    grid = np.linspace(min(positions) - span, max(positions) + span, points)
+
+    def margin(z: float) -> float:
+        sensors = list(config.sensors.positions)
+        sensors[index] = float(z)
+        try:
+            moved = with_overrides(config, **{"sensors.positions": sensors})
+            return max(max_real_part(moved, s) for s in speeds)
+        except ValueError:  # sensor planes coincide: T_m singular
+            return float("nan")
+
+    values = [margin(z) for z in grid]
+    borders = []
+    for z0, z1, v0, v1 in zip(grid[:-1], grid[1:], values[:-1], values[1:], strict=True):
+        if np.isfinite(v0) and np.isfinite(v1) and (v0 < 0) != (v1 < 0):
+            borders.append(float(brentq(margin, z0, z1, xtol=1e-6)))
+    return borders
+
+
+def analyze(config: BenchConfig, speeds: Sequence[float],
+            sensor_border: int | None = None) -> dict:
+    """The JSON object printed by ``amb analyze`` (keys documented in the README)."""
+    ss = RigidRotorModel(config).state_space()
+    real_parts = [max_real_part(config, s) for s in speeds]
+    sampled = [float(np.max(np.abs(np.linalg.eigvals(sampled_closed_loop(config, s)))))
+               for s in speeds]
+    result = {
+        "config": config.source,
+        "state_order": [*COORDINATES, *(f"d{c}/dt" for c in COORDINATES)],
+        "input_axes": list(BEARING_AXES),
+        "sensor_axes": list(SENSOR_AXES),
+        "A": ss.A.tolist(),
+        "B": ss.B.tolist(),
+        "C_sensor": ss.C_sensor.tolist(),
+        "C_actuator": ss.C_actuator.tolist(),
+        "recollocation": recollocation_matrix(config.bearings.positions,
+                                              config.sensors.positions).tolist(),
+        "controller": dataclasses.asdict(config.controller),
+        "speeds": [float(s) for s in speeds],
+        "max_real_part": real_parts,
+        "stable": all(r < 0 for r in real_parts),
+        "max_sampled_pole_magnitude": sampled,
+        "sampled_stable": all(m < 1 for m in sampled),
+    }
+    if sensor_border is not None:
+        result["stability_border_positions"] = sensor_border_positions(
+            config, sensor_border, speeds)
+    return result
+
+
+def parse_speeds(text: str) -> list[float]:
+    """``START:STOP:N`` (N evenly spaced speeds, both ends included) or one number."""
+    parts = text.split(":")
+    try:
+        if len(parts) == 1:
+            return [float(parts[0])]
+        start, stop, count = float(parts[0]), float(parts[1]), int(parts[2])
+    except (ValueError, IndexError):
+        raise ValueError(f"--speeds: expected START:STOP:N, got {text!r}") from None
+    if len(parts) != 3 or count < 1:
+        raise ValueError(f"--speeds: expected START:STOP:N with N >= 1, got {text!r}")
+    values = np.linspace(start, stop, count)
+    if not np.all(np.isfinite(values)):
+        raise ValueError(f"--speeds: must be finite, got {text!r}")
+    return values.tolist()

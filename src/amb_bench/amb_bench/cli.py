@@ -1,0 +1,132 @@
+"""The ``amb`` command: run the bench node graph, analyze a config.
+
+    amb run CONFIG [--set KEY=VALUE ...] [--duration S] [--impulse AXIS=N_s] [--json]
+    amb analyze CONFIG [--set KEY=VALUE ...] [--speeds START:STOP:N] [--sensor-border I] --json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+from amb_plant.config import ConfigError, load_config
+from amb_plant.rigid_rotor import BEARING_AXES
+
+
+def parse_impulse(text: str) -> tuple[str, float]:
+    axis, sep, value = text.partition("=")
+    try:
+        impulse = float(value)
+    except ValueError:
+        impulse = math.nan
+    if not sep or axis not in BEARING_AXES or not math.isfinite(impulse):
+        raise argparse.ArgumentTypeError(
+            f"expected AXIS=N_s with AXIS one of {', '.join(BEARING_AXES)}, got {text!r}")
+    return axis, impulse
+
+
+def positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="amb", description="AMB rotor bench")
+    sub = parser.add_subparsers(dest="command", required=True)
+    for name, text in (("run", "run the closed loop as a ROS 2 node graph"),
+                       ("analyze", "model matrices, recollocation and stability as JSON")):
+        p = sub.add_parser(name, help=text, description=text)
+        p.add_argument("config", help="built-in config name (e.g. rigid_seed000) or YAML path")
+        p.add_argument("--set", dest="overrides", action="append", default=[],
+                       metavar="KEY=VALUE", help="override a dotted config key (YAML value)")
+        p.add_argument("--json", action="store_true", help="print one JSON object")
+    run = sub.choices["run"]
+    run.add_argument("--duration", type=positive_float, default=0.1, help="sim seconds [0.1]")
+    run.add_argument("--impulse", type=parse_impulse, action="append", default=[],
+                     metavar="AXIS=N_s", help="force impulse at a bearing axis at t = 0")
+    run.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    run.add_argument("--in-process", action="store_true",
+                     help="spin the three nodes in this process (one executor)")
+    run.add_argument("--domain-id", type=int, default=None,
+                     help="ROS_DOMAIN_ID (default: a random isolated one)")
+    run.add_argument("--timeout", type=positive_float, default=300.0,
+                     help="wall seconds before an incomplete run is abandoned")
+    analyze = sub.choices["analyze"]
+    analyze.add_argument("--speeds", default="0:3000:31",
+                         help="rotor speeds START:STOP:N [rad/s] (default 0:3000:31)")
+    analyze.add_argument("--sensor-border", type=int, default=None, metavar="INDEX",
+                         help="find the stability border positions of sensor plane INDEX (0, 1)")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        config = load_config(args.config, args.overrides)
+        if args.command == "analyze":
+            return cmd_analyze(args, config)
+        return cmd_run(args, config)
+    except (ConfigError, ValueError) as error:
+        print(f"amb {args.command}: {error}", file=sys.stderr)
+        return 2
+
+
+def cmd_analyze(args: argparse.Namespace, config) -> int:
+    from amb_bench.analysis import analyze, parse_speeds
+
+    result = analyze(config, parse_speeds(args.speeds), args.sensor_border)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(f"{config.source}: recollocation P = {result['recollocation']}")
+        print(f"stable at all {len(result['speeds'])} speeds: {result['stable']} "
+              f"(max real part {max(result['max_real_part']):.6g} 1/s)")
+        if "stability_border_positions" in result:
+            print(f"stability border positions of sensor plane {args.sensor_border}: "
+                  f"{result['stability_border_positions']} m")
+    return 0
+
+
+def cmd_run(args: argparse.Namespace, config) -> int:
+    from amb_bench.graph import GraphError, run_graph
+    from amb_bench.simulation import summarize
+
+    try:
+        run = run_graph(config, args.overrides, args.duration, dict(args.impulse),
+                        mode=args.mode, processes=not args.in_process, timeout=args.timeout,
+                        domain_id=args.domain_id)
+    except GraphError as error:
+        print(f"amb run: {error}", file=sys.stderr)
+        return 1
+    summary = summarize(run.trajectory)
+    summary.update(config=config.source, mode=args.mode, domain_id=run.domain_id,
+                   wall_time=run.wall_time,
+                   steps_per_second=(summary["samples"] - 1) / run.wall_time
+                   if run.wall_time > 0 else None)
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print_summary(summary)
+    return 0
+
+
+def print_summary(summary: dict) -> None:
+    print(f"amb run {summary['config']} ({summary['mode']}): {summary['samples']} samples, "
+          f"{summary['duration']:.4g} s sim time in {summary['wall_time']:.3g} s wall")
+    print(f"{'axis':<6}{'peak displacement [m]':>24}{'peak current [A]':>20}")
+    for axis, peak in summary["peak_displacement"].items():
+        current = summary["peak_current"].get(axis)
+        current_text = f"{current:>20.6g}" if current is not None else ""
+        print(f"{axis:<6}{peak:>24.6g}{current_text}")
+    print(f"stable: {summary['stable']}")
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,240 @@
+"""Running the bench node graph: three processes (or one executor) plus a collector.
+
+``run_graph`` starts ``plant_node``, ``recollocation_node`` and ``controller_node``
+from their installed executables (what ``ros2 run`` executes) on an isolated
+ROS_DOMAIN_ID with localhost-only discovery, collects ``/amb/state``,
+``/amb/displacement`` and ``/amb/currents`` until the plant reports the last
+sample, stops the processes with SIGINT, and returns the trajectory.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import tempfile
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import rclpy
+import yaml
+from amb_interfaces.msg import CoilCurrents, Displacement, PlantState
+from amb_plant import ros_io
+from amb_plant.config import BenchConfig
+from amb_plant.rigid_rotor import RigidRotorModel
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from amb_bench.simulation import Trajectory
+
+NODES = (("amb_plant", "plant_node"), ("amb_observer", "recollocation_node"),
+         ("amb_controller", "controller_node"))
+
+
+class GraphError(RuntimeError):
+    """The node graph did not complete its run."""
+
+
+@dataclass
+class GraphRun:
+    """What a graph run returns besides the trajectory."""
+
+    trajectory: Trajectory
+    wall_time: float  # [s] from the first to the last sample
+    domain_id: int
+    logs: dict[str, str] = field(default_factory=dict)
+
+
+class RunCollector(Node):
+    """Records every sample of the run, keyed by sample index."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__("amb_run_collector", **kwargs)
+        self.states: dict[int, np.ndarray] = {}
+        self.sensor: dict[int, np.ndarray] = {}
+        self.currents: dict[int, np.ndarray] = {}
+        self.first_wall: float | None = None
+        self.last_wall = 0.0
+        qos = ros_io.BENCH_QOS
+        self.create_subscription(PlantState, ros_io.TOPIC_STATE, self.on_state, qos)
+        self.create_subscription(Displacement, ros_io.TOPIC_DISPLACEMENT, self.on_sensor, qos)
+        self.create_subscription(CoilCurrents, ros_io.TOPIC_CURRENTS, self.on_currents, qos)
+
+    def on_state(self, msg: PlantState) -> None:
+        now = time.monotonic()
+        self.first_wall = self.first_wall or now
+        self.last_wall = now
+        self.states[msg.sample] = np.concatenate([msg.q, msg.dq])
+
+    def on_sensor(self, msg: Displacement) -> None:
+        self.sensor[msg.sample] = np.array(msg.position)
+
+    def on_currents(self, msg: CoilCurrents) -> None:
+        self.currents[msg.sample] = np.array(msg.current)
+
+    def complete(self, last_sample: int) -> bool:
+        return all(last_sample in d for d in (self.states, self.sensor, self.currents))
+
+    def trajectory(self, config: BenchConfig, last_sample: int) -> Trajectory:
+        samples = range(last_sample + 1)
+        missing = [k for k in samples if k not in self.states or k not in self.currents]
+        if missing:
+            raise GraphError(f"collector missed {len(missing)} samples, first {missing[:5]}")
+        state = np.array([self.states[k] for k in samples])
+        c_actuator = RigidRotorModel(config).state_space().C_actuator
+        return Trajectory(
+            time=np.arange(last_sample + 1) * config.sample_time,
+            state=state,
+            sensor_position=np.array([self.sensor[k] for k in samples]),
+            bearing_position=np.array([c_actuator @ x for x in state]),
+            currents=np.array([self.currents[k] for k in samples]),
+            saturated=np.zeros(last_sample + 1, bool),
+        )
+
+
+def isolated_domain_id() -> int:
+    """A ROS_DOMAIN_ID unlikely to be shared with another run on this machine."""
+    return random.Random(os.getpid() ^ time.time_ns()).randint(1, 100)
+
+
+def node_parameters(config: BenchConfig, overrides: Sequence[str], duration: float,
+                    impulses: Mapping[str, float], mode: str) -> dict[str, dict]:
+    """Parameters per node, in the layout of a ROS 2 params file."""
+    common = {"config": config.source}
+    if overrides:
+        common["overrides"] = list(overrides)
+    plant = {**common, "mode": mode, "duration": float(duration), "min_state_subscribers": 1}
+    if impulses:
+        plant["impulses"] = [f"{axis}={value!r}" for axis, value in impulses.items()]
+    sim_time = {**common, "use_sim_time": True}
+    return {"plant_node": plant, "recollocation_node": sim_time, "controller_node": sim_time}
+
+
+def executable(package: str, name: str) -> str:
+    """The installed executable ``ros2 run package name`` would run."""
+    from ament_index_python.packages import get_package_prefix
+
+    path = Path(get_package_prefix(package)) / "lib" / package / name
+    if not os.access(path, os.X_OK):
+        raise GraphError(f"{package}/{name}: no executable at {path} (is the workspace built "
+                         "and install/setup.bash sourced?)")
+    return str(path)
+
+
+def graph_environment(domain_id: int) -> dict[str, str]:
+    env = dict(os.environ)
+    env.update(ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               PYTHONUNBUFFERED="1")
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    return env
+
+
+def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
+              impulses: Mapping[str, float] | None = None, *, mode: str = "lockstep",
+              processes: bool = True, timeout: float = 120.0,
+              domain_id: int | None = None) -> GraphRun:
+    """Run the closed loop as a node graph and return what the collector recorded."""
+    impulses = dict(impulses or {})
+    domain_id = isolated_domain_id() if domain_id is None else domain_id
+    params = node_parameters(config, overrides, duration, impulses, mode)
+    last_sample = round(duration / config.sample_time)
+    context = Context()
+    os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    rclpy.init(context=context, domain_id=domain_id)
+    executor = SingleThreadedExecutor(context=context)
+    nodes: list[Node] = []
+    children: dict[str, subprocess.Popen] = {}
+    with tempfile.TemporaryDirectory(prefix="amb_run_") as tmp:
+        try:
+            collector = RunCollector(context=context)
+            nodes.append(collector)
+            if processes:
+                children = start_processes(params, Path(tmp), domain_id)
+            else:
+                nodes.extend(in_process_nodes(params, context))
+            for node in nodes:
+                executor.add_node(node)
+            spin_until_complete(executor, collector, last_sample, children, timeout)
+            trajectory = collector.trajectory(config, last_sample)
+            wall = collector.last_wall - (collector.first_wall or collector.last_wall)
+        finally:
+            logs = stop_processes(children, Path(tmp))
+            for node in nodes:
+                executor.remove_node(node)
+                node.destroy_node()
+            executor.shutdown()
+            context.try_shutdown()
+    return GraphRun(trajectory, wall, domain_id, logs)
+
+
+def in_process_nodes(params: Mapping[str, dict], context: Context) -> list[Node]:
+    """The three nodes in this process, with the same parameters as the processes get."""
+    from amb_controller.controller_node import ControllerNode
+    from amb_observer.recollocation_node import RecollocationNode
+    from amb_plant.plant_node import PlantNode
+
+    def overrides(name: str) -> list[Parameter]:
+        values = params[name]
+        result = []
+        for key, value in values.items():
+            if isinstance(value, list):
+                result.append(Parameter(key, Parameter.Type.STRING_ARRAY, value))
+            else:
+                result.append(Parameter(key, value=value))
+        return result
+
+    return [cls(context=context, parameter_overrides=overrides(name)) for cls, name in (
+        (PlantNode, "plant_node"), (RecollocationNode, "recollocation_node"),
+        (ControllerNode, "controller_node"))]
+
+
+def start_processes(params: Mapping[str, dict], folder: Path,
+                    domain_id: int) -> dict[str, subprocess.Popen]:
+    """Each node as its own process, parameters from a ROS 2 params file."""
+    params_file = folder / "params.yaml"
+    params_file.write_text(yaml.safe_dump(
+        {name: {"ros__parameters": values} for name, values in params.items()}))
+    env = graph_environment(domain_id)
+    children = {}
+    for package, name in NODES:
+        log = open(folder / f"{name}.log", "w")  # noqa: SIM115 - closed in stop_processes
+        children[name] = subprocess.Popen(
+            [executable(package, name), "--ros-args", "--params-file", str(params_file)],
+            env=env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        log.close()
+    return children
+
+
+def spin_until_complete(executor: SingleThreadedExecutor, collector: RunCollector,
+                        last_sample: int, children: Mapping[str, subprocess.Popen],
+                        timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while not collector.complete(last_sample):
+        executor.spin_once(timeout_sec=0.05)
+        for name, child in children.items():
+            if child.poll() is not None:
+                raise GraphError(f"{name} exited with code {child.returncode} before the run "
+                                 "completed")
+        if time.monotonic() > deadline:
+            raise GraphError(f"run incomplete after {timeout} s: reached sample "
+                             f"{max(collector.states, default=-1)} of {last_sample}")
+
+
+def stop_processes(children: Mapping[str, subprocess.Popen], folder: Path) -> dict[str, str]:
+    """SIGINT each process, escalate to SIGKILL after 10 s; return their logs."""
+    for child in children.values():
+        if child.poll() is None:
+            child.send_signal(signal.SIGINT)
+    for child in children.values():
+        try:
+            child.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            child.kill()
+            child.wait()
+    return {name: (folder / f"{name}.log").read_text(errors="replace") for name in children}

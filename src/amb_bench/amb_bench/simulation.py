@@ -1,0 +1,103 @@
+"""In-process closed-loop simulation: the same core objects the nodes run (no rclpy).
+
+One sample k: the plant's sensor signals y_k, optional recollocation to the
+bearing planes, the controller's currents u_k, then the plant holds u_k over
+one sample period.  The node graph does exactly this across three processes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from amb_controller.pd import DecentralizedPD
+from amb_observer.static_recollocation import StaticRecollocation
+from amb_plant.config import BenchConfig
+from amb_plant.rigid_rotor import BEARING_AXES, SENSOR_AXES
+from amb_plant.simulator import PlantSimulator
+
+
+@dataclass
+class Trajectory:
+    """Samples k = 0..N of a closed-loop run."""
+
+    time: np.ndarray  # (N+1,) [s]
+    state: np.ndarray  # (N+1, 8) plant state [q, dq]
+    sensor_position: np.ndarray  # (N+1, 4) [m] at x_c, x_d, y_c, y_d
+    bearing_position: np.ndarray  # (N+1, 4) [m] truth at x_a, x_b, y_a, y_b
+    currents: np.ndarray  # (N+1, 4) [A]
+    saturated: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+
+
+def build_controller(config: BenchConfig) -> DecentralizedPD:
+    """The controller named by ``controller.type``."""
+    if config.controller.type != "pd":
+        raise ValueError(f"controller.type: {config.controller.type!r} is not available")
+    return DecentralizedPD(config)
+
+
+def controller_input(config: BenchConfig, position: np.ndarray, velocity: np.ndarray | None,
+                     recollocation: StaticRecollocation | None):
+    """Signals the controller sees: collocated (bearing planes) or raw (sensor planes)."""
+    if recollocation is None:
+        return position, velocity
+    return (recollocation.apply(position),
+            None if velocity is None else recollocation.apply(velocity))
+
+
+def simulate(config: BenchConfig, duration: float,
+             impulses: Mapping[str, float] | None = None) -> Trajectory:
+    """Closed-loop response over ``duration`` [s] to force impulses [N s] at t = 0."""
+    plant = PlantSimulator(config)
+    for axis, impulse in (impulses or {}).items():
+        plant.apply_impulse(axis, impulse)
+    recollocation = StaticRecollocation(config) if config.controller.input == "collocated" \
+        else None
+    controller = build_controller(config)
+    n = round(duration / config.sample_time)
+    rows: dict[str, list] = {k: [] for k in ("state", "sensor", "bearing", "currents", "sat")}
+    for k in range(n + 1):
+        position = plant.sensor_positions()
+        velocity = plant.sensor_velocities() if config.sensors.velocity else None
+        output = controller.update(*controller_input(config, position, velocity, recollocation))
+        rows["state"].append(plant.state.copy())
+        rows["sensor"].append(position)
+        rows["bearing"].append(plant.bearing_positions())
+        rows["currents"].append(output.currents)
+        rows["sat"].append(output.saturated)
+        if k < n:
+            plant.step(output.currents)
+    return Trajectory(
+        time=np.arange(n + 1) * config.sample_time,
+        state=np.array(rows["state"]),
+        sensor_position=np.array(rows["sensor"]),
+        bearing_position=np.array(rows["bearing"]),
+        currents=np.array(rows["currents"]),
+        saturated=np.array(rows["sat"]),
+    )
+
+
+def summarize(traj: Trajectory) -> dict:
+    """Run summary: peaks per axis (keyed by axis name) and whether the response decays.
+
+    ``stable`` is true when every value is finite and the peak displacement over
+    the last quarter of the run is below half the peak over the whole run.
+    """
+    displacement = np.hstack([traj.bearing_position, traj.sensor_position])
+    axes = BEARING_AXES + SENSOR_AXES
+    finite = bool(np.all(np.isfinite(displacement)) and np.all(np.isfinite(traj.currents)))
+    peak = np.max(np.abs(displacement), axis=0) if finite else np.full(len(axes), np.inf)
+    tail = displacement[-max(1, len(displacement) // 4):]
+    overall, last = float(np.max(peak)), float(np.max(np.abs(tail))) if finite else np.inf
+    stable = finite and (overall == 0.0 or last < 0.5 * overall)
+    return {
+        "stable": stable,
+        "samples": int(len(traj.time)),
+        "duration": float(traj.time[-1]),
+        "peak_displacement": dict(zip(axes, map(float, peak), strict=True)),
+        "peak_current": dict(zip(BEARING_AXES, map(float, np.max(np.abs(traj.currents), axis=0)),
+                                 strict=True)),
+        "saturated_samples": int(np.count_nonzero(traj.saturated)),
+    }

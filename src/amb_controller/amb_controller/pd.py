@@ -1,0 +1,82 @@
+"""Decentralized PD control per bearing axis (seed 000, eq. 17).
+
+i = -(k_p x + k_d dx/dt) on each axis, with default gains k_p = 1.5 k_s / k_i and
+k_d = 0.001 k_p (seed 000 §3.1).  The velocity comes from the measurement when
+present, otherwise from a difference of positions filtered by a first-order lag
+of time constant ``derivative_filter``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from amb_plant.config import BenchConfig
+from amb_plant.validation import check_vector
+
+
+@dataclass
+class ControlOutput:
+    """Currents for one sample and whether any was clipped."""
+
+    currents: np.ndarray  # [A]
+    saturated: bool
+
+
+class DecentralizedPD:
+    """One PD law per axis, identical gains (eq. 17 with R_a = R_b)."""
+
+    name = "pd"
+
+    def __init__(self, config: BenchConfig, n_axes: int = 4) -> None:
+        c = config.controller
+        self.k_p = c.k_p
+        self.k_d = c.k_d
+        self.sample_time = config.sample_time
+        self.current_limit = config.bearings.current_limit
+        self.n_axes = n_axes
+        # filtered difference: v_k = f v_{k-1} + (1 - f) (x_k - x_{k-1}) / T
+        self.filter_factor = math.exp(-config.sample_time / c.derivative_filter) \
+            if c.derivative_filter > 0 else 0.0
+        self.reset()
+
+    def reset(self) -> None:
+        self._last_position: np.ndarray | None = None
+        self._velocity = np.zeros(self.n_axes)
+
+    def update(self, position: np.ndarray, velocity: np.ndarray | None = None) -> ControlOutput:
+        """Currents for one sample from positions [m] and, if measured, velocities [m/s]."""
+        x = check_vector(position, self.n_axes, "position")
+        v = self._velocity_estimate(x) if velocity is None else \
+            check_vector(velocity, self.n_axes, "velocity")
+        raw = -(self.k_p * x + self.k_d * v)
+        currents = np.clip(raw, -self.current_limit, self.current_limit)
+        return ControlOutput(currents, bool(np.any(currents != raw)))
+
+    def discrete_system(self, measured_velocity: bool) -> tuple[np.ndarray, ...]:
+        """(A_c, B_c, C_c, D_c) of the controller as a discrete LTI system, clipping aside.
+
+        Input: positions, followed by velocities when they are measured; output:
+        currents.  With a filtered difference the states are [x_{k-1}, v_{k-1}].
+        """
+        n, eye = self.n_axes, np.eye(self.n_axes)
+        if measured_velocity:
+            return (np.zeros((0, 0)), np.zeros((0, 2 * n)), np.zeros((n, 0)),
+                    -np.hstack([self.k_p * eye, self.k_d * eye]))
+        f, g = self.filter_factor, (1.0 - self.filter_factor) / self.sample_time
+        # v_k = f v_{k-1} + g (x_k - x_{k-1});  u_k = -k_p x_k - k_d v_k
+        a = np.block([[np.zeros((n, n)), np.zeros((n, n))], [-g * eye, f * eye]])
+        b = np.vstack([eye, g * eye])
+        c = -self.k_d * np.hstack([-g * eye, f * eye])
+        d = -(self.k_p + self.k_d * g) * eye
+        return a, b, c, d
+
+    def _velocity_estimate(self, x: np.ndarray) -> np.ndarray:
+        if self._last_position is not None:
+            difference = (x - self._last_position) / self.sample_time
+            self._velocity = self.filter_factor * self._velocity + \
+                (1.0 - self.filter_factor) * difference
+        self._last_position = x
+        return self._velocity

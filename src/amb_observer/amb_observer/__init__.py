@@ -1,0 +1,1 @@
+"""amb_observer core library."""

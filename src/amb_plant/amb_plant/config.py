@@ -1,0 +1,306 @@
+"""Bench configuration: one YAML file is the single source of truth for a model.
+
+A config is named either by a built-in name (``rigid_seed000``, files in
+``amb_plant/configs``) or by a path to a user YAML file.  It is validated on
+load; every error names the dotted key it is about (``rotor.mass: must be > 0``).
+Overrides use the same dotted keys with YAML values (``rotor.speed=3000``).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+
+class ConfigError(ValueError):
+    """A config that cannot be used; the message names the offending key."""
+
+
+@dataclass(frozen=True)
+class Field:
+    """One leaf of the config schema."""
+
+    kind: str  # "float", "int", "bool", "str", "floats"
+    required: bool = True
+    default: Any = None
+    check: Callable[[Any], str | None] | None = None  # returns a complaint or None
+    length: int | None = None  # for "floats"
+
+
+def _positive(value: float) -> str | None:
+    return None if value > 0 else f"must be > 0, got {value}"
+
+
+def _non_negative(value: float) -> str | None:
+    return None if value >= 0 else f"must be >= 0, got {value}"
+
+
+def _one_of(*choices: str) -> Callable[[Any], str | None]:
+    def check(value: str) -> str | None:
+        return None if value in choices else f"must be one of {list(choices)}, got {value!r}"
+
+    return check
+
+
+def _distinct(values: list[float]) -> str | None:
+    if len(set(values)) == len(values):
+        return None
+    return f"planes must be at distinct positions (T would be singular), got {values}"
+
+
+CONTROLLER_TYPES = ("pd",)
+CONTROLLER_INPUTS = ("collocated", "raw")
+
+SCHEMA: dict[str, Field] = {
+    "model": Field("str", check=_one_of("rigid_rotor")),
+    "rotor.mass": Field("float", check=_positive),
+    "rotor.inertia_transverse": Field("float", check=_positive),
+    "rotor.inertia_polar": Field("float", check=_non_negative),
+    "rotor.speed": Field("float", required=False, default=0.0),
+    "bearings.positions": Field("floats", length=2, check=_distinct),
+    "bearings.k_s": Field("float", check=_non_negative),
+    "bearings.k_i": Field("float", check=_positive),
+    "bearings.current_limit": Field("float", check=_positive),
+    "sensors.positions": Field("floats", length=2, check=_distinct),
+    "sensors.velocity": Field("bool", required=False, default=True),
+    "controller.type": Field("str", required=False, default="pd",
+                             check=_one_of(*CONTROLLER_TYPES)),
+    "controller.input": Field("str", required=False, default="collocated",
+                              check=_one_of(*CONTROLLER_INPUTS)),
+    "controller.k_p": Field("float", required=False, check=_positive),
+    "controller.k_d": Field("float", required=False, check=_non_negative),
+    "controller.derivative_filter": Field("float", required=False, default=2.0e-4,
+                                          check=_non_negative),
+    "sample_time": Field("float", check=_positive),
+    "plant.integration_step": Field("float", required=False, check=_positive),
+}
+
+
+@dataclass(frozen=True)
+class RotorConfig:
+    mass: float  # m [kg]
+    inertia_transverse: float  # I_x = I_y [kg m^2]
+    inertia_polar: float  # I_z [kg m^2]
+    speed: float  # Omega [rad/s]
+
+
+@dataclass(frozen=True)
+class BearingsConfig:
+    positions: tuple[float, float]  # axial z of planes a, b [m]
+    k_s: float  # position stiffness [N/m]
+    k_i: float  # current stiffness [N/A]
+    current_limit: float  # [A]
+
+
+@dataclass(frozen=True)
+class SensorsConfig:
+    positions: tuple[float, float]  # axial z of planes c, d [m]
+    velocity: bool  # velocities measured too
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    type: str
+    input: str  # "collocated" or "raw"
+    k_p: float  # [A/m]
+    k_d: float  # [A s/m]
+    derivative_filter: float  # [s]
+
+
+@dataclass(frozen=True)
+class BenchConfig:
+    """A validated bench config."""
+
+    model: str
+    rotor: RotorConfig
+    bearings: BearingsConfig
+    sensors: SensorsConfig
+    controller: ControllerConfig
+    sample_time: float  # control sample period [s]
+    integration_step: float  # plant integration step [s]
+    source: str  # built-in name or file path it was loaded from
+    raw: Mapping[str, Any]  # the validated tree, with defaults filled in
+
+    @property
+    def substeps(self) -> int:
+        """Plant integration steps per control sample."""
+        return round(self.sample_time / self.integration_step)
+
+
+def builtin_names() -> list[str]:
+    """Names of the configs shipped with amb_plant."""
+    folder = resources.files("amb_plant") / "configs"
+    return sorted(p.name[: -len(".yaml")] for p in folder.iterdir() if p.name.endswith(".yaml"))
+
+
+def load_config(name_or_path: str, overrides: Iterable[str] = ()) -> BenchConfig:
+    """Load a built-in config by name or a user file by path, apply overrides, validate."""
+    tree = _read_tree(name_or_path)
+    for item in overrides:
+        key, value = parse_override(item)
+        _set_dotted(tree, key, value)
+    return config_from_tree(tree, source=name_or_path)
+
+
+def parse_override(item: str) -> tuple[str, Any]:
+    """Split ``KEY=VALUE`` into a known dotted key and its YAML value."""
+    key, sep, text = item.partition("=")
+    key = key.strip()
+    if not sep or not key:
+        raise ConfigError(f"override {item!r}: expected KEY=VALUE")
+    if key not in SCHEMA:
+        raise ConfigError(f"{key}: unknown key (known: {', '.join(SCHEMA)})")
+    try:
+        return key, yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{key}: value {text!r} is not valid YAML ({exc})") from None
+
+
+def config_from_tree(tree: Mapping[str, Any], source: str = "<dict>") -> BenchConfig:
+    """Validate a nested mapping (as read from YAML) and build a BenchConfig."""
+    if not isinstance(tree, Mapping):
+        raise ConfigError(f"{source}: top level must be a mapping")
+    flat = _flatten(tree)
+    for key in flat:
+        if key not in SCHEMA:
+            raise ConfigError(f"{key}: unknown key")
+    values = {key: _leaf(key, field, flat) for key, field in SCHEMA.items()}
+    _fill_derived(values)
+    _check_cross_fields(values)
+    return _build(values, source)
+
+
+def _read_tree(name_or_path: str) -> dict[str, Any]:
+    path = Path(name_or_path)
+    if path.suffix in (".yaml", ".yml") or path.exists():
+        if not path.is_file():
+            raise ConfigError(f"{name_or_path}: no such config file")
+        text = path.read_text(encoding="utf-8", errors="replace")
+    elif name_or_path in builtin_names():
+        text = (resources.files("amb_plant") / "configs" / f"{name_or_path}.yaml").read_text()
+    else:
+        raise ConfigError(
+            f"{name_or_path}: neither a config file nor a built-in config "
+            f"(built-in: {', '.join(builtin_names())})")
+    try:
+        tree = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{name_or_path}: not valid YAML ({exc})") from None
+    if not isinstance(tree, dict):
+        raise ConfigError(f"{name_or_path}: top level must be a mapping")
+    return tree
+
+
+def _flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    flat: dict[str, Any] = {}
+    for key, value in tree.items():
+        dotted = f"{prefix}{key}"
+        if isinstance(value, Mapping) and dotted not in SCHEMA:
+            flat.update(_flatten(value, dotted + "."))
+        else:
+            flat[dotted] = value
+    return flat
+
+
+def _set_dotted(tree: dict[str, Any], key: str, value: Any) -> None:
+    node = tree
+    *parents, leaf = key.split(".")
+    for part in parents:
+        node = node.setdefault(part, {})
+        if not isinstance(node, dict):
+            raise ConfigError(f"{key}: parent {part!r} is not a mapping")
+    node[leaf] = value
+
+
+def _leaf(key: str, field: Field, flat: Mapping[str, Any]) -> Any:
+    if flat.get(key) is None:
+        if field.required:
+            raise ConfigError(f"{key}: missing")
+        return copy.copy(field.default)
+    value = _coerce(key, field, flat[key])
+    if field.check is not None and (complaint := field.check(value)):
+        raise ConfigError(f"{key}: {complaint}")
+    return value
+
+
+def _coerce(key: str, field: Field, value: Any) -> Any:
+    if field.kind == "float":
+        return _finite_float(key, value)
+    if field.kind == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{key}: must be an integer, got {value!r}")
+        return value
+    if field.kind == "bool":
+        if not isinstance(value, bool):
+            raise ConfigError(f"{key}: must be true or false, got {value!r}")
+        return value
+    if field.kind == "str":
+        if not isinstance(value, str):
+            raise ConfigError(f"{key}: must be a string, got {value!r}")
+        return value
+    if not isinstance(value, list | tuple):
+        raise ConfigError(f"{key}: must be a list of numbers, got {value!r}")
+    if field.length is not None and len(value) != field.length:
+        raise ConfigError(f"{key}: must have {field.length} entries, got {len(value)}")
+    return [_finite_float(key, v) for v in value]
+
+
+def _finite_float(key: str, value: Any) -> float:
+    if isinstance(value, str):  # PyYAML reads 1e-4 (no dot) as a string
+        try:
+            value = float(value)
+        except ValueError:
+            raise ConfigError(f"{key}: must be a number, got {value!r}") from None
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ConfigError(f"{key}: must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ConfigError(f"{key}: must be finite, got {value}")
+    return float(value)
+
+
+def _fill_derived(values: dict[str, Any]) -> None:
+    """Defaults that depend on other keys: PD gains of seed 000 §3.1, integration step."""
+    if values["controller.k_p"] is None:
+        values["controller.k_p"] = 1.5 * values["bearings.k_s"] / values["bearings.k_i"]
+    if values["controller.k_d"] is None:
+        values["controller.k_d"] = 0.001 * values["controller.k_p"]
+    if values["plant.integration_step"] is None:
+        values["plant.integration_step"] = values["sample_time"]
+
+
+def _check_cross_fields(values: Mapping[str, Any]) -> None:
+    ratio = values["sample_time"] / values["plant.integration_step"]
+    if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+        raise ConfigError(
+            f"plant.integration_step: sample_time {values['sample_time']} must be a whole "
+            f"multiple of it, got {values['plant.integration_step']}")
+
+
+def _build(values: Mapping[str, Any], source: str) -> BenchConfig:
+    tree: dict[str, Any] = {}
+    for key, value in values.items():
+        _set_dotted(tree, key, value)
+    return BenchConfig(
+        model=values["model"],
+        rotor=RotorConfig(**tree["rotor"]),
+        bearings=BearingsConfig(
+            positions=tuple(tree["bearings"]["positions"]),
+            k_s=tree["bearings"]["k_s"],
+            k_i=tree["bearings"]["k_i"],
+            current_limit=tree["bearings"]["current_limit"],
+        ),
+        sensors=SensorsConfig(positions=tuple(tree["sensors"]["positions"]),
+                              velocity=tree["sensors"]["velocity"]),
+        controller=ControllerConfig(**tree["controller"]),
+        sample_time=values["sample_time"],
+        integration_step=values["plant.integration_step"],
+        source=source,
+        raw=tree,
+    )

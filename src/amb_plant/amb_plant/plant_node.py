@@ -1,0 +1,170 @@
+"""plant_node: the simulated rotor on AMBs, publishing sensor signals, truth state and /clock.
+
+Lockstep (default): sample k is published, and the plant advances to k+1 only when
+the currents answering sample k arrive; a missing answer is reported after
+``lockstep_timeout`` wall seconds and sample k is sent again.  Realtime: a wall
+timer advances the plant every sample period with the latest currents held
+(zero-order hold) and counts the samples whose answer came late.
+"""
+
+from __future__ import annotations
+
+import time
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+
+from amb_interfaces.msg import CoilCurrents, PlantState
+from amb_plant import ros_io
+from amb_plant.rigid_rotor import BEARING_AXES, COORDINATES, SENSOR_AXES
+from amb_plant.simulator import PlantSimulator
+from amb_plant.validation import InputRejected, check_axis_signal
+
+
+def parse_impulses(items: list[str]) -> dict[str, float]:
+    """``["x_a=0.01", ...]`` -> {axis: impulse [N s]}; axes checked by the simulator."""
+    impulses = {}
+    for item in items:
+        axis, sep, value = item.partition("=")
+        try:
+            impulses[axis.strip()] = float(value) if sep else float("nan")
+        except ValueError:
+            raise ValueError(f"impulse {item!r}: expected AXIS=N_s, e.g. x_a=0.01") from None
+    return impulses
+
+
+class PlantNode(Node):
+    """Thin ROS wrapper of :class:`PlantSimulator`."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__("plant_node", **kwargs)
+        self.config = ros_io.declare_config(self)
+        d = ros_io.declare
+        self.mode = d(self, "mode", "lockstep", "lockstep | realtime", read_only=True)
+        if self.mode not in ("lockstep", "realtime"):
+            raise ValueError(f"mode: must be lockstep or realtime, got {self.mode!r}")
+        self.timeout = d(self, "lockstep_timeout", 1.0,
+                         "wall seconds to wait for the currents of a sample before re-sending it")
+        self.duration = d(self, "duration", 0.0, "sim seconds to run; 0 runs until stopped")
+        self.min_state_subscribers = d(self, "min_state_subscribers", 0,
+                                       "lockstep start waits for this many /amb/state readers")
+        impulses = parse_impulses(d(self, "impulses", [], "force impulses AXIS=N_s at t = 0"))
+
+        self.sim = PlantSimulator(self.config)
+        for axis, impulse in impulses.items():
+            self.sim.apply_impulse(axis, impulse)
+        self.dt_ns = ros_io.sample_time_ns(self.config)
+        self.last_samples = round(self.duration / self.config.sample_time) \
+            if self.duration > 0 else None
+        self.currents = [0.0] * len(BEARING_AXES)
+        self.answered = -1  # last sample whose currents arrived
+        self.started = False
+        self.finished = False
+        self.sent_at = 0.0
+        self.lockstep_timeouts = 0
+        self.late_samples = 0
+        self.rejections = ros_io.RejectionLog(self)
+
+        self.pub_displacement = self.create_publisher(
+            ros_io.Displacement, ros_io.TOPIC_DISPLACEMENT, ros_io.BENCH_QOS)
+        self.pub_state = self.create_publisher(PlantState, ros_io.TOPIC_STATE, ros_io.BENCH_QOS)
+        self.pub_clock = self.create_publisher(ClockMsg, "/clock", 10)
+        self.pub_diag = self.create_publisher(
+            ros_io.DiagnosticArray, ros_io.TOPIC_DIAGNOSTICS, 10)
+        self.sub_currents = self.create_subscription(
+            CoilCurrents, ros_io.TOPIC_CURRENTS, self.on_currents, ros_io.BENCH_QOS)
+        wall = Clock(clock_type=ClockType.STEADY_TIME)
+        if self.mode == "lockstep":
+            self.create_timer(0.02, self.lockstep_watch, clock=wall)
+        else:
+            self.create_timer(self.config.sample_time, self.realtime_tick, clock=wall)
+        self.create_timer(1.0, self.publish_diagnostics, clock=wall)
+        self.get_logger().info(
+            f"plant {self.config.source}: {self.mode}, sample {self.config.sample_time} s, "
+            f"{self.config.substeps} integration steps per sample")
+
+    # --- lockstep ---------------------------------------------------------------------------
+    def graph_ready(self) -> bool:
+        return (self.pub_displacement.get_subscription_count() > 0
+                and self.sub_currents.get_publisher_count() > 0
+                and self.pub_state.get_subscription_count() >= self.min_state_subscribers)
+
+    def lockstep_watch(self) -> None:
+        """Start once the graph is connected; re-send a sample whose answer is overdue."""
+        if self.finished:
+            return
+        if not self.started:
+            if self.graph_ready():
+                self.started = True
+                self.publish_sample()
+            return
+        waited = time.monotonic() - self.sent_at
+        if self.answered < 0 and waited > 0.1:
+            self.publish_sample()  # start-up: a late-joining hop may have missed sample 0
+        elif waited > self.timeout:
+            self.lockstep_timeouts += 1
+            self.get_logger().error(
+                f"lockstep timeout: no currents for sample {self.sim.sample} within "
+                f"{self.timeout} s; sending it again")
+            self.publish_sample()
+
+    def on_currents(self, msg: CoilCurrents) -> None:
+        try:
+            currents = check_axis_signal(msg.axes, msg.current, BEARING_AXES, "currents")
+        except InputRejected as error:
+            self.rejections.reject(ros_io.TOPIC_CURRENTS, error)
+            return
+        if self.mode == "realtime":
+            self.currents, self.answered = currents, msg.sample
+            return
+        if self.finished or msg.sample != self.sim.sample:
+            if msg.sample > self.sim.sample:
+                self.rejections.reject(ros_io.TOPIC_CURRENTS, InputRejected(
+                    "sample", f"currents for future sample {msg.sample} (at {self.sim.sample})"))
+            return  # an answer to a sample sent twice: already applied
+        self.answered = msg.sample
+        self.sim.step(currents)
+        self.publish_sample()
+
+    # --- realtime -------------------------------------------------------------------------
+    def realtime_tick(self) -> None:
+        if self.finished:
+            return
+        if self.sim.sample > 0:
+            if self.answered != self.sim.sample - 1:
+                self.late_samples += 1
+            self.sim.step(self.currents)
+        self.publish_sample()
+
+    # --- output ---------------------------------------------------------------------------
+    def publish_sample(self) -> None:
+        k = self.sim.sample
+        stamp = ros_io.stamp(k, self.dt_ns)
+        self.pub_clock.publish(ClockMsg(clock=stamp))
+        velocity = self.sim.sensor_velocities() if self.config.sensors.velocity else None
+        state = PlantState(sample=k, coordinates=list(COORDINATES), q=self.sim.q.tolist(),
+                           dq=self.sim.dq.tolist(), rotor_speed=self.sim.model.speed)
+        state.header.stamp = stamp
+        self.pub_state.publish(state)
+        self.pub_displacement.publish(ros_io.displacement_msg(
+            k, stamp, SENSOR_AXES, self.sim.sensor_positions(), velocity))
+        self.sent_at = time.monotonic()
+        if self.last_samples is not None and k >= self.last_samples:
+            self.finished = True
+            self.get_logger().info(f"run complete at sample {k} (t = {k * self.dt_ns / 1e9} s)")
+
+    def publish_diagnostics(self) -> None:
+        level = ros_io.ERROR if self.lockstep_timeouts else ros_io.OK
+        self.pub_diag.publish(ros_io.diagnostics_msg(self, level, self.mode, {
+            "sample": self.sim.sample,
+            "lockstep_timeouts": self.lockstep_timeouts,
+            "late_samples": self.late_samples,
+            "rejected": self.rejections.total,
+            **{f"rejected_{k}": v for k, v in self.rejections.counts.items()},
+        }))
+
+
+def main(args: list[str] | None = None) -> None:
+    ros_io.run_node(PlantNode, args)
+

@@ -1,0 +1,114 @@
+"""Rigid rotor on two radial AMBs with gyroscopic coupling (seed 000, eqs. 9-13, 77-84).
+
+Generalized coordinates ``q = [x, beta, y, minus_alpha]`` (seed 000, eq. 9:
+``p = [x, beta, y, -alpha]``): translations of the mass centre [m] and tilts [rad]
+in the xz and yz planes, so that the displacement at axial position z is
+``x + beta z`` and ``y + (-alpha) z``.  State vector ``[q, dq/dt]`` (8 states).
+Inputs: control currents at the bearing axes ``[x_a, x_b, y_a, y_b]`` [A].
+Outputs: displacements at the sensor axes ``[x_c, x_d, y_c, y_d]`` [m].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.signal import cont2discrete
+
+from amb_plant.config import BenchConfig
+
+COORDINATES = ("x", "beta", "y", "minus_alpha")
+BEARING_AXES = ("x_a", "x_b", "y_a", "y_b")
+SENSOR_AXES = ("x_c", "x_d", "y_c", "y_d")
+
+
+def plane_transformation(positions: tuple[float, float]) -> np.ndarray:
+    """T = [[1, z_1], [1, z_2]]: plane displacements from (translation, tilt) of one plane.
+
+    For bearing planes at z = -a, +b this is T_b of eq. (9); for sensor planes at
+    z = -c, +d it is T_m of eq. (10).
+    """
+    return np.array([[1.0, positions[0]], [1.0, positions[1]]])
+
+
+def both_planes(t: np.ndarray) -> np.ndarray:
+    """blkdiag(T, T): the same transformation in the xz and yz planes (T_1, T_2 of eq. 10)."""
+    return np.kron(np.eye(2), t)
+
+
+@dataclass(frozen=True)
+class StateSpace:
+    """Continuous model dx/dt = A x + B u + B_f f, y = C x (seed 000, eqs. 46-48)."""
+
+    A: np.ndarray  # (8, 8) [1/s, 1/s^2]
+    B: np.ndarray  # (8, 4) current input [A]
+    B_force: np.ndarray  # (8, 4) external force at the bearing axes [N]
+    C_sensor: np.ndarray  # (4, 8) displacements at the sensor planes
+    C_actuator: np.ndarray  # (4, 8) displacements at the bearing planes (B_C^T of eq. 61)
+
+    @property
+    def C_sensor_velocity(self) -> np.ndarray:
+        """(4, 8) velocities at the sensor planes."""
+        n = self.A.shape[0] // 2
+        return np.hstack([np.zeros((4, n)), self.C_sensor[:, :n]])
+
+
+class RigidRotorModel:
+    """Linearized rigid rotor of seed 000 at one rotor speed Omega."""
+
+    def __init__(self, config: BenchConfig, speed: float | None = None) -> None:
+        self.config = config
+        self.speed = config.rotor.speed if speed is None else float(speed)
+
+    @property
+    def mass_matrix(self) -> np.ndarray:
+        """blkdiag(M, M) with M = diag(m, I_x) (eq. 9)."""
+        r = self.config.rotor
+        return np.diag([r.mass, r.inertia_transverse, r.mass, r.inertia_transverse])
+
+    @property
+    def gyroscopic_matrix(self) -> np.ndarray:
+        """Omega I_z [[0, G], [-G, 0]] with G = [[0, 0], [0, 1]] (eq. 9)."""
+        g = np.array([[0.0, 0.0], [0.0, 1.0]])
+        return self.speed * self.config.rotor.inertia_polar * np.block(
+            [[np.zeros((2, 2)), g], [-g, np.zeros((2, 2))]])
+
+    @property
+    def bearing_transformation(self) -> np.ndarray:
+        """T_1 = blkdiag(T_b, T_b): bearing-plane displacements from q (eq. 10)."""
+        return both_planes(plane_transformation(self.config.bearings.positions))
+
+    @property
+    def sensor_transformation(self) -> np.ndarray:
+        """T_2 = blkdiag(T_m, T_m): sensor-plane displacements from q (eq. 10)."""
+        return both_planes(plane_transformation(self.config.sensors.positions))
+
+    def state_space(self) -> StateSpace:
+        """Matrices of eqs. (80)-(84), extended by the gyroscopic term of eq. (9).
+
+        M q'' + G_Omega q' - k_s T_1^T T_1 q = k_i T_1^T i + T_1^T f, the
+        bearing force being F = k_i i + k_s T_1 q (eqs. 11, 79).
+        """
+        bearings = self.config.bearings
+        t1 = self.bearing_transformation
+        m_inv = np.linalg.inv(self.mass_matrix)
+        zeros, eye = np.zeros((4, 4)), np.eye(4)
+        a = np.block([
+            [zeros, eye],
+            [bearings.k_s * m_inv @ t1.T @ t1, -m_inv @ self.gyroscopic_matrix],
+        ])
+        b_force = np.vstack([zeros, m_inv @ t1.T])
+        return StateSpace(
+            A=a,
+            B=bearings.k_i * b_force,
+            B_force=b_force,
+            C_sensor=np.hstack([self.sensor_transformation, zeros]),
+            C_actuator=np.hstack([t1, zeros]),
+        )
+
+
+def discretize(a: np.ndarray, b: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretization: (Phi, Gamma) with x_{k+1} = Phi x_k + Gamma u_k."""
+    n, m = b.shape
+    phi, gamma, *_ = cont2discrete((a, b, np.eye(n), np.zeros((n, m))), step, method="zoh")
+    return phi, gamma

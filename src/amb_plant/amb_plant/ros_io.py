@@ -1,0 +1,139 @@
+"""Shared ROS 2 wiring of the bench nodes: topics, QoS, parameters, messages, diagnostics.
+
+This is the thin rclpy layer; the models and algorithms live in the core modules.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Sequence
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from amb_interfaces.msg import CoilCurrents, Displacement
+from amb_plant.config import BenchConfig, load_config
+from amb_plant.validation import InputRejected, check_axis_signal, check_vector
+
+TOPIC_DISPLACEMENT = "/amb/displacement"
+TOPIC_COLLOCATED = "/amb/displacement_collocated"
+TOPIC_CURRENTS = "/amb/currents"
+TOPIC_STATE = "/amb/state"
+TOPIC_CONTROLLER_STATUS = "/amb/controller_status"
+TOPIC_DIAGNOSTICS = "/diagnostics"
+
+#: Reliable, keep-last: lockstep must not lose a sample between the nodes.
+BENCH_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
+                       history=HistoryPolicy.KEEP_LAST, depth=10)
+
+
+def declare(node: Node, name: str, default, description: str, **constraints):
+    """Declare one parameter with a descriptor and return its value."""
+    descriptor = ParameterDescriptor(description=description, **constraints)
+    if isinstance(default, list) and not default:
+        descriptor.type = ParameterType.PARAMETER_STRING_ARRAY
+        return node.declare_parameter(name, descriptor=descriptor).value or []
+    return node.declare_parameter(name, default, descriptor).value
+
+
+def declare_config(node: Node) -> BenchConfig:
+    """Parameters ``config`` (built-in name or YAML path) and ``overrides`` -> validated config."""
+    name = declare(node, "config", "rigid_seed000",
+                   "bench config: built-in name or path to a YAML file", read_only=True)
+    overrides = declare(node, "overrides", [],
+                        "config overrides KEY=VALUE with dotted keys and YAML values",
+                        read_only=True)
+    return load_config(name, overrides)
+
+
+def stamp(sample: int, sample_time_ns: int) -> Time:
+    """Sim-time stamp of sample k: k * sample_time, exact in nanoseconds."""
+    total = sample * sample_time_ns
+    return Time(sec=total // 1_000_000_000, nanosec=total % 1_000_000_000)
+
+
+def sample_time_ns(config: BenchConfig) -> int:
+    return round(config.sample_time * 1e9)
+
+
+def displacement_msg(sample: int, time: Time, axes: Sequence[str], position: np.ndarray,
+                     velocity: np.ndarray | None) -> Displacement:
+    msg = Displacement()
+    msg.header.stamp = time
+    msg.sample = sample
+    msg.axes = list(axes)
+    msg.position = position.tolist()
+    msg.velocity = [] if velocity is None else velocity.tolist()
+    return msg
+
+
+def read_displacement(msg: Displacement, axes: Sequence[str]) -> tuple[np.ndarray, np.ndarray | None]:
+    """Checked (position, velocity or None) of a Displacement message; raises InputRejected."""
+    position = check_axis_signal(msg.axes, msg.position, axes, "displacement.position")
+    if len(msg.velocity) == 0:
+        return position, None
+    return position, check_vector(msg.velocity, len(axes), "displacement.velocity")
+
+
+def currents_msg(sample: int, time: Time, axes: Sequence[str], currents: np.ndarray) -> CoilCurrents:
+    msg = CoilCurrents()
+    msg.header.stamp = time
+    msg.sample = sample
+    msg.axes = list(axes)
+    msg.current = currents.tolist()
+    return msg
+
+
+class RejectionLog:
+    """Counts rejected inputs per reason and logs each with its reason (throttled)."""
+
+    def __init__(self, node: Node) -> None:
+        self.node = node
+        self.counts: Counter[str] = Counter()
+
+    def reject(self, topic: str, error: InputRejected) -> None:
+        self.counts[error.reason] += 1
+        self.node.get_logger().error(f"rejected message on {topic} ({error.reason}): {error}",
+                                     throttle_duration_sec=1.0)
+
+    @property
+    def total(self) -> int:
+        return sum(self.counts.values())
+
+
+def diagnostics_msg(node: Node, level: int, message: str, values: dict) -> DiagnosticArray:
+    """One DiagnosticStatus named after the node, values as key/value strings."""
+    status = DiagnosticStatus(level=level, name=node.get_fully_qualified_name(),
+                              message=message, hardware_id="amb_bench")
+    status.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
+    array = DiagnosticArray(status=[status])
+    array.header.stamp = node.get_clock().now().to_msg()
+    return array
+
+
+OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+
+
+def run_node(node_class, args: list[str] | None = None) -> None:
+    """Spin one node until SIGINT; a bad config or parameter ends it with a clear message."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = node_class()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as error:  # ConfigError, InputRejected, bad parameter values
+        print(f"{node_class.__name__}: {error}", flush=True)
+        raise SystemExit(2) from None
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()

@@ -1,0 +1,77 @@
+"""In-process closed loop against python-control: sampled-data loop and continuous loop."""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+import pytest
+from amb_bench.analysis import measurement_map
+from amb_bench.simulation import simulate, summarize
+from amb_plant.config import load_config
+from amb_plant.rigid_rotor import RigidRotorModel
+
+DURATION = 0.05
+IMPULSE = {"x_a": 0.01}
+
+
+def loop_systems(config):
+    """Plant with outputs [bearing positions; measured signals] and the PD gain on the latter."""
+    model = RigidRotorModel(config)
+    ss = model.state_space()
+    c_pos, c_vel = measurement_map(config, model)
+    outputs = np.vstack([ss.C_actuator, c_pos, c_vel])
+    plant = control.ss(ss.A, ss.B, outputs, np.zeros((outputs.shape[0], 4)))
+    c = config.controller
+    gain = np.hstack([np.zeros((4, 4)), c.k_p * np.eye(4), c.k_d * np.eye(4)])
+    x0 = ss.B_force[:, 0] * IMPULSE["x_a"]
+    return plant, gain, x0
+
+
+@pytest.mark.parametrize("overrides", [[], ["controller.input=raw"], ["rotor.speed=3000"],
+                                       ["plant.integration_step=2.5e-5"]])
+def test_library_equals_python_control_sampled_data_loop(overrides):
+    config = load_config("rigid_seed000", overrides)
+    traj = simulate(config, DURATION, IMPULSE)
+    plant, gain, x0 = loop_systems(config)
+    loop = control.feedback(control.c2d(plant, config.sample_time, "zoh"), gain)
+    response = control.initial_response(loop, traj.time, x0)
+    reference = response.outputs[:4].T
+    peak = np.max(np.abs(reference))
+    error = np.max(np.abs(traj.bearing_position - reference))
+    print(f"{overrides}: peak {peak:.4e} m, library vs python-control sampled {error:.2e} m")
+    assert error <= 1e-6 * peak
+
+
+def test_sampled_loop_peak_within_5_percent_of_continuous_loop(seed000):
+    traj = simulate(seed000, DURATION, IMPULSE)
+    plant, gain, x0 = loop_systems(seed000)
+    fine = np.linspace(0.0, DURATION, 50001)
+    continuous = control.initial_response(control.feedback(plant, gain), fine, x0).outputs[:4]
+    peak_c = np.max(np.abs(continuous), axis=1)
+    peak_s = np.max(np.abs(traj.bearing_position), axis=0)
+    print(f"peaks x_a, x_b: sampled {peak_s[:2]}, continuous {peak_c[:2]}")
+    np.testing.assert_allclose(peak_s[:2], peak_c[:2], rtol=0.05)
+
+
+def test_filtered_difference_loop_is_close_to_measured_velocity_loop(seed000):
+    without = load_config("rigid_seed000", ["sensors.velocity=false"])
+    a = simulate(seed000, DURATION, IMPULSE).bearing_position[:, 0]
+    b = simulate(without, DURATION, IMPULSE).bearing_position[:, 0]
+    relative = np.max(np.abs(a - b)) / np.max(np.abs(a))
+    print(f"filtered difference vs measured velocity: {relative:.3%} of the peak")
+    assert 0 < relative < 0.1
+
+
+def test_summary_of_an_impulse_response(seed000):
+    summary = summarize(simulate(seed000, DURATION, IMPULSE))
+    assert summary["stable"] is True
+    assert summary["peak_displacement"]["x_a"] > summary["peak_displacement"]["x_b"] > 0
+    assert summary["peak_displacement"]["y_a"] == 0.0  # no gyroscopic coupling at standstill
+    assert set(summary["peak_current"]) == {"x_a", "x_b", "y_a", "y_b"}
+
+
+def test_unstable_configuration_is_reported_unstable():
+    config = load_config("rigid_seed000", ["sensors.positions=[-0.5412, -0.0392]",
+                                           "controller.input=raw"])
+    summary = summarize(simulate(config, 0.1, IMPULSE))
+    assert summary["stable"] is False
