@@ -1,0 +1,38 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'amb_bench'
+
+data_files = [
+    ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+    ('share/' + package_name, ['package.xml']),
+    # `amb` on PATH: colcon's setup.bash prepends <prefix>/bin to PATH. The wrapper
+    # execs the console script <prefix>/lib/amb_bench/amb that setuptools writes
+    # (with the venv's python in its shebang); `ros2 run amb_bench amb` runs the same.
+    ('bin', ['scripts/amb']),
+]
+# Optional bringup files (launch files need ros2launch, which is not on PyPI).
+for subdir, pattern in (('config', 'config/*.yaml'), ('launch', 'launch/*.launch.py')):
+    files = sorted(glob(pattern))
+    if files:
+        data_files.append(('share/' + package_name + '/' + subdir, files))
+
+setup(
+    name=package_name,
+    version='0.0.0',
+    packages=find_packages(exclude=['test', 'test.*']),
+    data_files=data_files,
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='AMB bench developers',
+    maintainer_email='amb-bench@example.org',
+    description='Bringup of the AMB bench: runner, the amb command line tool and configurations.',
+    license='Apache-2.0',
+    extras_require={'test': ['pytest']},
+    entry_points={
+        'console_scripts': [
+            'amb = amb_bench.cli:main',
+        ],
+    },
+)

@@ -1,0 +1,27 @@
+from setuptools import find_packages, setup
+
+package_name = 'amb_plant'
+
+setup(
+    name=package_name,
+    version='0.0.0',
+    packages=find_packages(exclude=['test', 'test.*']),
+    # YAML plant configurations, found at run time with importlib.resources
+    package_data={package_name: ['configs/*.yaml']},
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='AMB bench developers',
+    maintainer_email='amb-bench@example.org',
+    description='Simulated plant of the active magnetic bearing (AMB) bench.',
+    license='Apache-2.0',
+    extras_require={'test': ['pytest']},
+    entry_points={
+        'console_scripts': [
+            'plant_node = amb_plant.plant_node:main',
+        ],
+    },
+)
