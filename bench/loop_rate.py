@@ -18,12 +18,13 @@ import sys
 import time
 
 import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+
 from amb_bench.graph import graph_environment, isolated_domain_id, run_graph
 from amb_interfaces.msg import Displacement
 from amb_plant import ros_io
 from amb_plant.config import load_config
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 
 AXES = ["x_c", "x_d", "y_c", "y_d"]
 

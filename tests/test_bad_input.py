@@ -7,10 +7,11 @@ import time
 
 import pytest
 import rclpy
-from amb_interfaces.msg import CoilCurrents, Displacement
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
+
+from amb_interfaces.msg import CoilCurrents, Displacement
 
 GOOD_SENSOR = dict(axes=["x_c", "x_d", "y_c", "y_d"], position=[1e-6, 0.0, 0.0, 0.0])
 GOOD_BEARING = dict(axes=["x_a", "x_b", "y_a", "y_b"], position=[1e-6, 0.0, 0.0, 0.0])
@@ -101,7 +102,8 @@ def test_bad_displacements_are_rejected_and_counted(graph, target):
     publisher.publish(displacement({}, base, 100))  # a good one still goes through
     assert spin_until(executor, lambda: len(outputs) == 1)
     assert outputs[0].sample == 100
-    assert all(math.isfinite(v) for v in getattr(outputs[0], "current", outputs[0].position))
+    values = outputs[0].current if out_type is CoilCurrents else outputs[0].position
+    assert len(values) == 4 and all(math.isfinite(v) for v in values)
 
 
 def test_controller_drops_stale_and_absurd_samples(graph):
@@ -135,7 +137,8 @@ def test_plant_rejects_bad_currents(graph):
     wait_matched(executor, publisher)
     assert spin_until(executor, lambda: plant.started)
     axes = ["x_a", "x_b", "y_a", "y_b"]
-    bad = [dict(axes=axes, current=[math.nan, 0.0, 0.0, 0.0]), dict(axes=axes, current=[0.0, 0.0, 0.0]),
+    bad = [dict(axes=axes, current=[math.nan, 0.0, 0.0, 0.0]),
+           dict(axes=axes, current=[0.0, 0.0, 0.0]),
            dict(axes=["x_a", "x_b", "y_a", "z"], current=[0.0, 0.0, 0.0, 0.0]),
            dict(axes=axes, current=[0.0, 0.0, math.inf, 0.0]),
            dict(axes=axes, current=[0.0, 0.0, 0.0, 0.0], sample=10**9)]

@@ -5,8 +5,10 @@ from __future__ import annotations
 import control
 import numpy as np
 import pytest
+
 from amb_bench.analysis import measurement_map
 from amb_bench.simulation import simulate, summarize
+from amb_controller.pd import DecentralizedPD
 from amb_plant.config import load_config
 from amb_plant.rigid_rotor import RigidRotorModel
 
@@ -53,13 +55,38 @@ def test_sampled_loop_peak_within_5_percent_of_continuous_loop(seed000):
     np.testing.assert_allclose(peak_s[:2], peak_c[:2], rtol=0.05)
 
 
-def test_filtered_difference_loop_is_close_to_measured_velocity_loop(seed000):
-    without = load_config("rigid_seed000", ["sensors.velocity=false"])
-    a = simulate(seed000, DURATION, IMPULSE).bearing_position[:, 0]
-    b = simulate(without, DURATION, IMPULSE).bearing_position[:, 0]
-    relative = np.max(np.abs(a - b)) / np.max(np.abs(a))
-    print(f"filtered difference vs measured velocity: {relative:.3%} of the peak")
-    assert 0 < relative < 0.1
+def test_filtered_difference_of_a_ramp_converges_as_first_order_lag():
+    """x_k = v T k gives v_k = v (1 - f^k), f = exp(-T / tau): a first-order lag."""
+    config = load_config("rigid_seed000", ["sensors.velocity=false"])
+    pd = DecentralizedPD(config)
+    f = np.exp(-config.sample_time / config.controller.derivative_filter)
+    v = 2e-3
+    for k in range(12):
+        estimate = pd._velocity_estimate(np.full(4, v * config.sample_time * k))
+        np.testing.assert_allclose(estimate, v * (1 - f**k), rtol=1e-9, atol=1e-15)
+
+
+def test_filtered_difference_loop_equals_its_lti_form_in_python_control():
+    """The stateful PD without measured velocity equals its LTI form in a python-control loop."""
+    config = load_config("rigid_seed000", ["sensors.velocity=false"])
+    traj = simulate(config, DURATION, IMPULSE)
+    model = RigidRotorModel(config)
+    ss = model.state_space()
+    c_pos, _ = measurement_map(config, model)
+    plant = control.c2d(control.ss(ss.A, ss.B, np.vstack([c_pos, ss.C_actuator]),
+                                   np.zeros((8, 4))), config.sample_time, "zoh")
+    a_c, b_c, c_c, d_c = DecentralizedPD(config).discrete_system(measured_velocity=False)
+    ignore_truth = np.zeros((b_c.shape[0], 4)), np.zeros((4, 4))
+    pd = control.ss(a_c, np.hstack([b_c, ignore_truth[0]]), c_c,
+                    np.hstack([d_c, ignore_truth[1]]), config.sample_time)
+    loop = control.feedback(plant, pd, sign=+1)  # u = PD(y): the minus sign is inside C_c, D_c
+    x0 = np.concatenate([ss.B_force[:, 0] * IMPULSE["x_a"], np.zeros(8)])  # x_{-1} = x_0 = 0
+    response = control.initial_response(loop, traj.time, x0)
+    reference = response.outputs[4:8].T
+    error = np.max(np.abs(traj.bearing_position - reference))
+    print(f"filtered-difference loop: library vs python-control {error:.2e} m "
+          f"of peak {np.max(np.abs(reference)):.3e} m")
+    assert error <= 1e-6 * np.max(np.abs(reference))
 
 
 def test_summary_of_an_impulse_response(seed000):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+
 from amb_plant.config import ConfigError, builtin_names, load_config
 
 
@@ -63,7 +64,8 @@ def test_unknown_key_in_file_and_missing_key(tmp_path):
                     "inertia_polar: 0, wheels: 4}\n")
     with pytest.raises(ConfigError, match=r"^rotor\.wheels: unknown key"):
         load_config(str(path))
-    path.write_text("model: rigid_rotor\nrotor: {mass: 1, inertia_transverse: 1, inertia_polar: 0}\n")
+    path.write_text("model: rigid_rotor\n"
+                    "rotor: {mass: 1, inertia_transverse: 1, inertia_polar: 0}\n")
     with pytest.raises(ConfigError, match=r"^bearings\.positions: missing"):
         load_config(str(path))
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from amb_bench.graph import run_graph
 from amb_bench.simulation import simulate
 

@@ -1,14 +1,15 @@
-"""Seed 000 reproduced: rigid-rotor matrices (eq. 84), recollocation (eq. 14), PD stability (§3.4-3.5)."""
+"""Seed 000 reproduced: rigid-rotor matrices (eq. 84), recollocation (eq. 14), PD stability."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.signal import cont2discrete
+
 from amb_bench.analysis import continuous_closed_loop, max_real_part, sensor_border_positions
 from amb_observer.static_recollocation import recollocation_matrix
 from amb_plant.config import load_config
 from amb_plant.rigid_rotor import RigidRotorModel, discretize
-from scipy.linalg import expm
 
 XZ = [0, 1, 4, 5]  # states x, beta, dx/dt, dbeta/dt of the xz plane
 SPEEDS = np.linspace(0.0, 3000.0, 31)
@@ -48,7 +49,10 @@ def test_input_and_output_matrices_equal_section_5_3(seed000):
 
 
 def test_open_loop_poles_are_roots_of_eq16(seed000):
-    """At Omega = 0 the open-loop poles solve Delta = m I_x s^4 - [2 I_x + m(a^2+b^2)] k_s s^2 + l^2 k_s^2."""
+    """At Omega = 0 the open-loop poles solve eq. (16):
+
+    Delta = m I_x s^4 - [2 I_x + m(a^2+b^2)] k_s s^2 + l^2 k_s^2.
+    """
     a, b = A_POS, B_POS
     delta = [M * I_X, 0, -(2 * I_X + M * (a**2 + b**2)) * K_S, 0, L**2 * K_S**2]
     poles = np.sort_complex(np.linalg.eigvals(RigidRotorModel(seed000).state_space().A))
@@ -76,13 +80,13 @@ def test_recollocation_matrix_of_section_5_3(seed000):
                                    [(d - b) / (c + d), (c + b) / (c + d)]], rtol=1e-12)
 
 
-def test_zoh_discretization_equals_matrix_exponential(seed000):
+def test_zoh_discretization_equals_scipy_signal(seed000):
     ss = RigidRotorModel(seed000, 1500.0).state_space()
     phi, gamma = discretize(ss.A, ss.B, 1e-4)
     n, m = ss.B.shape
-    block = expm(np.block([[ss.A, ss.B], [np.zeros((m, n + m))]]) * 1e-4)
-    np.testing.assert_allclose(phi, block[:n, :n], rtol=1e-10, atol=1e-14)
-    np.testing.assert_allclose(gamma, block[:n, n:], rtol=1e-10, atol=1e-14)
+    ref_phi, ref_gamma, *_ = cont2discrete((ss.A, ss.B, np.eye(n), np.zeros((n, m))), 1e-4)
+    np.testing.assert_allclose(phi, ref_phi, rtol=1e-10, atol=1e-14)
+    np.testing.assert_allclose(gamma, ref_gamma, rtol=1e-10, atol=1e-14)
 
 
 def raw_pd(right_sensor: float, left_sensor: float = -A_POS):
@@ -126,7 +130,7 @@ def test_collocated_pd_is_stable_at_every_speed():
 
 
 def test_stability_border_at_delta_0_30():
-    """Right sensor moved from the right bearing towards the mass centre: border at 0.30 m (Fig. 12: 0.302)."""
+    """Right sensor moved from its bearing towards the centre: border 0.30 m (Fig. 12: 0.302)."""
     borders = sensor_border_positions(raw_pd(B_POS), 1, SPEEDS)
     deltas = [B_POS - z for z in borders if z < B_POS]
     print(f"border positions {borders} m -> delta = {deltas} m (paper: 0.302 m)")

@@ -22,16 +22,16 @@ from pathlib import Path
 import numpy as np
 import rclpy
 import yaml
-from amb_interfaces.msg import CoilCurrents, Displacement, PlantState
-from amb_plant import ros_io
-from amb_plant.config import BenchConfig
-from amb_plant.rigid_rotor import RigidRotorModel
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from amb_bench.simulation import Trajectory
+from amb_interfaces.msg import CoilCurrents, Displacement, PlantState
+from amb_plant import ros_io
+from amb_plant.config import BenchConfig
+from amb_plant.rigid_rotor import RigidRotorModel
 
 NODES = (("amb_plant", "plant_node"), ("amb_observer", "recollocation_node"),
          ("amb_controller", "controller_node"))
@@ -163,6 +163,11 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
             spin_until_complete(executor, collector, last_sample, children, timeout)
             trajectory = collector.trajectory(config, last_sample)
             wall = collector.last_wall - (collector.first_wall or collector.last_wall)
+        except GraphError as error:
+            logs = stop_processes(children, Path(tmp))
+            tails = "".join(f"\n--- {name} (last lines) ---\n" + "\n".join(text.splitlines()[-15:])
+                            for name, text in logs.items())
+            raise GraphError(f"{error}{tails}") from None
         finally:
             logs = stop_processes(children, Path(tmp))
             for node in nodes:
@@ -194,12 +199,18 @@ def in_process_nodes(params: Mapping[str, dict], context: Context) -> list[Node]
         (ControllerNode, "controller_node"))]
 
 
+class _NoAliasDumper(yaml.SafeDumper):
+    def ignore_aliases(self, data) -> bool:
+        return True
+
+
 def start_processes(params: Mapping[str, dict], folder: Path,
                     domain_id: int) -> dict[str, subprocess.Popen]:
     """Each node as its own process, parameters from a ROS 2 params file."""
     params_file = folder / "params.yaml"
-    params_file.write_text(yaml.safe_dump(
-        {name: {"ros__parameters": values} for name, values in params.items()}))
+    params_file.write_text(yaml.dump(
+        {name: {"ros__parameters": values} for name, values in params.items()},
+        Dumper=_NoAliasDumper))  # rcl's params parser rejects YAML aliases
     env = graph_environment(domain_id)
     children = {}
     for package, name in NODES:
@@ -222,8 +233,11 @@ def spin_until_complete(executor: SingleThreadedExecutor, collector: RunCollecto
                 raise GraphError(f"{name} exited with code {child.returncode} before the run "
                                  "completed")
         if time.monotonic() > deadline:
-            raise GraphError(f"run incomplete after {timeout} s: reached sample "
-                             f"{max(collector.states, default=-1)} of {last_sample}")
+            raise GraphError(
+                f"run incomplete after {timeout} s: last sample {last_sample}, received up to "
+                f"state {max(collector.states, default=-1)}, displacement "
+                f"{max(collector.sensor, default=-1)}, currents "
+                f"{max(collector.currents, default=-1)}")
 
 
 def stop_processes(children: Mapping[str, subprocess.Popen], folder: Path) -> dict[str, str]:

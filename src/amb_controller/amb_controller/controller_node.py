@@ -8,14 +8,14 @@ A repeated sample (the plant re-sending it in lockstep) gets the same answer aga
 
 from __future__ import annotations
 
-from amb_interfaces.msg import CoilCurrents, ControllerStatus, Displacement
-from amb_plant import ros_io
-from amb_plant.rigid_rotor import BEARING_AXES, SENSOR_AXES
-from amb_plant.validation import InputRejected, SampleSequencer
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from amb_controller.pd import DecentralizedPD
+from amb_interfaces.msg import CoilCurrents, ControllerStatus, Displacement
+from amb_plant import ros_io
+from amb_plant.rigid_rotor import BEARING_AXES, SENSOR_AXES
+from amb_plant.validation import InputRejected, SampleSequencer
 
 
 class ControllerNode(Node):

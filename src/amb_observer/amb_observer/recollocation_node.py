@@ -7,12 +7,13 @@ index and stamp of the measurement it came from.
 
 from __future__ import annotations
 
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+
 from amb_interfaces.msg import Displacement
 from amb_observer.static_recollocation import StaticRecollocation
 from amb_plant import ros_io
 from amb_plant.validation import InputRejected
-from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 
 
 class RecollocationNode(Node):
@@ -31,7 +32,8 @@ class RecollocationNode(Node):
                                  ros_io.BENCH_QOS)
         self.create_timer(1.0, self.publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.get_logger().info(f"static recollocation P = {self.recollocation.plane_matrix.tolist()}")
+        self.get_logger().info(
+            f"static recollocation P = {self.recollocation.plane_matrix.tolist()}")
 
     def on_displacement(self, msg: Displacement) -> None:
         try:

@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import cont2discrete
+from scipy.linalg import expm
 
 from amb_plant.config import BenchConfig
 
@@ -108,7 +108,13 @@ class RigidRotorModel:
 
 
 def discretize(a: np.ndarray, b: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray]:
-    """Exact zero-order-hold discretization: (Phi, Gamma) with x_{k+1} = Phi x_k + Gamma u_k."""
+    """Exact zero-order-hold discretization: (Phi, Gamma) with x_{k+1} = Phi x_k + Gamma u_k.
+
+    expm([[A, B], [0, 0]] h) = [[Phi, Gamma], [0, I]], as scipy.signal.cont2discrete
+    does for "zoh" (scipy.linalg alone imports in a fraction of the time).
+    """
     n, m = b.shape
-    phi, gamma, *_ = cont2discrete((a, b, np.eye(n), np.zeros((n, m))), step, method="zoh")
-    return phi, gamma
+    block = np.zeros((n + m, n + m))
+    block[:n, :n], block[:n, n:] = a, b
+    transition = expm(block * step)
+    return transition[:n, :n], transition[:n, n:]

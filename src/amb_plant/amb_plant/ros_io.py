@@ -9,12 +9,13 @@ from collections import Counter
 from collections.abc import Sequence
 
 import numpy as np
+import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType
-import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from amb_interfaces.msg import CoilCurrents, Displacement
@@ -30,15 +31,14 @@ TOPIC_DIAGNOSTICS = "/diagnostics"
 
 #: Reliable, keep-last: lockstep must not lose a sample between the nodes.
 BENCH_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
-                       history=HistoryPolicy.KEEP_LAST, depth=10)
+                       history=HistoryPolicy.KEEP_LAST, depth=100)
 
 
 def declare(node: Node, name: str, default, description: str, **constraints):
     """Declare one parameter with a descriptor and return its value."""
     descriptor = ParameterDescriptor(description=description, **constraints)
-    if isinstance(default, list) and not default:
-        descriptor.type = ParameterType.PARAMETER_STRING_ARRAY
-        return node.declare_parameter(name, descriptor=descriptor).value or []
+    if isinstance(default, list) and not default:  # an empty list has no type of its own
+        return node.declare_parameter(name, Parameter.Type.STRING_ARRAY, descriptor).value or []
     return node.declare_parameter(name, default, descriptor).value
 
 
@@ -73,7 +73,8 @@ def displacement_msg(sample: int, time: Time, axes: Sequence[str], position: np.
     return msg
 
 
-def read_displacement(msg: Displacement, axes: Sequence[str]) -> tuple[np.ndarray, np.ndarray | None]:
+def read_displacement(msg: Displacement,
+                      axes: Sequence[str]) -> tuple[np.ndarray, np.ndarray | None]:
     """Checked (position, velocity or None) of a Displacement message; raises InputRejected."""
     position = check_axis_signal(msg.axes, msg.position, axes, "displacement.position")
     if len(msg.velocity) == 0:
@@ -81,7 +82,8 @@ def read_displacement(msg: Displacement, axes: Sequence[str]) -> tuple[np.ndarra
     return position, check_vector(msg.velocity, len(axes), "displacement.velocity")
 
 
-def currents_msg(sample: int, time: Time, axes: Sequence[str], currents: np.ndarray) -> CoilCurrents:
+def currents_msg(sample: int, time: Time, axes: Sequence[str],
+                 currents: np.ndarray) -> CoilCurrents:
     msg = CoilCurrents()
     msg.header.stamp = time
     msg.sample = sample

@@ -37,8 +37,8 @@ def check_axes(axes: Sequence[str], expected: Sequence[str], what: str) -> None:
     """The axis names must equal the expected ones, in order."""
     if list(axes) != list(expected):
         if len(axes) != len(expected):
-            raise InputRejected(
-                "length", f"{what}: expected {len(expected)} axes {list(expected)}, got {list(axes)}")
+            raise InputRejected("length", f"{what}: expected {len(expected)} axes "
+                                          f"{list(expected)}, got {list(axes)}")
         raise InputRejected("axes", f"{what}: expected axes {list(expected)}, got {list(axes)}")
 
 
