@@ -1,9 +1,11 @@
 """Lockstep closed-loop rate across three processes vs. a raw two-process rclpy ping-pong.
 
-Prints steps/s of ``amb run`` (plant -> recollocation -> controller -> plant, three
-hops a step) and round trips/s of a ping-pong between two processes (two hops)
-with the same message (Displacement, 4 axes with positions and velocities),
-measured in the same run, and their ratio.  Target: ratio >= 0.6.
+Prints steps/s of the bench graph as ``amb run`` starts it (plant -> recollocation ->
+controller -> plant, three hops a step), round trips/s of a ping-pong between two
+processes (two hops), and loops/s of a lean ring of three relay processes (three hops,
+no work), all with the same message (Displacement, 4 axes with positions and
+velocities) and measured in the same run, and their ratios.  Target: loop / ping-pong
+>= 0.6.
 
     python bench/loop_rate.py [--steps 3000] [--round-trips 3000]
 """
@@ -12,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import statistics
 import subprocess
 import sys
@@ -19,7 +22,7 @@ import time
 
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
 from amb_bench.graph import graph_environment, isolated_domain_id, run_graph
 from amb_interfaces.msg import Displacement
@@ -34,38 +37,44 @@ def message(k: int) -> Displacement:
                         velocity=[0.0, 0.0, 0.0, 1e-3])
 
 
-def echo(domain_id: int) -> None:
-    """Child process: answer every /bench/ping with the same message on /bench/pong."""
-    context = Context()
-    rclpy.init(context=context, domain_id=domain_id)
-    node = rclpy.create_node("bench_echo", context=context)
-    pong = node.create_publisher(Displacement, "/bench/pong", ros_io.BENCH_QOS)
-    node.create_subscription(Displacement, "/bench/ping", pong.publish, ros_io.BENCH_QOS)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
+def relay(domain_id: int, source: str, target: str) -> None:
+    """Child process: republish every message of ``source`` on ``target``."""
+    rclpy.init(domain_id=domain_id)  # default context: SIGINT ends the spin
+    node = rclpy.create_node("bench_relay_" + source.strip("/").replace("/", "_"))
+    publisher = node.create_publisher(Displacement, target, ros_io.BENCH_QOS)
+    node.create_subscription(Displacement, source, publisher.publish, ros_io.BENCH_QOS)
     try:
-        executor.spin()
-    except KeyboardInterrupt:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
         pass
 
 
-def ping_pong(round_trips: int, domain_id: int) -> tuple[float, float]:
-    """Round trips per second and median round-trip time [s] against an echo process."""
-    child = subprocess.Popen([sys.executable, __file__, "--echo", str(domain_id)],
-                             env=graph_environment(domain_id))
+def relay_ring(processes: int, round_trips: int, domain_id: int) -> tuple[float, float]:
+    """Loops per second and median loop time [s] through a ring of ``processes`` processes.
+
+    This process publishes on /bench/t0; processes - 1 relay processes pass each message on
+    (/bench/t0 -> /bench/t1 -> ...), and the last topic comes back here.  Two processes is
+    the plain ping-pong; three is a lean ring with the hops of the bench loop.
+    """
+    topics = [f"/bench/t{i}" for i in range(processes)]
+    env = graph_environment(domain_id)
+    children = [subprocess.Popen([sys.executable, __file__, "--relay", str(domain_id), a, b],
+                                 env=env) for a, b in zip(topics[:-1], topics[1:], strict=True)]
     context = Context()
     rclpy.init(context=context, domain_id=domain_id)
-    node = rclpy.create_node("bench_ping", context=context)
+    node = rclpy.create_node("bench_driver", context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     last = [-1]  # sample index of the latest answer
-    node.create_subscription(Displacement, "/bench/pong",
+    node.create_subscription(Displacement, topics[-1],
                              lambda m: last.__setitem__(0, m.sample), ros_io.BENCH_QOS)
-    ping = node.create_publisher(Displacement, "/bench/ping", ros_io.BENCH_QOS)
+    ping = node.create_publisher(Displacement, topics[0], ros_io.BENCH_QOS)
     try:
-        while ping.get_subscription_count() == 0 or node.count_publishers("/bench/pong") == 0:
-            executor.spin_once(timeout_sec=0.05)
-        for k in range(round_trips, round_trips + 20):  # warm-up
+        warm_up = round_trips + 1  # re-sent until the ring is connected
+        while last[0] != warm_up:
+            ping.publish(message(warm_up))
+            executor.spin_once(timeout_sec=0.2)
+        for k in range(round_trips + 2, round_trips + 22):
             ping.publish(message(k))
             while last[0] != k:
                 executor.spin_once(timeout_sec=1.0)
@@ -79,8 +88,13 @@ def ping_pong(round_trips: int, domain_id: int) -> tuple[float, float]:
             times.append(time.perf_counter() - sent)
         elapsed = time.perf_counter() - start
     finally:
-        child.send_signal(2)
-        child.wait(timeout=10)
+        for child in children:
+            child.send_signal(signal.SIGINT)
+        for child in children:
+            try:
+                child.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                child.kill()
         node.destroy_node()
         context.try_shutdown()
     return round_trips / elapsed, statistics.median(times)
@@ -94,20 +108,26 @@ def closed_loop(steps: int, domain_id: int) -> float:
 
 
 def main() -> None:
-    if len(sys.argv) == 3 and sys.argv[1] == "--echo":
-        echo(int(sys.argv[2]))
+    if len(sys.argv) == 5 and sys.argv[1] == "--relay":
+        relay(int(sys.argv[2]), sys.argv[3], sys.argv[4])
         return
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=3000)
     parser.add_argument("--round-trips", type=int, default=3000)
     args = parser.parse_args()
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    rate_pp, median_rt = ping_pong(args.round_trips, isolated_domain_id())
-    rate_loop = closed_loop(args.steps, isolated_domain_id() + 100)
-    print(f"ping-pong (2 processes, 2 hops):      {rate_pp:8.0f} round trips/s "
-          f"(median {median_rt * 1e6:.0f} us)")
-    print(f"lockstep loop (3 processes, 3 hops):  {rate_loop:8.0f} steps/s")
-    print(f"ratio loop / ping-pong:               {rate_loop / rate_pp:8.2f} (target >= 0.6)")
+    domain = 201 + isolated_domain_id() % 25  # away from the tests' 101-200 and amb run's 1-100
+    rate_pp, median_pp = relay_ring(2, args.round_trips, domain)
+    rate_ring, median_ring = relay_ring(3, args.round_trips, domain + 1)
+    rate_loop = closed_loop(args.steps, domain + 2)
+    print(f"ping-pong (2 processes, 2 hops):          {rate_pp:8.0f} round trips/s "
+          f"(median {median_pp * 1e6:.0f} us)")
+    print(f"lean relay ring (3 processes, 3 hops):    {rate_ring:8.0f} loops/s "
+          f"(median {median_ring * 1e6:.0f} us)")
+    print(f"lockstep bench loop (3 processes, 3 hops): {rate_loop:7.0f} steps/s")
+    print(f"ratio loop / ping-pong:                   {rate_loop / rate_pp:8.2f} (target >= 0.6)")
+    print(f"ratio lean ring / ping-pong:              {rate_ring / rate_pp:8.2f}")
+    print(f"ratio loop / lean ring:                   {rate_loop / rate_ring:8.2f}")
 
 
 if __name__ == "__main__":

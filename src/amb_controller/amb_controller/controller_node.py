@@ -32,6 +32,10 @@ class ControllerNode(Node):
         self.topic = ros_io.TOPIC_COLLOCATED if self.input == "collocated" \
             else ros_io.TOPIC_DISPLACEMENT
         self.axes = BEARING_AXES if self.input == "collocated" else SENSOR_AXES
+        status_period = ros_io.declare(
+            self, "status_period", 1e-2,
+            "sim seconds between /amb/controller_status messages (also sent on saturation)")
+        self.status_every = max(1, round(status_period / self.config.sample_time))
         self.controller = DecentralizedPD(self.config)
         self.sequencer = SampleSequencer()
         self.rejections = ros_io.RejectionLog(self)
@@ -70,7 +74,8 @@ class ControllerNode(Node):
         self.status.sample = msg.sample
         self.status.saturated = output.saturated
         self.status.processed += 1
-        self.pub_status.publish(self.status)
+        if msg.sample % self.status_every == 0 or output.saturated:
+            self.pub_status.publish(self.status)
 
     def publish_diagnostics(self) -> None:
         level = ros_io.WARN if self.rejections.total else ros_io.OK

@@ -50,6 +50,9 @@ class PlantNode(Node):
         self.min_state_subscribers = d(self, "min_state_subscribers", 0,
                                        "lockstep start waits for this many /amb/state readers")
         impulses = parse_impulses(d(self, "impulses", [], "force impulses AXIS=N_s at t = 0"))
+        clock_period = d(self, "clock_period", 1e-3,
+                         "sim seconds between /clock messages (at least one sample)")
+        self.clock_every = max(1, round(clock_period / self.config.sample_time))
 
         self.sim = PlantSimulator(self.config)
         for axis, impulse in impulses.items():
@@ -62,6 +65,7 @@ class PlantNode(Node):
         self.started = False
         self.finished = False
         self.sent_at = 0.0
+        self.started_at = 0.0
         self.lockstep_timeouts = 0
         self.late_samples = 0
         self.rejections = ros_io.RejectionLog(self)
@@ -139,20 +143,27 @@ class PlantNode(Node):
 
     # --- output ---------------------------------------------------------------------------
     def publish_sample(self) -> None:
+        """Sensor signals first (the lockstep critical path), then truth state and /clock."""
         k = self.sim.sample
         stamp = ros_io.stamp(k, self.dt_ns)
-        self.pub_clock.publish(ClockMsg(clock=stamp))
         velocity = self.sim.sensor_velocities() if self.config.sensors.velocity else None
+        self.pub_displacement.publish(ros_io.displacement_msg(
+            k, stamp, SENSOR_AXES, self.sim.sensor_positions(), velocity))
+        self.sent_at = time.monotonic()
         state = PlantState(sample=k, coordinates=list(COORDINATES), q=self.sim.q.tolist(),
                            dq=self.sim.dq.tolist(), rotor_speed=self.sim.model.speed)
         state.header.stamp = stamp
         self.pub_state.publish(state)
-        self.pub_displacement.publish(ros_io.displacement_msg(
-            k, stamp, SENSOR_AXES, self.sim.sensor_positions(), velocity))
-        self.sent_at = time.monotonic()
+        if k % self.clock_every == 0:
+            self.pub_clock.publish(ClockMsg(clock=stamp))
+        if k == 0:
+            self.started_at = self.sent_at
         if self.last_samples is not None and k >= self.last_samples:
             self.finished = True
-            self.get_logger().info(f"run complete at sample {k} (t = {k * self.dt_ns / 1e9} s)")
+            wall = self.sent_at - self.started_at
+            self.get_logger().info(
+                f"run complete at sample {k} (t = {k * self.dt_ns / 1e9} s) after {wall:.3f} s "
+                f"wall ({k / wall if wall > 0 else float('inf'):.0f} samples/s)")
 
     def publish_diagnostics(self) -> None:
         level = ros_io.ERROR if self.lockstep_timeouts else ros_io.OK
