@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import signal
 import sys
 
 from amb_plant.config import ConfigError, load_config
@@ -66,8 +67,13 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt  # SIGTERM: stop the graph as on SIGINT
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    signal.signal(signal.SIGTERM, _interrupt)
     try:
         config = load_config(args.config, args.overrides)
         if args.command == "analyze":
@@ -105,6 +111,9 @@ def cmd_run(args: argparse.Namespace, config) -> int:
     except GraphError as error:
         print(f"amb run: {error}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        print("amb run: interrupted; nodes stopped", file=sys.stderr)
+        return 130
     summary = summarize(run.trajectory)
     summary.update(config=config.source, mode=args.mode, domain_id=run.domain_id,
                    wall_time=run.wall_time,

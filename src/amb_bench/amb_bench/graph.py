@@ -9,6 +9,7 @@ sample, stops the processes with SIGINT, and returns the trajectory.
 
 from __future__ import annotations
 
+import ctypes
 import os
 import random
 import signal
@@ -62,9 +63,20 @@ class RunCollector(Node):
         self.first_wall: float | None = None
         self.last_wall = 0.0
         qos = ros_io.BENCH_QOS
-        self.create_subscription(PlantState, ros_io.TOPIC_STATE, self.on_state, qos)
-        self.create_subscription(Displacement, ros_io.TOPIC_DISPLACEMENT, self.on_sensor, qos)
-        self.create_subscription(CoilCurrents, ros_io.TOPIC_CURRENTS, self.on_currents, qos)
+        self.inputs = [
+            self.create_subscription(Displacement, ros_io.TOPIC_DISPLACEMENT, self.on_sensor, qos),
+            self.create_subscription(CoilCurrents, ros_io.TOPIC_CURRENTS, self.on_currents, qos)]
+        self.state_subscription = None
+
+    def connect(self) -> None:
+        """Subscribe /amb/state once the other topics are matched.
+
+        The plant starts when /amb/state has a reader, so no sample of any topic is missed.
+        """
+        if self.state_subscription is None and all(
+                s.get_publisher_count() > 0 for s in self.inputs):
+            self.state_subscription = self.create_subscription(
+                PlantState, ros_io.TOPIC_STATE, self.on_state, ros_io.BENCH_QOS)
 
     def on_state(self, msg: PlantState) -> None:
         now = time.monotonic()
@@ -199,6 +211,12 @@ def in_process_nodes(params: Mapping[str, dict], context: Context) -> list[Node]
         (ControllerNode, "controller_node"))]
 
 
+def _end_with_parent() -> None:
+    """In the child, before exec: SIGTERM when the runner dies, so no node is left behind."""
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+
+
 class _NoAliasDumper(yaml.SafeDumper):
     def ignore_aliases(self, data) -> bool:
         return True
@@ -217,7 +235,8 @@ def start_processes(params: Mapping[str, dict], folder: Path,
         log = open(folder / f"{name}.log", "w")  # noqa: SIM115 - closed in stop_processes
         children[name] = subprocess.Popen(
             [executable(package, name), "--ros-args", "--params-file", str(params_file)],
-            env=env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+            env=env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+            preexec_fn=_end_with_parent)
         log.close()
     return children
 
@@ -227,6 +246,7 @@ def spin_until_complete(executor: SingleThreadedExecutor, collector: RunCollecto
                         timeout: float) -> None:
     deadline = time.monotonic() + timeout
     while not collector.complete(last_sample):
+        collector.connect()
         executor.spin_once(timeout_sec=0.05)
         for name, child in children.items():
             if child.poll() is not None:

@@ -55,6 +55,13 @@ def _distinct(values: list[float]) -> str | None:
     return f"planes must be at distinct positions (T would be singular), got {values}"
 
 
+def _all_negative(values: list[float]) -> str | None:
+    if values and all(v < 0 for v in values):
+        return None
+    return f"must be a non-empty list of negative real poles [1/s], got {values}"
+
+
+RECOLLOCATION_MODES = ("auto", "static", "observer")
 CONTROLLER_TYPES = ("pd",)
 CONTROLLER_INPUTS = ("collocated", "raw")
 
@@ -78,6 +85,9 @@ SCHEMA: dict[str, Field] = {
     "controller.k_d": Field("float", required=False, check=_non_negative),
     "controller.derivative_filter": Field("float", required=False, default=2.0e-4,
                                           check=_non_negative),
+    "recollocation.mode": Field("str", required=False, default="auto",
+                                check=_one_of(*RECOLLOCATION_MODES)),
+    "recollocation.observer_poles": Field("floats", required=False, check=_all_negative),
     "sample_time": Field("float", check=_positive),
     "plant.integration_step": Field("float", required=False, check=_positive),
 }
@@ -115,6 +125,12 @@ class ControllerConfig:
 
 
 @dataclass(frozen=True)
+class RecollocationConfig:
+    mode: str  # "auto": static when P_r has the zero blocks of eq. (85), else observer
+    observer_poles: tuple[float, ...] | None  # reduced-order observer poles [1/s]
+
+
+@dataclass(frozen=True)
 class BenchConfig:
     """A validated bench config."""
 
@@ -123,6 +139,7 @@ class BenchConfig:
     bearings: BearingsConfig
     sensors: SensorsConfig
     controller: ControllerConfig
+    recollocation: RecollocationConfig
     sample_time: float  # control sample period [s]
     integration_step: float  # plant integration step [s]
     source: str  # built-in name or file path it was loaded from
@@ -299,6 +316,10 @@ def _build(values: Mapping[str, Any], source: str) -> BenchConfig:
         sensors=SensorsConfig(positions=tuple(tree["sensors"]["positions"]),
                               velocity=tree["sensors"]["velocity"]),
         controller=ControllerConfig(**tree["controller"]),
+        recollocation=RecollocationConfig(
+            mode=tree["recollocation"]["mode"],
+            observer_poles=None if tree["recollocation"]["observer_poles"] is None
+            else tuple(tree["recollocation"]["observer_poles"])),
         sample_time=values["sample_time"],
         integration_step=values["plant.integration_step"],
         source=source,

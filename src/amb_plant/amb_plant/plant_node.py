@@ -133,12 +133,17 @@ class PlantNode(Node):
 
     # --- realtime -------------------------------------------------------------------------
     def realtime_tick(self) -> None:
+        """One sample period of wall time: hold the latest currents, step, publish."""
         if self.finished:
             return
-        if self.sim.sample > 0:
-            if self.answered != self.sim.sample - 1:
-                self.late_samples += 1
-            self.sim.step(self.currents)
+        if not self.started:
+            self.started = self.graph_ready()
+            if self.started:
+                self.publish_sample()
+            return
+        if self.answered != self.sim.sample:
+            self.late_samples += 1  # the currents answering this sample have not arrived
+        self.sim.step(self.currents)
         self.publish_sample()
 
     # --- output ---------------------------------------------------------------------------
@@ -163,7 +168,8 @@ class PlantNode(Node):
             wall = self.sent_at - self.started_at
             self.get_logger().info(
                 f"run complete at sample {k} (t = {k * self.dt_ns / 1e9} s) after {wall:.3f} s "
-                f"wall ({k / wall if wall > 0 else float('inf'):.0f} samples/s)")
+                f"wall ({k / wall if wall > 0 else float('inf'):.0f} samples/s), "
+                f"{self.late_samples} late samples, {self.lockstep_timeouts} lockstep timeouts")
 
     def publish_diagnostics(self) -> None:
         level = ros_io.ERROR if self.lockstep_timeouts else ros_io.OK
