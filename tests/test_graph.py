@@ -45,3 +45,67 @@ def test_lockstep_runs_are_identical(domain_id):
     second = run_graph(config, [], 0.01, {"x_b": 0.02}, processes=False, domain_id=domain_id)
     assert np.array_equal(first.trajectory.state, second.trajectory.state)
     assert np.max(np.abs(first.trajectory.state)) > 0
+
+
+def test_realtime_mode_holds_currents_and_stays_levitated(domain_id):
+    """Free-running plant at 200 Hz: stable and finite, every sample recorded, late ones held.
+
+    A Python DDS loop holds a few hundred samples per second here, and seed 000's PD needs
+    a sample period below 2 ms, so the test uses bearings 100 times softer than seed 000
+    (dynamics 10 times slower) with k_d raised for damping; the sampled loop is stable
+    at 5 ms (largest pole magnitude 0.907 by ``amb analyze``).
+    """
+    from amb_plant.config import load_config
+
+    overrides = ["sample_time=5e-3", "plant.integration_step=1e-4", "bearings.k_s=1.6024e4",
+                 "controller.k_d=4.0"]
+    config = load_config("rigid_seed000", overrides)
+    run = run_graph(config, overrides, 1.0, {"x_a": 0.01}, mode="realtime",
+                    processes=False, domain_id=domain_id, timeout=60)
+    traj = run.trajectory
+    rate = (len(traj.time) - 1) / run.wall_time
+    print(f"realtime at 200 Hz: {rate:.0f} samples/s wall, late samples held")
+    assert np.all(np.isfinite(traj.state))
+    assert len(traj.time) == 201
+    peak = np.max(np.abs(traj.bearing_position[:, 0]))
+    assert peak > 0 and np.max(np.abs(traj.bearing_position[-50:, 0])) < 0.5 * peak
+    assert 150 < rate < 220  # paced by the wall clock (or slower when the machine cannot keep up)
+
+
+def test_missing_answer_is_reported_after_the_timeout(domain_id):
+    """No controller answers: the plant reports a lockstep timeout and re-sends, never hangs."""
+    import time
+
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from amb_interfaces.msg import CoilCurrents, Displacement
+    from amb_plant.plant_node import PlantNode
+
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    executor = SingleThreadedExecutor(context=context)
+    plant = PlantNode(context=context, parameter_overrides=[
+        Parameter("lockstep_timeout", value=0.3)])
+    silent = rclpy.create_node("silent_controller", context=context)
+    received = []
+    silent.create_subscription(Displacement, "/amb/displacement", received.append, 10)
+    silent.create_publisher(CoilCurrents, "/amb/currents", 10)  # connected, never answers
+    for node in (plant, silent):
+        executor.add_node(node)
+    try:
+        deadline = time.monotonic() + 10
+        while plant.lockstep_timeouts < 2 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        print(f"timeouts {plant.lockstep_timeouts}, sample 0 sent {len(received)} times")
+        assert plant.lockstep_timeouts >= 2
+        assert plant.sim.sample == 0
+        assert len(received) >= 3 and {m.sample for m in received} == {0}
+    finally:
+        for node in (plant, silent):
+            executor.remove_node(node)
+            node.destroy_node()
+        executor.shutdown()
+        context.try_shutdown()

@@ -90,12 +90,21 @@ class RunCollector(Node):
     def on_currents(self, msg: CoilCurrents) -> None:
         self.currents[msg.sample] = np.array(msg.current)
 
-    def complete(self, last_sample: int) -> bool:
-        return all(last_sample in d for d in (self.states, self.sensor, self.currents))
+    def complete(self, last_sample: int, need_currents: bool = True) -> bool:
+        topics = (self.states, self.sensor, self.currents) if need_currents \
+            else (self.states, self.sensor)
+        return all(last_sample in d for d in topics)
 
-    def trajectory(self, config: BenchConfig, last_sample: int) -> Trajectory:
+    def trajectory(self, config: BenchConfig, last_sample: int,
+                   hold_missing_currents: bool = False) -> Trajectory:
+        """Samples 0..last_sample; realtime: a sample without its answer holds the last one."""
         samples = range(last_sample + 1)
-        missing = [k for k in samples if k not in self.states or k not in self.currents]
+        if hold_missing_currents:
+            held = np.zeros(4)
+            for k in samples:
+                held = self.currents.setdefault(k, held)
+        missing = [k for k in samples if k not in self.states or k not in self.currents
+                   or k not in self.sensor]
         if missing:
             raise GraphError(f"collector missed {len(missing)} samples, first {missing[:5]}")
         state = np.array([self.states[k] for k in samples])
@@ -172,8 +181,10 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
                 nodes.extend(in_process_nodes(params, context))
             for node in nodes:
                 executor.add_node(node)
-            spin_until_complete(executor, collector, last_sample, children, timeout)
-            trajectory = collector.trajectory(config, last_sample)
+            spin_until_complete(executor, collector, last_sample, children, timeout,
+                                need_currents=mode == "lockstep")
+            trajectory = collector.trajectory(config, last_sample,
+                                              hold_missing_currents=mode == "realtime")
             wall = collector.last_wall - (collector.first_wall or collector.last_wall)
         except GraphError as error:
             logs = stop_processes(children, Path(tmp))
@@ -243,9 +254,9 @@ def start_processes(params: Mapping[str, dict], folder: Path,
 
 def spin_until_complete(executor: SingleThreadedExecutor, collector: RunCollector,
                         last_sample: int, children: Mapping[str, subprocess.Popen],
-                        timeout: float) -> None:
+                        timeout: float, need_currents: bool = True) -> None:
     deadline = time.monotonic() + timeout
-    while not collector.complete(last_sample):
+    while not collector.complete(last_sample, need_currents):
         collector.connect()
         executor.spin_once(timeout_sec=0.05)
         for name, child in children.items():

@@ -66,6 +66,7 @@ class PlantNode(Node):
         self.finished = False
         self.sent_at = 0.0
         self.started_at = 0.0
+        self.waiting_since = 0.0  # wall time the plant began waiting for the present answer
         self.lockstep_timeouts = 0
         self.late_samples = 0
         self.rejections = ros_io.RejectionLog(self)
@@ -101,17 +102,19 @@ class PlantNode(Node):
         if not self.started:
             if self.graph_ready():
                 self.started = True
+                self.waiting_since = time.monotonic()
                 self.publish_sample()
             return
-        waited = time.monotonic() - self.sent_at
-        if self.answered < 0 and waited > 0.1:
-            self.publish_sample()  # start-up: a late-joining hop may have missed sample 0
-        elif waited > self.timeout:
+        now = time.monotonic()
+        if now - self.waiting_since > self.timeout:
             self.lockstep_timeouts += 1
             self.get_logger().error(
                 f"lockstep timeout: no currents for sample {self.sim.sample} within "
                 f"{self.timeout} s; sending it again")
+            self.waiting_since = now
             self.publish_sample()
+        elif self.answered < 0 and now - self.sent_at > 0.1:
+            self.publish_sample()  # start-up: a late-joining hop may have missed sample 0
 
     def on_currents(self, msg: CoilCurrents) -> None:
         try:
@@ -129,6 +132,7 @@ class PlantNode(Node):
             return  # an answer to a sample sent twice: already applied
         self.answered = msg.sample
         self.sim.step(currents)
+        self.waiting_since = time.monotonic()
         self.publish_sample()
 
     # --- realtime -------------------------------------------------------------------------
