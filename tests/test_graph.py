@@ -69,7 +69,7 @@ def test_realtime_mode_holds_currents_and_stays_levitated(domain_id):
     assert len(traj.time) == 201
     peak = np.max(np.abs(traj.bearing_position[:, 0]))
     assert peak > 0 and np.max(np.abs(traj.bearing_position[-50:, 0])) < 0.5 * peak
-    assert 150 < rate < 220  # paced by the wall clock (or slower when the machine cannot keep up)
+    assert run.wall_time > 0.9 * 0.995 and rate < 210  # paced by the wall clock
 
 
 def test_missing_answer_is_reported_after_the_timeout(domain_id):
@@ -109,3 +109,27 @@ def test_missing_answer_is_reported_after_the_timeout(domain_id):
             node.destroy_node()
         executor.shutdown()
         context.try_shutdown()
+
+
+@pytest.mark.parametrize("processes", [False, True], ids=["one_executor", "three_processes"])
+def test_observer_in_the_loop_stabilizes_a_sensor_across_the_nodal_point(processes, domain_id):
+    """Seed 000, delta = 0.4 m (right sensor beyond the mass centre): raw PD is unstable;
+    with positions only and the reduced-order observer (eqs. 73-76) in the loop it is stable,
+    and the node graph equals the in-process simulation."""
+    from amb_bench.analysis import max_real_part
+    from amb_plant.config import load_config
+
+    geometry = ["sensors.positions=[-0.5412, -0.0392]", "sensors.velocity=false"]
+    raw = load_config("rigid_seed000", [*geometry, "controller.input=raw"])
+    assert max_real_part(raw, 0.0) > 0
+    overrides = [*geometry, "controller.input=collocated", "recollocation.mode=observer",
+                 "rotor.speed=1000"]
+    config = load_config("rigid_seed000", overrides)
+    run = run_graph(config, overrides, 0.05, {"x_a": 0.01}, processes=processes,
+                    domain_id=domain_id, timeout=120)
+    library = simulate(config, 0.05, {"x_a": 0.01})
+    assert_same_trajectory(run.trajectory, library)
+    x_a = run.trajectory.bearing_position[:, 0]
+    peak, tail = np.max(np.abs(x_a)), np.max(np.abs(x_a[-100:]))
+    print(f"observer in the loop: peak x_a {peak:.3e} m, last 10 ms {tail:.3e} m")
+    assert tail < 0.05 * peak

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from amb_controller.pd import DecentralizedPD
-from amb_observer.static_recollocation import StaticRecollocation
+from amb_observer.recollocation import ObserverRecollocation, StaticMapping, build_recollocation
 from amb_plant.config import BenchConfig
 from amb_plant.rigid_rotor import BEARING_AXES, SENSOR_AXES
 from amb_plant.simulator import PlantSimulator
@@ -38,13 +38,12 @@ def build_controller(config: BenchConfig) -> DecentralizedPD:
     return DecentralizedPD(config)
 
 
-def controller_input(config: BenchConfig, position: np.ndarray, velocity: np.ndarray | None,
-                     recollocation: StaticRecollocation | None):
+def controller_input(position: np.ndarray, velocity: np.ndarray | None, currents: np.ndarray,
+                     recollocation: StaticMapping | ObserverRecollocation | None):
     """Signals the controller sees: collocated (bearing planes) or raw (sensor planes)."""
     if recollocation is None:
         return position, velocity
-    return (recollocation.apply(position),
-            None if velocity is None else recollocation.apply(velocity))
+    return recollocation.apply(position, velocity, currents)
 
 
 def simulate(config: BenchConfig, duration: float,
@@ -53,7 +52,7 @@ def simulate(config: BenchConfig, duration: float,
     plant = PlantSimulator(config)
     for axis, impulse in (impulses or {}).items():
         plant.apply_impulse(axis, impulse)
-    recollocation = StaticRecollocation(config) if config.controller.input == "collocated" \
+    recollocation = build_recollocation(config) if config.controller.input == "collocated" \
         else None
     controller = build_controller(config)
     n = round(duration / config.sample_time)
@@ -61,7 +60,8 @@ def simulate(config: BenchConfig, duration: float,
     for k in range(n + 1):
         position = plant.sensor_positions()
         velocity = plant.sensor_velocities() if config.sensors.velocity else None
-        output = controller.update(*controller_input(config, position, velocity, recollocation))
+        last = rows["currents"][-1] if rows["currents"] else np.zeros(len(BEARING_AXES))
+        output = controller.update(*controller_input(position, velocity, last, recollocation))
         rows["state"].append(plant.state.copy())
         rows["sensor"].append(position)
         rows["bearing"].append(plant.bearing_positions())

@@ -1,28 +1,37 @@
 """recollocation_node: sensor-plane displacements -> bearing-plane displacements (seed 000, eq. 14).
 
-Subscribes ``/amb/displacement`` (axes x_c, x_d, y_c, y_d), publishes
-``/amb/displacement_collocated`` (axes x_a, x_b, y_a, y_b) with the sample
-index and stamp of the measurement it came from.
+Subscribes ``/amb/displacement`` (axes x_c, x_d, y_c, y_d) and, for the observer,
+``/amb/currents`` (its input u); publishes ``/amb/displacement_collocated`` (axes
+x_a, x_b, y_a, y_b) with the sample index and stamp of the measurement it came from.
+The mode (static, observer) follows ``recollocation.mode`` of the config.
 """
 
 from __future__ import annotations
 
+import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from amb_interfaces.msg import Displacement
-from amb_observer.static_recollocation import StaticRecollocation
+from amb_interfaces.msg import CoilCurrents, Displacement
+from amb_observer.recollocation import build_recollocation
 from amb_plant import ros_io
-from amb_plant.validation import InputRejected
+from amb_plant.rigid_rotor import BEARING_AXES
+from amb_plant.validation import InputRejected, check_axis_signal
 
 
 class RecollocationNode(Node):
-    """Thin ROS wrapper of :class:`StaticRecollocation`."""
+    """Thin ROS wrapper of the recollocation of the config (static or observer)."""
 
     def __init__(self, **kwargs) -> None:
         super().__init__("recollocation_node", **kwargs)
         self.config = ros_io.declare_config(self)
-        self.recollocation = StaticRecollocation(self.config)
+        self.recollocation = build_recollocation(self.config)
+        self.currents = np.zeros(len(BEARING_AXES))  # observer input u, last heard
+        self.currents_sample = -1
+        self.pending: Displacement | None = None
+        self.wait_for_currents = ros_io.declare(
+            self, "wait_for_currents", True,
+            "observer in lockstep: hold sample k until the currents of sample k-1 are heard")
         self.rejections = ros_io.RejectionLog(self)
         self.processed = 0
         self.pub = self.create_publisher(Displacement, ros_io.TOPIC_COLLOCATED, ros_io.BENCH_QOS)
@@ -30,26 +39,42 @@ class RecollocationNode(Node):
             ros_io.DiagnosticArray, ros_io.TOPIC_DIAGNOSTICS, 10)
         self.create_subscription(Displacement, ros_io.TOPIC_DISPLACEMENT, self.on_displacement,
                                  ros_io.BENCH_QOS)
+        self.create_subscription(CoilCurrents, ros_io.TOPIC_CURRENTS, self.on_currents,
+                                 ros_io.BENCH_QOS)
         self.create_timer(1.0, self.publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.get_logger().info(
-            f"static recollocation P = {self.recollocation.plane_matrix.tolist()}")
+        self.get_logger().info(f"{self.recollocation.mode} recollocation, "
+                               f"P = {self.recollocation.plane_matrix.tolist()}")
 
     def on_displacement(self, msg: Displacement) -> None:
+        if (self.recollocation.mode == "observer" and self.wait_for_currents
+                and msg.sample > 0 and self.currents_sample != msg.sample - 1):
+            self.pending = msg  # its input u (currents of sample k-1) is still on its way
+            return
         try:
             position, velocity = ros_io.read_displacement(msg, self.recollocation.input_axes)
         except InputRejected as error:
             self.rejections.reject(ros_io.TOPIC_DISPLACEMENT, error)
             return
-        apply = self.recollocation.apply
+        z, dz = self.recollocation.apply(position, velocity, self.currents)
         self.pub.publish(ros_io.displacement_msg(
-            msg.sample, msg.header.stamp, self.recollocation.output_axes, apply(position),
-            None if velocity is None else apply(velocity)))
+            msg.sample, msg.header.stamp, self.recollocation.output_axes, z, dz))
         self.processed += 1
+
+    def on_currents(self, msg: CoilCurrents) -> None:
+        try:
+            self.currents = check_axis_signal(msg.axes, msg.current, BEARING_AXES, "currents")
+        except InputRejected as error:
+            self.rejections.reject(ros_io.TOPIC_CURRENTS, error)
+            return
+        self.currents_sample = msg.sample
+        if self.pending is not None and self.pending.sample == msg.sample + 1:
+            pending, self.pending = self.pending, None
+            self.on_displacement(pending)
 
     def publish_diagnostics(self) -> None:
         level = ros_io.WARN if self.rejections.total else ros_io.OK
-        self.pub_diag.publish(ros_io.diagnostics_msg(self, level, "static", {
+        self.pub_diag.publish(ros_io.diagnostics_msg(self, level, self.recollocation.mode, {
             "processed": self.processed, "rejected": self.rejections.total,
             **{f"rejected_{k}": v for k, v in self.rejections.counts.items()}}))
 

@@ -1,0 +1,73 @@
+"""The recollocation a config asks for: static (eq. 14) or canonical forms + observer (§4).
+
+``recollocation.mode``: ``static`` maps sensor-plane positions and velocities by
+P = T_b T_m^-1; ``observer`` runs the reduced-order observer of eqs. (73)-(76) on the
+sensor-plane positions and the currents, giving bearing-plane positions z = P_r
+[y; x_o2] (eq. 67) and velocities from the estimated state; ``auto`` takes static
+when P_r has the zero blocks of eq. (85) (every displacement measured), else observer.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from amb_observer.canonical import recollocation
+from amb_observer.reduced_observer import ReducedOrderObserver
+from amb_observer.static_recollocation import StaticRecollocation
+from amb_plant.config import BenchConfig
+from amb_plant.rigid_rotor import BEARING_AXES, SENSOR_AXES, RigidRotorModel
+
+
+def default_observer_poles(count: int) -> list[float]:
+    """Real poles from -2000 to -2600 rad/s, ten times faster than the PD loop's modes."""
+    return list(np.linspace(-2000.0, -2600.0, count)) if count > 1 else [-2000.0][:count]
+
+
+class ObserverRecollocation:
+    """Bearing-plane positions and velocities from sensor-plane positions and currents."""
+
+    input_axes = SENSOR_AXES
+    output_axes = BEARING_AXES
+    mode = "observer"
+
+    def __init__(self, config: BenchConfig) -> None:
+        ss = RigidRotorModel(config).state_space()
+        self.result = recollocation(ss.A, ss.B, ss.C_sensor, ss.C_actuator)
+        n_estimated = self.result.n - self.result.m
+        poles = config.recollocation.observer_poles or default_observer_poles(n_estimated)
+        self.observer = ReducedOrderObserver(self.result, poles, config.sample_time)
+        n = ss.A.shape[0] // 2
+        self.velocity_map = np.hstack([np.zeros((4, n)), ss.C_actuator[:, :n]])
+        self.plane_matrix = self.result.P_11
+
+    def apply(self, position: np.ndarray, velocity: np.ndarray | None,
+              currents: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(z, dz/dt) at sample k from y_k and the currents held since sample k-1."""
+        z = self.observer.update(position, currents)
+        return z, self.velocity_map @ self.observer.x_hat
+
+    def reset(self) -> None:
+        self.observer.reset()
+
+
+class StaticMapping(StaticRecollocation):
+    """eq. (14) for positions and velocities, in the interface of ObserverRecollocation."""
+
+    mode = "static"
+
+    def apply(self, position: np.ndarray, velocity: np.ndarray | None,  # type: ignore[override]
+              currents: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        return super().apply(position), None if velocity is None else super().apply(velocity)
+
+    def reset(self) -> None:
+        pass
+
+
+def build_recollocation(config: BenchConfig) -> StaticMapping | ObserverRecollocation:
+    """The recollocation of ``recollocation.mode`` (auto: eq. 85 decides)."""
+    mode = config.recollocation.mode
+    if mode == "auto":
+        ss = RigidRotorModel(config).state_space()
+        needed = recollocation(ss.A, ss.B, ss.C_sensor, ss.C_actuator).observer_needed
+        mode = "observer" if needed else "static"
+    return ObserverRecollocation(config) if mode == "observer" else StaticMapping(config)
