@@ -14,7 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.optimize import brentq
 
-from amb_controller.pd import DecentralizedPD
+from amb_bench.simulation import build_controller
 from amb_observer.static_recollocation import recollocation_matrix
 from amb_plant.config import BenchConfig, config_from_tree
 from amb_plant.rigid_rotor import (
@@ -47,13 +47,18 @@ def continuous_closed_loop(config: BenchConfig, speed: float) -> np.ndarray:
 
 
 def sampled_closed_loop(config: BenchConfig, speed: float) -> np.ndarray:
-    """Transition matrix of the sampled-data loop: ZOH plant at sample_time, discrete PD."""
+    """Transition matrix of the sampled-data loop: ZOH plant at sample_time, discrete controller.
+
+    The controller is ``build_controller(config)`` as an LTI system (``discrete_system``):
+    the discrete PD, or the LQR with its estimator, designed once from the config (for lqr
+    at ``controller.design_speed``, default ``rotor.speed``) while the plant is at ``speed``.
+    """
     model = RigidRotorModel(config, speed)
     ss = model.state_space()
     phi, gamma = discretize(ss.A, ss.B, config.sample_time)
     c_pos, c_vel = measurement_map(config, model)
     measured = np.vstack([c_pos, c_vel]) if config.sensors.velocity else c_pos
-    a_c, b_c, c_c, d_c = DecentralizedPD(config).discrete_system(config.sensors.velocity)
+    a_c, b_c, c_c, d_c = build_controller(config).discrete_system(config.sensors.velocity)
     return np.block([
         [phi + gamma @ d_c @ measured, gamma @ c_c],
         [b_c @ measured, a_c],
@@ -61,7 +66,16 @@ def sampled_closed_loop(config: BenchConfig, speed: float) -> np.ndarray:
 
 
 def max_real_part(config: BenchConfig, speed: float) -> float:
-    return float(np.max(np.linalg.eigvals(continuous_closed_loop(config, speed)).real))
+    """Largest real part [1/s] of the closed-loop eigenvalues at rotor speed [rad/s].
+
+    ``controller.type: pd``: of the continuous loop with ideal PD (seed 000 §3.4).  Other
+    controllers have no continuous form here: the equivalent s = ln(z) / sample_time of the
+    sampled loop's eigenvalues z, i.e. ln(max |z|) / sample_time.
+    """
+    if config.controller.type == "pd":
+        return float(np.max(np.linalg.eigvals(continuous_closed_loop(config, speed)).real))
+    z = np.abs(np.linalg.eigvals(sampled_closed_loop(config, speed)))
+    return float(np.log(np.max(z)) / config.sample_time)
 
 
 def with_overrides(config: BenchConfig, **dotted: object) -> BenchConfig:

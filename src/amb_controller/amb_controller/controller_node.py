@@ -4,14 +4,20 @@ Subscribes ``/amb/displacement_collocated`` (parameter ``input: collocated``) or
 ``/amb/displacement`` (``input: raw``), publishes ``/amb/currents`` with the
 sample index of the measurement answered, and ``/amb/controller_status``.
 A repeated sample (the plant re-sending it in lockstep) gets the same answer again.
+The controller is the config's ``controller.type`` (``amb_bench.simulation.build_controller``:
+``pd`` or ``lqr``); ``lqr`` computes its gains when the node starts and refuses to start
+(ValueError, reported by ``ros_io.run_node`` with exit code 2) if the sampled loop would be
+unstable.
 """
 
 from __future__ import annotations
 
+import dataclasses
+
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from amb_controller.pd import DecentralizedPD
+from amb_bench.simulation import build_controller
 from amb_interfaces.msg import CoilCurrents, ControllerStatus, Displacement
 from amb_plant import ros_io
 from amb_plant.rigid_rotor import BEARING_AXES, SENSOR_AXES
@@ -36,7 +42,11 @@ class ControllerNode(Node):
             self, "status_period", 1e-2,
             "sim seconds between /amb/controller_status messages (also sent on saturation)")
         self.status_every = max(1, round(status_period / self.config.sample_time))
-        self.controller = DecentralizedPD(self.config)
+        config = self.config
+        if self.input != config.controller.input:  # the node parameter wins
+            config = dataclasses.replace(
+                config, controller=dataclasses.replace(config.controller, input=self.input))
+        self.controller = build_controller(config)
         self.sequencer = SampleSequencer()
         self.rejections = ros_io.RejectionLog(self)
         self.last_answer: CoilCurrents | None = None
@@ -51,8 +61,9 @@ class ControllerNode(Node):
         self.create_subscription(Displacement, self.topic, self.on_displacement, ros_io.BENCH_QOS)
         self.create_timer(1.0, self.publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.get_logger().info(f"{self.controller.name} on {self.topic}: "
-                               f"k_p = {self.controller.k_p}, k_d = {self.controller.k_d}")
+        detail = getattr(self.controller, "description", None) or \
+            f"k_p = {self.controller.k_p}, k_d = {self.controller.k_d}"
+        self.get_logger().info(f"{self.controller.name} on {self.topic}: {detail}")
 
     def on_displacement(self, msg: Displacement) -> None:
         try:

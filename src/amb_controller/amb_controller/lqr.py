@@ -49,10 +49,17 @@ Discrete controller (``observer_controller``): predictor estimator
 x^[k+1] = A_d x^[k] + B_d u[k] + L (y[k] - C x^[k]), u[k] = -K x^[k] (- K_z z[k]), optional
 integral z[k+1] = z[k] + T y_i[k] of one measured output.  As an LTI system from measured
 outputs y to currents u: xc[k+1] = A_c xc[k] + B_c y[k], u[k] = C_c xc[k] + D_c y[k].
+
+Bench controller (``LQRController``, ``controller.type: lqr``): discrete LQR on the ZOH rigid
+rotor with a current-form full-order estimator (steady-state Kalman or Luenberger) on the
+signals the controller sees, optional integral action on the bearing-plane displacements,
+the interface of ``DecentralizedPD``; it refuses to construct when the sampled closed loop is
+not stable.
 """
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -61,6 +68,16 @@ import numpy as np
 import scipy.linalg
 
 from amb_controller.modal import ModalForm, ReducedModalForm, modal_form
+from amb_controller.pd import ControlOutput
+from amb_plant.config import BenchConfig
+from amb_plant.rigid_rotor import (
+    RigidRotorModel,
+    StateSpace,
+    both_planes,
+    discretize,
+    plane_transformation,
+)
+from amb_plant.validation import InputRejected, check_vector
 
 # ---------------------------------------------------------------------------------------------
 # polynomials (descending coefficient arrays, numpy.poly* convention)
@@ -414,3 +431,206 @@ def is_stable_discrete(eigenvalues: np.ndarray, margin: float = 0.0) -> bool:
     """True when every eigenvalue lies inside the circle of radius 1 - margin."""
     eigenvalues = np.asarray(eigenvalues)
     return bool(eigenvalues.size == 0 or np.max(np.abs(eigenvalues)) < 1.0 - margin)
+
+
+# ---------------------------------------------------------------------------------------------
+# the bench controller (controller.type: lqr)
+
+
+def bench_measurement(config: BenchConfig, ss: StateSpace) -> tuple[np.ndarray, np.ndarray]:
+    """(C_y, S_y): what the controller sees, y = C_y x, and the map of the sensor signals to y.
+
+    ``controller.input: collocated``: bearing-plane positions [+ velocities] after the static
+    recollocation P = T_b T_m^-1 of seed 000 eq. (14); ``raw``: sensor-plane ones.  Velocities
+    are part of y when ``sensors.velocity`` is true.  S_y maps sensor noise to y.
+    """
+    n_axes = ss.C_sensor.shape[0]
+    if config.controller.input == "collocated":
+        t_m = plane_transformation(config.sensors.positions)
+        if abs(np.linalg.det(t_m)) < 1e-12:
+            raise ValueError(f"sensors.positions: sensor planes {config.sensors.positions} "
+                             "make T_m singular")
+        plane = both_planes(plane_transformation(config.bearings.positions) @ np.linalg.inv(t_m))
+    else:
+        plane = np.eye(n_axes)
+    if not config.sensors.velocity:
+        return plane @ ss.C_sensor, plane
+    return (np.vstack([plane @ ss.C_sensor, plane @ ss.C_sensor_velocity]),
+            scipy.linalg.block_diag(plane, plane))
+
+
+class LQRController:
+    """Discrete LQR with a full-order estimator for the rigid rotor (``controller.type: lqr``).
+
+    Built from the config when constructed:
+
+    - design model: the rigid rotor at ``controller.design_speed`` (default ``rotor.speed``),
+      ZOH-discretised at ``sample_time``: x[k+1] = A_d x[k] + B_d u[k], y[k] = C_y x[k] with
+      y the signals the controller sees (``bench_measurement``);
+    - gain: ``control.dlqr`` for sum_k x^T Q x + u^T R u with
+      Q = q_position C_a^T C_a + q_velocity C_a'^T C_a' (C_a: bearing-plane displacements,
+      C_a': their velocities) and R = r I; with ``controller.integral`` the plant is augmented
+      by z[k+1] = z[k] + T x_bearing[k] (x_bearing measured: E y = C_a x) weighted by
+      q_integral, and u = -K_x x^ - K_z z;
+    - estimator, current (filter) form: x^[k] = xbar[k] + M (y[k] - C_y xbar[k]),
+      xbar[k+1] = A_d x^[k] + B_d u[k] (u as applied, i.e. clipped).  ``kalman``: steady-state
+      Kalman gain M = P C^T (C P C^T + R_n)^-1 from ``control.dlqe`` with the force noise
+      ``process_noise`` held over a sample at each bearing axis and the sensor noise
+      ``position_noise`` / ``velocity_noise`` mapped to y; ``luenberger``: the estimator error
+      e[k+1] = (A_d - M C_y A_d) e[k] gets the poles exp(p T) of ``estimator_poles``
+      (repeated cyclically to the plant order), ``control.place`` on the dual pair.
+
+    The estimator-controller is the LTI system ``discrete_system()`` from y to the currents.
+    Construction fails with ValueError when the gain or the estimator cannot be computed, or
+    when the sampled closed loop of the plant at ``rotor.speed`` (the speed the bench runs)
+    with this controller is not stable (``closed_loop_eigenvalues``).  At the design speed
+    it is stable by separation; a design speed far from the rotor speed can make it unstable.
+    """
+
+    name = "lqr"
+
+    def __init__(self, config: BenchConfig, n_axes: int = 4) -> None:
+        c = config.controller
+        self.sample_time = t = config.sample_time
+        self.current_limit = config.bearings.current_limit
+        self.n_axes = n_axes
+        self.measured_velocity = config.sensors.velocity
+        self.integral = c.integral
+        self.design_speed = config.rotor.speed if c.design_speed is None else c.design_speed
+        design = RigidRotorModel(config, self.design_speed).state_space()
+        ad, bd = discretize(design.A, design.B, t)
+        cy, sy = bench_measurement(config, design)
+        n, m = ad.shape[0], bd.shape[1]
+        if m != n_axes:
+            raise ValueError(f"lqr: the model has {m} inputs, the controller {n_axes} axes")
+        c_a = design.C_actuator
+        c_av = np.hstack([np.zeros_like(c_a[:, : n // 2]), c_a[:, : n // 2]])
+        q = c.q_position * c_a.T @ c_a + c.q_velocity * c_av.T @ c_av
+        r = c.r * np.eye(m)
+        nz = c_a.shape[0] if c.integral else 0
+        self.integral_map = np.zeros((nz, cy.shape[0]))  # E y = C_a x
+        if c.integral:  # (config: q_integral > 0, so the integrators are detectable)
+            # the bearing-plane displacements from the measured positions
+            self.integral_map[:, :nz] = np.linalg.lstsq(cy[:nz].T, c_a.T, rcond=None)[0].T
+            aa = np.block([[ad, np.zeros((n, c_a.shape[0]))],
+                           [t * c_a, np.eye(c_a.shape[0])]])
+            ba = np.vstack([bd, np.zeros((c_a.shape[0], m))])
+            qa = scipy.linalg.block_diag(q, c.q_integral * np.eye(c_a.shape[0]))
+            gain = self._dlqr(aa, ba, qa, r)
+        else:
+            gain = self._dlqr(ad, bd, q, r)
+        self.gain = gain
+        kx, kz = gain[:, :n], gain[:, n:]
+        self.estimator_gain = self._estimator(config, design, ad, cy, sy)
+        self.ad, self.bd, self.cy, self.kx, self.kz = ad, bd, cy, kx, kz
+
+        # y -> u as one LTI system, state [xbar, z]
+        mg = self.estimator_gain
+        filt = np.eye(n) - mg @ cy
+        closed = ad - bd @ kx
+        a_c = np.block([[closed @ filt, -bd @ kz], [np.zeros((nz, n)), np.eye(nz)]])
+        b_c = np.vstack([closed @ mg, t * self.integral_map])
+        c_c = np.hstack([-kx @ filt, -kz])
+        d_c = -kx @ mg
+        self.system = DiscreteController(a_c, b_c, c_c, d_c, t)
+
+        # the loop the bench runs: plant at rotor.speed
+        plant = RigidRotorModel(config).state_space()
+        pa, pb = discretize(plant.A, plant.B, t)
+        self.closed_loop_eigenvalues = closed_loop_eigenvalues(
+            pa, pb, bench_measurement(config, plant)[0], self.system)
+        self.spectral_radius = float(np.max(np.abs(self.closed_loop_eigenvalues)))
+        if not is_stable_discrete(self.closed_loop_eigenvalues):
+            raise ValueError(
+                f"controller.type lqr: the sampled closed loop with the {c.estimator} estimator "
+                f"is not stable (largest |z| = {self.spectral_radius:.6g} >= 1) for the plant "
+                f"at rotor.speed {config.rotor.speed} rad/s with the gain designed at "
+                f"{self.design_speed} rad/s (controller.design_speed); refusing to control")
+        self.description = (
+            f"discrete LQR (q_position {c.q_position:g}, q_velocity {c.q_velocity:g}, "
+            f"r {c.r:g}{f', q_integral {c.q_integral:g}' if c.integral else ''}) with "
+            f"{c.estimator} estimator, designed at {self.design_speed} rad/s, closed-loop "
+            f"spectral radius {self.spectral_radius:.6f}")
+        self.reset()
+
+    @staticmethod
+    def _dlqr(a, b, q, r) -> np.ndarray:
+        try:
+            k, _, _ = control.dlqr(a, b, q, r)
+        except Exception as exc:  # noqa: BLE001 - control/slycot raise several kinds
+            raise ValueError("controller.q_position/q_velocity/r: the discrete LQR has no "
+                             f"stabilizing solution ({exc})") from None
+        return np.asarray(k)
+
+    def _estimator(self, config: BenchConfig, design: StateSpace, ad: np.ndarray,
+                   cy: np.ndarray, sy: np.ndarray) -> np.ndarray:
+        """M of the current estimator x^ = xbar + M (y - C xbar)."""
+        c = config.controller
+        n = ad.shape[0]
+        if c.estimator == "kalman":
+            _, g = discretize(design.A, design.B_force, config.sample_time)
+            qn = c.process_noise ** 2 * np.eye(g.shape[1])
+            n_pos = sy.shape[1] // (2 if self.measured_velocity else 1)
+            sigma = [c.position_noise] * n_pos + \
+                [c.velocity_noise] * (sy.shape[1] - n_pos)
+            rn = sy @ np.diag(np.square(sigma)) @ sy.T
+            try:
+                _, p, _ = kalman_gain(ad, cy, qn, rn, g)
+            except Exception as exc:  # noqa: BLE001
+                raise ValueError("controller.process_noise/position_noise/velocity_noise: no "
+                                 f"steady-state Kalman gain ({exc})") from None
+            return p @ cy.T @ np.linalg.inv(cy @ p @ cy.T + rn)
+        if not c.estimator_poles:
+            raise ValueError("controller.estimator_poles: required with controller.estimator "
+                             "luenberger (negative real poles [1/s])")
+        poles = [c.estimator_poles[i % len(c.estimator_poles)] for i in range(n)]
+        z = np.exp(np.asarray(poles) * config.sample_time)
+        try:  # eig(A_d - M C A_d) = z: the dual pair (A_d^T, (C A_d)^T)
+            with warnings.catch_warnings():  # YT's robustness iteration; poles checked below
+                warnings.filterwarnings("ignore", "Convergence was not reached")
+                gain = luenberger_gain(ad, cy @ ad, z)
+        except Exception as exc:  # noqa: BLE001
+            raise ValueError(f"controller.estimator_poles: cannot place {list(poles)} with "
+                             f"{cy.shape[0]} measured signals ({exc})") from None
+        placed = np.sort_complex(np.linalg.eigvals(ad - gain @ cy @ ad))
+        if np.max(np.abs(placed - np.sort_complex(z.astype(complex)))) > 1e-6:
+            raise ValueError(f"controller.estimator_poles: placing {list(poles)} is "
+                             "numerically inaccurate; choose distinct, less extreme poles")
+        return gain
+
+    def reset(self) -> None:
+        self._predicted = np.zeros(self.ad.shape[0])
+        self._integral = np.zeros(self.integral_map.shape[0])
+
+    def update(self, position: np.ndarray, velocity: np.ndarray | None = None) -> ControlOutput:
+        """Currents for one sample from positions [m] and, if measured, velocities [m/s]."""
+        x = check_vector(position, self.n_axes, "position")
+        if self.measured_velocity:
+            if velocity is None:
+                raise InputRejected("length", "velocity: the lqr estimator uses measured "
+                                              "velocities (sensors.velocity: true), got none")
+            y = np.concatenate([x, check_vector(velocity, self.n_axes, "velocity")])
+        else:
+            if velocity is not None:
+                raise InputRejected("length", "velocity: the lqr estimator was designed "
+                                              "without velocities (sensors.velocity: false)")
+            y = x
+        estimate = self._predicted + self.estimator_gain @ (y - self.cy @ self._predicted)
+        raw = -(self.kx @ estimate + self.kz @ self._integral)
+        currents = np.clip(raw, -self.current_limit, self.current_limit)
+        self._predicted = self.ad @ estimate + self.bd @ currents
+        self._integral = self._integral + self.sample_time * (self.integral_map @ y)
+        return ControlOutput(currents, bool(np.any(currents != raw)))
+
+    def discrete_system(self, measured_velocity: bool | None = None) -> tuple[np.ndarray, ...]:
+        """(A_c, B_c, C_c, D_c) of the estimator-controller from y to currents, clipping aside.
+
+        y: positions, followed by velocities when measured (the design's ``sensors.velocity``;
+        another ``measured_velocity`` is refused).  State: [xbar, z (with integral action)].
+        """
+        if measured_velocity is not None and bool(measured_velocity) != self.measured_velocity:
+            raise ValueError("lqr: designed for sensors.velocity "
+                             f"{str(self.measured_velocity).lower()}, asked for "
+                             f"{str(bool(measured_velocity)).lower()}")
+        s = self.system
+        return s.a, s.b, s.c, s.d

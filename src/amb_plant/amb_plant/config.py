@@ -62,7 +62,7 @@ def _all_negative(values: list[float]) -> str | None:
 
 
 RECOLLOCATION_MODES = ("auto", "static", "observer")
-CONTROLLER_TYPES = ("pd",)
+CONTROLLER_TYPES = ("pd", "lqr")
 CONTROLLER_INPUTS = ("collocated", "raw")
 
 SCHEMA: dict[str, Field] = {
@@ -85,6 +85,21 @@ SCHEMA: dict[str, Field] = {
     "controller.k_d": Field("float", required=False, check=_non_negative),
     "controller.derivative_filter": Field("float", required=False, default=2.0e-4,
                                           check=_non_negative),
+    # controller.type lqr (amb_controller.lqr.LQRController)
+    "controller.q_position": Field("float", required=False, default=1.0e11, check=_positive),
+    "controller.q_velocity": Field("float", required=False, default=0.0, check=_non_negative),
+    "controller.r": Field("float", required=False, default=1.0, check=_positive),
+    "controller.integral": Field("bool", required=False, default=False),
+    "controller.q_integral": Field("float", required=False, default=1.0e15, check=_positive),
+    "controller.estimator": Field("str", required=False, default="kalman",
+                                  check=_one_of("kalman", "luenberger")),
+    "controller.process_noise": Field("float", required=False, default=1.0, check=_positive),
+    "controller.position_noise": Field("float", required=False, default=1.0e-7,
+                                       check=_positive),
+    "controller.velocity_noise": Field("float", required=False, default=1.0e-4,
+                                       check=_positive),
+    "controller.estimator_poles": Field("floats", required=False, check=_all_negative),
+    "controller.design_speed": Field("float", required=False),
     "recollocation.mode": Field("str", required=False, default="auto",
                                 check=_one_of(*RECOLLOCATION_MODES)),
     "recollocation.observer_poles": Field("floats", required=False, check=_all_negative),
@@ -122,6 +137,18 @@ class ControllerConfig:
     k_p: float  # [A/m]
     k_d: float  # [A s/m]
     derivative_filter: float  # [s]
+    # lqr: weights of sum x^T Q x + u^T R u on the ZOH plant, estimator, integral action
+    q_position: float  # [1/m^2] on bearing-plane displacements
+    q_velocity: float  # [s^2/m^2] on bearing-plane velocities
+    r: float  # [1/A^2] on each coil current
+    integral: bool  # integral action on the bearing-plane displacements
+    q_integral: float  # [1/(m^2 s^2)] on their time integrals
+    estimator: str  # kalman (steady state) | luenberger (estimator_poles)
+    process_noise: float  # [N] std of a force held over a sample at each bearing axis
+    position_noise: float  # [m] std of each sensor position
+    velocity_noise: float  # [m/s] std of each sensor velocity
+    estimator_poles: tuple[float, ...] | list[float] | None  # [1/s], luenberger
+    design_speed: float | None  # [rad/s] speed of the design model (None: rotor.speed)
 
 
 @dataclass(frozen=True)
