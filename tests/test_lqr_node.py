@@ -19,8 +19,9 @@ import numpy as np
 import pytest
 import yaml
 
-from amb_bench.simulation import build_controller, simulate
+from amb_bench.simulation import simulate
 from amb_controller.lqr import LQRController, bench_measurement
+from amb_controller.registry import build_controller
 from amb_plant.config import ConfigError, load_config
 from amb_plant.rigid_rotor import RigidRotorModel
 

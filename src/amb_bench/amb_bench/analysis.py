@@ -14,7 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.optimize import brentq
 
-from amb_bench.simulation import build_controller
+from amb_controller.registry import build_controller
 from amb_observer.static_recollocation import recollocation_matrix
 from amb_plant.config import BenchConfig, config_from_tree
 from amb_plant.rigid_rotor import (

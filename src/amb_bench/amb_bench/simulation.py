@@ -12,8 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from amb_controller.lqr import LQRController
-from amb_controller.pd import DecentralizedPD
+from amb_controller.registry import build_controller
 from amb_observer.recollocation import ObserverRecollocation, StaticMapping, build_recollocation
 from amb_plant.config import BenchConfig
 from amb_plant.rigid_rotor import BEARING_AXES, SENSOR_AXES
@@ -30,26 +29,6 @@ class Trajectory:
     bearing_position: np.ndarray  # (N+1, 4) [m] truth at x_a, x_b, y_a, y_b
     currents: np.ndarray  # (N+1, 4) [A]
     saturated: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
-
-
-def build_controller(config: BenchConfig) -> DecentralizedPD | LQRController:
-    """The controller named by ``controller.type``: ``pd`` or ``lqr``.
-
-    ``lqr`` computes its gain and estimator here and raises ValueError if the sampled
-    closed loop would not be stable, or if it would get its collocated input from the
-    recollocation observer (``recollocation.mode`` observer, or auto resolving to it).
-    """
-    if config.controller.type == "pd":
-        return DecentralizedPD(config)
-    if config.controller.type == "lqr":
-        if config.controller.input == "collocated" and \
-                build_recollocation(config).mode == "observer":
-            raise ValueError(
-                "controller.type lqr: controller.input collocated with the recollocation "
-                "observer is not supported (the LQR has its own full-order estimator and its "
-                "stability check assumes static recollocation); use controller.input raw")
-        return LQRController(config)
-    raise ValueError(f"controller.type: {config.controller.type!r} is not available")
 
 
 def controller_input(position: np.ndarray, velocity: np.ndarray | None, currents: np.ndarray,

@@ -4,7 +4,7 @@ Subscribes ``/amb/displacement_collocated`` (parameter ``input: collocated``) or
 ``/amb/displacement`` (``input: raw``), publishes ``/amb/currents`` with the
 sample index of the measurement answered, and ``/amb/controller_status``.
 A repeated sample (the plant re-sending it in lockstep) gets the same answer again.
-The controller is the config's ``controller.type`` (``amb_bench.simulation.build_controller``:
+The controller is the config's ``controller.type`` (``amb_controller.registry.build_controller``:
 ``pd`` or ``lqr``); ``lqr`` computes its gains when the node starts and refuses to start
 (ValueError, reported by ``ros_io.run_node`` with exit code 2) if the sampled loop would be
 unstable.
@@ -17,7 +17,7 @@ import dataclasses
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from amb_bench.simulation import build_controller
+from amb_controller.registry import build_controller
 from amb_interfaces.msg import CoilCurrents, ControllerStatus, Displacement
 from amb_plant import ros_io
 from amb_plant.rigid_rotor import BEARING_AXES, SENSOR_AXES
