@@ -67,14 +67,21 @@ class RunCollector(Node):
             self.create_subscription(Displacement, ros_io.TOPIC_DISPLACEMENT, self.on_sensor, qos),
             self.create_subscription(CoilCurrents, ros_io.TOPIC_CURRENTS, self.on_currents, qos)]
         self.state_subscription = None
+        self.matched_at: float | None = None
 
     def connect(self) -> None:
         """Subscribe /amb/state once the other topics are matched.
 
         The plant starts when /amb/state has a reader, so no sample of any topic is missed.
         """
-        if self.state_subscription is None and all(
-                s.get_publisher_count() > 0 for s in self.inputs):
+        if self.state_subscription is not None:
+            return
+        if not all(s.get_publisher_count() > 0 for s in self.inputs):
+            self.matched_at = None
+            return
+        # the writers match this reader a little after it has matched them: give them 0.5 s
+        self.matched_at = self.matched_at or time.monotonic()
+        if time.monotonic() - self.matched_at > 0.5:
             self.state_subscription = self.create_subscription(
                 PlantState, ros_io.TOPIC_STATE, self.on_state, ros_io.BENCH_QOS)
 
