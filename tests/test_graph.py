@@ -50,26 +50,27 @@ def test_lockstep_runs_are_identical(domain_id):
 def test_realtime_mode_holds_currents_and_stays_levitated(domain_id):
     """Free-running plant at 200 Hz: stable and finite, every sample recorded, late ones held.
 
-    A Python DDS loop holds a few hundred samples per second here, and seed 000's PD needs
-    a sample period below 2 ms, so the test uses bearings 100 times softer than seed 000
-    (dynamics 10 times slower) with k_d raised for damping; the sampled loop is stable
-    at 5 ms (largest pole magnitude 0.907 by ``amb analyze``).
+    A Python DDS loop holds a few hundred samples per second here and its answers may come a
+    sample or more late; seed 000's PD needs a sample period below 2 ms. The test therefore
+    uses bearings 800 times softer than seed 000 with k_d = 1 A s/m, whose sampled loop at
+    5 ms is stable with 0 to 3 samples of delay (largest pole magnitudes 0.976, 0.979, 0.982,
+    0.986, computed with the held currents as delay states).
     """
     from amb_plant.config import load_config
 
-    overrides = ["sample_time=5e-3", "plant.integration_step=1e-4", "bearings.k_s=1.6024e4",
-                 "controller.k_d=4.0"]
+    overrides = ["sample_time=5e-3", "plant.integration_step=1e-4", "bearings.k_s=2e3",
+                 "controller.k_d=1.0"]
     config = load_config("rigid_seed000", overrides)
-    run = run_graph(config, overrides, 1.0, {"x_a": 0.01}, mode="realtime",
+    run = run_graph(config, overrides, 1.5, {"x_a": 0.01}, mode="realtime",
                     processes=False, domain_id=domain_id, timeout=60)
     traj = run.trajectory
     rate = (len(traj.time) - 1) / run.wall_time
     print(f"realtime at 200 Hz: {rate:.0f} samples/s wall, late samples held")
     assert np.all(np.isfinite(traj.state))
-    assert len(traj.time) == 201
+    assert len(traj.time) == 301
     peak = np.max(np.abs(traj.bearing_position[:, 0]))
     assert peak > 0 and np.max(np.abs(traj.bearing_position[-50:, 0])) < 0.5 * peak
-    assert run.wall_time > 0.9 * 0.995 and rate < 210  # paced by the wall clock
+    assert run.wall_time > 0.9 * 1.495 and rate < 210  # paced by the wall clock
 
 
 def test_missing_answer_is_reported_after_the_timeout(domain_id):
