@@ -4,7 +4,8 @@ Prints steps/s of the bench graph as ``amb run`` starts it (plant -> recollocati
 controller -> plant, three hops a step), round trips/s of a ping-pong between two
 processes (two hops), and loops/s of a lean ring of three relay processes (three hops,
 no work), all with the same message (Displacement, 4 axes with positions and
-velocities) and measured in the same run, and their ratios.  Target: loop / ping-pong
+velocities) and the same executor as the nodes (rclpy's EventsExecutor), measured in the
+same run, and their ratios.  Target: loop / ping-pong
 >= 0.6.
 
     python bench/loop_rate.py [--steps 3000] [--round-trips 3000]
@@ -22,7 +23,8 @@ import time
 
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
 
 from amb_bench.graph import graph_environment, isolated_domain_id, run_graph
 from amb_interfaces.msg import Displacement
@@ -43,8 +45,11 @@ def relay(domain_id: int, source: str, target: str) -> None:
     node = rclpy.create_node("bench_relay_" + source.strip("/").replace("/", "_"))
     publisher = node.create_publisher(Displacement, target, ros_io.BENCH_QOS)
     node.create_subscription(Displacement, source, publisher.publish, ros_io.BENCH_QOS)
+    executor = EventsExecutor()  # the executor the bench nodes use
+    executor.add_node(node)
     try:
-        rclpy.spin(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
 
@@ -63,7 +68,7 @@ def relay_ring(processes: int, round_trips: int, domain_id: int) -> tuple[float,
     context = Context()
     rclpy.init(context=context, domain_id=domain_id)
     node = rclpy.create_node("bench_driver", context=context)
-    executor = SingleThreadedExecutor(context=context)
+    executor = EventsExecutor(context=context)
     executor.add_node(node)
     last = [-1]  # sample index of the latest answer
     node.create_subscription(Displacement, topics[-1],

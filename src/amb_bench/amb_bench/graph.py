@@ -24,7 +24,7 @@ import numpy as np
 import rclpy
 import yaml
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -175,7 +175,7 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
     context = Context()
     os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     rclpy.init(context=context, domain_id=domain_id)
-    executor = SingleThreadedExecutor(context=context)
+    executor = EventsExecutor(context=context)  # keeps up with the loop (the nodes use it too)
     nodes: list[Node] = []
     children: dict[str, subprocess.Popen] = {}
     with tempfile.TemporaryDirectory(prefix="amb_run_") as tmp:
@@ -259,7 +259,7 @@ def start_processes(params: Mapping[str, dict], folder: Path,
     return children
 
 
-def spin_until_complete(executor: SingleThreadedExecutor, collector: RunCollector,
+def spin_until_complete(executor: EventsExecutor, collector: RunCollector,
                         last_sample: int, children: Mapping[str, subprocess.Popen],
                         timeout: float, need_currents: bool = True) -> None:
     deadline = time.monotonic() + timeout

@@ -14,6 +14,7 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -29,9 +30,10 @@ TOPIC_STATE = "/amb/state"
 TOPIC_CONTROLLER_STATUS = "/amb/controller_status"
 TOPIC_DIAGNOSTICS = "/diagnostics"
 
-#: Reliable, keep-last: lockstep must not lose a sample between the nodes.
+#: Reliable, keep-last: lockstep must not lose a sample between the nodes, and a recorder
+#: that falls behind for up to 1000 samples loses none either.
 BENCH_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
-                       history=HistoryPolicy.KEEP_LAST, depth=100)
+                       history=HistoryPolicy.KEEP_LAST, depth=1000)
 
 
 def declare(node: Node, name: str, default, description: str, **constraints):
@@ -128,7 +130,10 @@ def run_node(node_class, args: list[str] | None = None) -> None:
     node = None
     try:
         node = node_class()
-        rclpy.spin(node)
+        executor = EventsExecutor()  # a fraction of SingleThreadedExecutor's cost per callback
+        executor.add_node(node)
+        while rclpy.ok():  # EventsExecutor.spin() does not return on SIGINT
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ValueError as error:  # ConfigError, InputRejected, bad parameter values
