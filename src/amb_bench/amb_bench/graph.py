@@ -178,6 +178,7 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
     executor = EventsExecutor(context=context)  # keeps up with the loop (the nodes use it too)
     nodes: list[Node] = []
     children: dict[str, subprocess.Popen] = {}
+    failure: GraphError | None = None
     with tempfile.TemporaryDirectory(prefix="amb_run_") as tmp:
         try:
             collector = RunCollector(context=context)
@@ -194,10 +195,7 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
                                               hold_missing_currents=mode == "realtime")
             wall = collector.last_wall - (collector.first_wall or collector.last_wall)
         except GraphError as error:
-            logs = stop_processes(children, Path(tmp))
-            tails = "".join(f"\n--- {name} (last lines) ---\n" + "\n".join(text.splitlines()[-15:])
-                            for name, text in logs.items())
-            raise GraphError(f"{error}{tails}") from None
+            failure = error  # reported below, with the logs the processes leave
         finally:
             logs = stop_processes(children, Path(tmp))
             for node in nodes:
@@ -205,6 +203,10 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
                 node.destroy_node()
             executor.shutdown()
             context.try_shutdown()
+    if failure is not None:
+        tails = "".join(f"\n--- {name} (last lines) ---\n" + "\n".join(text.splitlines()[-15:])
+                        for name, text in logs.items())
+        raise GraphError(f"{failure}{tails}")
     return GraphRun(trajectory, wall, domain_id, logs)
 
 
