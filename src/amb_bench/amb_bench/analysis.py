@@ -16,7 +16,7 @@ from scipy.optimize import brentq
 
 from amb_controller.registry import build_controller
 from amb_observer.static_recollocation import recollocation_matrix
-from amb_plant.config import BenchConfig, config_from_tree
+from amb_plant.config import BenchConfig, replace_keys
 from amb_plant.rigid_rotor import (
     BEARING_AXES,
     COORDINATES,
@@ -78,15 +78,6 @@ def max_real_part(config: BenchConfig, speed: float) -> float:
     return float(np.log(np.max(z)) / config.sample_time)
 
 
-def with_overrides(config: BenchConfig, **dotted: object) -> BenchConfig:
-    """A copy of the config with some dotted keys replaced, validated again."""
-    tree = {k: (dict(v) if isinstance(v, dict) else v) for k, v in config.raw.items()}
-    for key, value in dotted.items():
-        section, leaf = key.split(".")
-        tree[section] = {**tree[section], leaf: value}
-    return config_from_tree(tree, source=config.source)
-
-
 def sensor_border_positions(config: BenchConfig, index: int, speeds: Sequence[float],
                             points: int = 241) -> list[float]:
     """Axial positions of sensor plane ``index`` where the PD loop changes stability.
@@ -105,7 +96,7 @@ def sensor_border_positions(config: BenchConfig, index: int, speeds: Sequence[fl
         sensors = list(config.sensors.positions)
         sensors[index] = float(z)
         try:
-            moved = with_overrides(config, **{"sensors.positions": sensors})
+            moved = replace_keys(config, {"sensors.positions": sensors})
             return max(max_real_part(moved, s) for s in speeds)
         except ValueError:  # sensor planes coincide: T_m singular
             return float("nan")

@@ -12,14 +12,13 @@ unstable.
 
 from __future__ import annotations
 
-import dataclasses
-
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from amb_controller.registry import build_controller
 from amb_interfaces.msg import CoilCurrents, ControllerStatus, Displacement
 from amb_plant import ros_io
+from amb_plant.config import replace_keys
 from amb_plant.rigid_rotor import BEARING_AXES, SENSOR_AXES
 from amb_plant.validation import InputRejected, SampleSequencer
 
@@ -44,8 +43,7 @@ class ControllerNode(Node):
         self.status_every = max(1, round(status_period / self.config.sample_time))
         config = self.config
         if self.input != config.controller.input:  # the node parameter wins
-            config = dataclasses.replace(
-                config, controller=dataclasses.replace(config.controller, input=self.input))
+            config = replace_keys(config, {"controller.input": self.input})
         self.controller = build_controller(config)
         self.sequencer = SampleSequencer()
         self.rejections = ros_io.RejectionLog(self)

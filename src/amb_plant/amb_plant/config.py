@@ -193,6 +193,16 @@ def load_config(name_or_path: str, overrides: Iterable[str] = ()) -> BenchConfig
     return config_from_tree(tree, source=name_or_path)
 
 
+def replace_keys(config: BenchConfig, values: Mapping[str, Any]) -> BenchConfig:
+    """A copy of a config with some dotted keys replaced, validated again."""
+    tree = copy.deepcopy(dict(config.raw))
+    for key, value in values.items():
+        if key not in SCHEMA:
+            raise ConfigError(f"{key}: unknown key")
+        _set_dotted(tree, key, value)
+    return config_from_tree(tree, source=config.source)
+
+
 def parse_override(item: str) -> tuple[str, Any]:
     """Split ``KEY=VALUE`` into a known dotted key and its YAML value."""
     key, sep, text = item.partition("=")
