@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from amb_observer.canonical import recollocation
+from amb_observer.canonical import RecollocationResult, recollocation
 from amb_observer.reduced_observer import ReducedOrderObserver
 from amb_observer.static_recollocation import StaticRecollocation
 from amb_plant.config import BenchConfig
@@ -30,9 +30,9 @@ class ObserverRecollocation:
     output_axes = BEARING_AXES
     mode = "observer"
 
-    def __init__(self, config: BenchConfig) -> None:
+    def __init__(self, config: BenchConfig, result: RecollocationResult | None = None) -> None:
         ss = RigidRotorModel(config).state_space()
-        self.result = recollocation(ss.A, ss.B, ss.C_sensor, ss.C_actuator)
+        self.result = result or recollocation(ss.A, ss.B, ss.C_sensor, ss.C_actuator)
         n_estimated = self.result.n - self.result.m
         poles = config.recollocation.observer_poles or default_observer_poles(n_estimated)
         self.observer = ReducedOrderObserver(self.result, poles, config.sample_time)
@@ -65,9 +65,9 @@ class StaticMapping(StaticRecollocation):
 
 def build_recollocation(config: BenchConfig) -> StaticMapping | ObserverRecollocation:
     """The recollocation of ``recollocation.mode`` (auto: eq. 85 decides)."""
-    mode = config.recollocation.mode
+    mode, result = config.recollocation.mode, None
     if mode == "auto":
         ss = RigidRotorModel(config).state_space()
-        needed = recollocation(ss.A, ss.B, ss.C_sensor, ss.C_actuator).observer_needed
-        mode = "observer" if needed else "static"
-    return ObserverRecollocation(config) if mode == "observer" else StaticMapping(config)
+        result = recollocation(ss.A, ss.B, ss.C_sensor, ss.C_actuator)
+        mode = "observer" if result.observer_needed else "static"
+    return ObserverRecollocation(config, result) if mode == "observer" else StaticMapping(config)
