@@ -17,17 +17,17 @@ from scipy.optimize import brentq
 from amb_controller.registry import build_controller
 from amb_observer.static_recollocation import recollocation_matrix
 from amb_plant.config import BenchConfig, replace_keys
+from amb_plant.models import plant_model
 from amb_plant.rigid_rotor import (
     BEARING_AXES,
     COORDINATES,
     SENSOR_AXES,
-    RigidRotorModel,
     both_planes,
     discretize,
 )
 
 
-def measurement_map(config: BenchConfig, model: RigidRotorModel) -> tuple[np.ndarray, np.ndarray]:
+def measurement_map(config: BenchConfig, model) -> tuple[np.ndarray, np.ndarray]:
     """Output matrices (positions, velocities) of what the controller sees."""
     ss = model.state_space()
     c_pos, c_vel = ss.C_sensor, ss.C_sensor_velocity
@@ -39,7 +39,7 @@ def measurement_map(config: BenchConfig, model: RigidRotorModel) -> tuple[np.nda
 
 def continuous_closed_loop(config: BenchConfig, speed: float) -> np.ndarray:
     """A - B (k_p C + k_d C') of the loop with ideal PD (eq. 17) at rotor speed [rad/s]."""
-    model = RigidRotorModel(config, speed)
+    model = plant_model(config, speed)
     ss = model.state_space()
     c_pos, c_vel = measurement_map(config, model)
     gain = config.controller.k_p * c_pos + config.controller.k_d * c_vel
@@ -53,7 +53,7 @@ def sampled_closed_loop(config: BenchConfig, speed: float) -> np.ndarray:
     the discrete PD, or the LQR with its estimator, designed once from the config (for lqr
     at ``controller.design_speed``, default ``rotor.speed``) while the plant is at ``speed``.
     """
-    model = RigidRotorModel(config, speed)
+    model = plant_model(config, speed)
     ss = model.state_space()
     phi, gamma = discretize(ss.A, ss.B, config.sample_time)
     c_pos, c_vel = measurement_map(config, model)
@@ -112,7 +112,7 @@ def sensor_border_positions(config: BenchConfig, index: int, speeds: Sequence[fl
 def analyze(config: BenchConfig, speeds: Sequence[float],
             sensor_border: int | None = None) -> dict:
     """The JSON object printed by ``amb analyze`` (keys documented in the README)."""
-    ss = RigidRotorModel(config).state_space()
+    ss = plant_model(config).state_space()
     real_parts = [max_real_part(config, s) for s in speeds]
     sampled = [float(np.max(np.abs(np.linalg.eigvals(sampled_closed_loop(config, s)))))
                for s in speeds]

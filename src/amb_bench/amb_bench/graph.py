@@ -32,7 +32,7 @@ from amb_bench.simulation import Trajectory
 from amb_interfaces.msg import CoilCurrents, Displacement, PlantState
 from amb_plant import ros_io
 from amb_plant.config import BenchConfig
-from amb_plant.rigid_rotor import RigidRotorModel
+from amb_plant.models import plant_model
 
 NODES = (("amb_plant", "plant_node"), ("amb_observer", "recollocation_node"),
          ("amb_controller", "controller_node"))
@@ -115,7 +115,7 @@ class RunCollector(Node):
         if missing:
             raise GraphError(f"collector missed {len(missing)} samples, first {missing[:5]}")
         state = np.array([self.states[k] for k in samples])
-        c_actuator = RigidRotorModel(config).state_space().C_actuator
+        c_actuator = plant_model(config).state_space().C_actuator
         return Trajectory(
             time=np.arange(last_sample + 1) * config.sample_time,
             state=state,

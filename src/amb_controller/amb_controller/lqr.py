@@ -70,8 +70,8 @@ import scipy.linalg
 from amb_controller.modal import ModalForm, ReducedModalForm, modal_form
 from amb_controller.pd import ControlOutput
 from amb_plant.config import BenchConfig
+from amb_plant.models import plant_model
 from amb_plant.rigid_rotor import (
-    RigidRotorModel,
     StateSpace,
     both_planes,
     discretize,
@@ -497,7 +497,7 @@ class LQRController:
         self.measured_velocity = config.sensors.velocity
         self.integral = c.integral
         self.design_speed = config.rotor.speed if c.design_speed is None else c.design_speed
-        design = RigidRotorModel(config, self.design_speed).state_space()
+        design = plant_model(config, self.design_speed).state_space()
         ad, bd = discretize(design.A, design.B, t)
         cy, sy = bench_measurement(config, design)
         n, m = ad.shape[0], bd.shape[1]
@@ -535,7 +535,7 @@ class LQRController:
         self.system = DiscreteController(a_c, b_c, c_c, d_c, t)
 
         # the loop the bench runs: plant at rotor.speed
-        plant = RigidRotorModel(config).state_space()
+        plant = plant_model(config).state_space()
         pa, pb = discretize(plant.A, plant.B, t)
         self.closed_loop_eigenvalues = closed_loop_eigenvalues(
             pa, pb, bench_measurement(config, plant)[0], self.system)

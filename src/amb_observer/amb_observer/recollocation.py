@@ -15,7 +15,8 @@ from amb_observer.canonical import RecollocationResult, recollocation
 from amb_observer.reduced_observer import ReducedOrderObserver
 from amb_observer.static_recollocation import StaticRecollocation
 from amb_plant.config import BenchConfig
-from amb_plant.rigid_rotor import BEARING_AXES, SENSOR_AXES, RigidRotorModel
+from amb_plant.models import plant_model
+from amb_plant.rigid_rotor import BEARING_AXES, SENSOR_AXES
 
 
 def default_observer_poles(count: int) -> list[float]:
@@ -31,7 +32,7 @@ class ObserverRecollocation:
     mode = "observer"
 
     def __init__(self, config: BenchConfig, result: RecollocationResult | None = None) -> None:
-        ss = RigidRotorModel(config).state_space()
+        ss = plant_model(config).state_space()
         self.result = result or recollocation(ss.A, ss.B, ss.C_sensor, ss.C_actuator)
         n_estimated = self.result.n - self.result.m
         poles = config.recollocation.observer_poles or default_observer_poles(n_estimated)
@@ -67,7 +68,7 @@ def build_recollocation(config: BenchConfig) -> StaticMapping | ObserverRecolloc
     """The recollocation of ``recollocation.mode`` (auto: eq. 85 decides)."""
     mode, result = config.recollocation.mode, None
     if mode == "auto":
-        ss = RigidRotorModel(config).state_space()
+        ss = plant_model(config).state_space()
         result = recollocation(ss.A, ss.B, ss.C_sensor, ss.C_actuator)
         mode = "observer" if result.observer_needed else "static"
     return ObserverRecollocation(config, result) if mode == "observer" else StaticMapping(config)

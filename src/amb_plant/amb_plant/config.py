@@ -105,6 +105,9 @@ SCHEMA: dict[str, Field] = {
     "recollocation.observer_poles": Field("floats", required=False, check=_all_negative),
     "sample_time": Field("float", check=_positive),
     "plant.integration_step": Field("float", required=False, check=_positive),
+    # --- structural models (flexible_beam, rfe, matrices): issue 4 -----------------------
+    # --- bearings, amplifier, sensors, unbalance, touchdown: issue 4 ---------------------
+    # --- runtime switching, watchdog, excitation: issue 7 / 8 ----------------------------
 }
 
 
@@ -171,6 +174,10 @@ class BenchConfig:
     integration_step: float  # plant integration step [s]
     source: str  # built-in name or file path it was loaded from
     raw: Mapping[str, Any]  # the validated tree, with defaults filled in
+
+    def section(self, name: str) -> Mapping[str, Any]:
+        """The validated (defaults filled) subtree of a top-level key, e.g. ``"magnets"``."""
+        return self.raw.get(name, {})
 
     @property
     def substeps(self) -> int:

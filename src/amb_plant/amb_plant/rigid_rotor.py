@@ -45,16 +45,19 @@ class StateSpace:
     B_force: np.ndarray  # (8, 4) external force at the bearing axes [N]
     C_sensor: np.ndarray  # (4, 8) displacements at the sensor planes
     C_actuator: np.ndarray  # (4, 8) displacements at the bearing planes (B_C^T of eq. 61)
+    B_unbalance: np.ndarray | None = None  # (n, 2) force [N] in x, y at the unbalanced disk
 
     @property
     def C_sensor_velocity(self) -> np.ndarray:
         """(4, 8) velocities at the sensor planes."""
         n = self.A.shape[0] // 2
-        return np.hstack([np.zeros((4, n)), self.C_sensor[:, :n]])
+        return np.hstack([np.zeros((self.C_sensor.shape[0], n)), self.C_sensor[:, :n]])
 
 
 class RigidRotorModel:
     """Linearized rigid rotor of seed 000 at one rotor speed Omega."""
+
+    coordinates = COORDINATES
 
     def __init__(self, config: BenchConfig, speed: float | None = None) -> None:
         self.config = config
@@ -104,6 +107,7 @@ class RigidRotorModel:
             B_force=b_force,
             C_sensor=np.hstack([self.sensor_transformation, zeros]),
             C_actuator=np.hstack([t1, zeros]),
+            B_unbalance=np.vstack([np.zeros((4, 2)), m_inv[:, [0, 2]]]),  # at the mass centre
         )
 
 

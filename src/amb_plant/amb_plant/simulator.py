@@ -9,7 +9,8 @@ from __future__ import annotations
 import numpy as np
 
 from amb_plant.config import BenchConfig
-from amb_plant.rigid_rotor import BEARING_AXES, RigidRotorModel, discretize
+from amb_plant.models import plant_model
+from amb_plant.rigid_rotor import BEARING_AXES, discretize
 from amb_plant.validation import InputRejected, check_vector
 
 
@@ -18,7 +19,7 @@ class PlantSimulator:
 
     def __init__(self, config: BenchConfig) -> None:
         self.config = config
-        self.model = RigidRotorModel(config)
+        self.model = plant_model(config)
         self.ss = self.model.state_space()
         self.phi, self.gamma = discretize(self.ss.A, self.ss.B, config.integration_step)
         self.state = np.zeros(self.ss.A.shape[0])
