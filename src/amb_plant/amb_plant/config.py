@@ -61,6 +61,12 @@ def _all_negative(values: list[float]) -> str | None:
     return f"must be a non-empty list of negative real poles [1/s], got {values}"
 
 
+def _lever_arms(values: list[float]) -> str | None:
+    if all(v >= 0 for v in values) and sum(values) > 0:
+        return None
+    return f"must be two distances >= 0 with a positive sum, got {values}"
+
+
 RECOLLOCATION_MODES = ("auto", "static", "observer")
 CONTROLLER_TYPES = ("pd", "lqr")
 CONTROLLER_INPUTS = ("collocated", "raw")
@@ -107,6 +113,16 @@ SCHEMA: dict[str, Field] = {
     "plant.integration_step": Field("float", required=False, check=_positive),
     # --- structural models (flexible_beam, rfe, matrices): issue 4 -----------------------
     # --- bearings, amplifier, sensors, unbalance, touchdown: issue 4 ---------------------
+    # magnets: seed 002 Appendix A.1-A.3 (amb_plant.magnets)
+    "magnets.air_gap": Field("float", required=False, check=_positive),
+    "magnets.pole_area": Field("float", required=False, check=_positive),
+    "magnets.turns": Field("float", required=False, check=_positive),
+    "magnets.angle": Field("float", required=False, default=45.0),
+    "magnets.mu_0": Field("float", required=False, default=1.258e-6, check=_positive),
+    "magnets.bias_current": Field("float", required=False, check=_positive),
+    "magnets.supported_mass": Field("float", required=False, check=_non_negative),
+    "magnets.lever_arms": Field("floats", required=False, length=2, check=_lever_arms),
+    "magnets.gravity": Field("float", required=False, default=9.81, check=_non_negative),
     # --- runtime switching, watchdog, excitation: issue 7 / 8 ----------------------------
 }
 
