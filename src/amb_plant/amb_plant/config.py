@@ -67,6 +67,10 @@ def _lever_arms(values: list[float]) -> str | None:
     return f"must be two distances >= 0 with a positive sum, got {values}"
 
 
+def _unit_margin(value: float) -> str | None:
+    return None if 0 <= value < 1 else f"must be in [0, 1), got {value}"
+
+
 RECOLLOCATION_MODES = ("auto", "static", "observer")
 CONTROLLER_TYPES = ("pd", "lqr")
 CONTROLLER_INPUTS = ("collocated", "raw")
@@ -124,6 +128,18 @@ SCHEMA: dict[str, Field] = {
     "magnets.lever_arms": Field("floats", required=False, length=2, check=_lever_arms),
     "magnets.gravity": Field("float", required=False, default=9.81, check=_non_negative),
     # --- runtime switching, watchdog, excitation: issue 7 / 8 ----------------------------
+    # issue 7: runtime controller switch (amb_controller.switching), watchdog, command source
+    "switching.max_current_step": Field("float", required=False, default=0.5, check=_positive),
+    "switching.min_stability_margin": Field("float", required=False, default=1.0e-3,
+                                            check=_unit_margin),
+    "switching.transfer_time": Field("float", required=False, default=2.0e-3,
+                                     check=_non_negative),
+    "watchdog.periods": Field("int", required=False, default=50, check=_positive),
+    "watchdog.min_timeout": Field("float", required=False, default=0.25, check=_positive),
+    "watchdog.safe_current": Field("floats", required=False, default=[0.0, 0.0, 0.0, 0.0],
+                                   length=4),
+    "command_source.release_after": Field("float", required=False, default=1.0,
+                                          check=_positive),
 }
 
 
