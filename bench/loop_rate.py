@@ -1,7 +1,8 @@
 """Lockstep closed-loop rate across three processes vs. a raw two-process rclpy ping-pong.
 
-Prints steps/s of the bench graph as ``amb run`` starts it (plant -> recollocation ->
-controller -> plant, three hops a step), round trips/s of a ping-pong between two
+Prints steps/s of the three bench node processes (plant -> recollocation -> controller ->
+plant, three hops a step; rate as the plant measures it, nothing else in the graph) and of
+``amb run`` (the same three plus the runner's collector of every sample), round trips/s of a ping-pong between two
 processes (two hops), and loops/s of a lean ring of three relay processes (three hops,
 no work), all with the same message (Displacement, 4 axes with positions and
 velocities) and the same executor as the nodes (rclpy's EventsExecutor), measured in the
@@ -15,18 +16,28 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import signal
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 
-from amb_bench.graph import graph_environment, isolated_domain_id, run_graph
+from amb_bench.graph import (
+    graph_environment,
+    isolated_domain_id,
+    node_parameters,
+    run_graph,
+    start_processes,
+    stop_processes,
+)
 from amb_interfaces.msg import Displacement
 from amb_plant import ros_io
 from amb_plant.config import load_config
@@ -106,10 +117,36 @@ def relay_ring(processes: int, round_trips: int, domain_id: int) -> tuple[float,
 
 
 def closed_loop(steps: int, domain_id: int) -> float:
+    """Steps/s of ``amb run``: the three node processes plus the runner's collector."""
     config = load_config("rigid_seed000")
     run = run_graph(config, [], steps * config.sample_time, {"x_a": 0.01}, processes=True,
                     domain_id=domain_id, timeout=600)
     return steps / run.wall_time
+
+
+RUN_COMPLETE = re.compile(r"run complete at sample (\d+) .* after ([0-9.]+) s wall")
+
+
+def bare_loop(steps: int, domain_id: int, timeout: float = 600.0) -> float:
+    """Steps/s of the three node processes alone, as the plant measures it (no collector).
+
+    The plant publishes every sample on /amb/state as in ``amb run``; nothing reads it.
+    """
+    config = load_config("rigid_seed000")
+    params = node_parameters(config, [], steps * config.sample_time, {"x_a": 0.01}, "lockstep")
+    params["plant_node"]["min_state_subscribers"] = 0
+    with tempfile.TemporaryDirectory(prefix="amb_bench_") as tmp:
+        children = start_processes(params, Path(tmp), domain_id)
+        log = Path(tmp) / "plant_node.log"
+        deadline = time.monotonic() + timeout
+        try:
+            while not (match := RUN_COMPLETE.search(log.read_text(errors="replace"))):
+                if time.monotonic() > deadline or children["plant_node"].poll() is not None:
+                    raise RuntimeError("bare loop did not complete:\n" + log.read_text())
+                time.sleep(0.05)
+        finally:
+            stop_processes(children, Path(tmp))
+    return int(match.group(1)) / float(match.group(2))
 
 
 def main() -> None:
@@ -124,15 +161,18 @@ def main() -> None:
     domain = 201 + isolated_domain_id() % 25  # away from the tests' 101-200 and amb run's 1-100
     rate_pp, median_pp = relay_ring(2, args.round_trips, domain)
     rate_ring, median_ring = relay_ring(3, args.round_trips, domain + 1)
-    rate_loop = closed_loop(args.steps, domain + 2)
+    rate_loop = bare_loop(args.steps, domain + 2)
+    rate_run = closed_loop(args.steps, domain + 3)
     print(f"ping-pong (2 processes, 2 hops):          {rate_pp:8.0f} round trips/s "
           f"(median {median_pp * 1e6:.0f} us)")
     print(f"lean relay ring (3 processes, 3 hops):    {rate_ring:8.0f} loops/s "
           f"(median {median_ring * 1e6:.0f} us)")
     print(f"lockstep bench loop (3 processes, 3 hops): {rate_loop:7.0f} steps/s")
+    print(f"amb run (3 processes + collector):        {rate_run:8.0f} steps/s")
     print(f"ratio loop / ping-pong:                   {rate_loop / rate_pp:8.2f} (target >= 0.6)")
     print(f"ratio lean ring / ping-pong:              {rate_ring / rate_pp:8.2f}")
     print(f"ratio loop / lean ring:                   {rate_loop / rate_ring:8.2f}")
+    print(f"ratio amb run / ping-pong:                {rate_run / rate_pp:8.2f}")
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """recollocation_node: sensor-plane displacements -> bearing-plane displacements (seed 000, eq. 14).
 
-Subscribes ``/amb/displacement`` (axes x_c, x_d, y_c, y_d) and, for the observer,
+Subscribes ``/amb/displacement`` (axes x_c, x_d, y_c, y_d) and, in observer mode only,
 ``/amb/currents`` (its input u); publishes ``/amb/displacement_collocated`` (axes
 x_a, x_b, y_a, y_b) with the sample index and stamp of the measurement it came from.
 The mode (static, observer) follows ``recollocation.mode`` of the config.
@@ -39,8 +39,9 @@ class RecollocationNode(Node):
             ros_io.DiagnosticArray, ros_io.TOPIC_DIAGNOSTICS, 10)
         self.create_subscription(Displacement, ros_io.TOPIC_DISPLACEMENT, self.on_displacement,
                                  ros_io.BENCH_QOS)
-        self.create_subscription(CoilCurrents, ros_io.TOPIC_CURRENTS, self.on_currents,
-                                 ros_io.BENCH_QOS)
+        if self.recollocation.mode == "observer":  # static mapping needs no input u
+            self.create_subscription(CoilCurrents, ros_io.TOPIC_CURRENTS, self.on_currents,
+                                     ros_io.BENCH_QOS)
         self.create_timer(1.0, self.publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"{self.recollocation.mode} recollocation, "
