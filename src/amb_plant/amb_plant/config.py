@@ -127,6 +127,29 @@ SCHEMA: dict[str, Field] = {
     "magnets.supported_mass": Field("float", required=False, check=_non_negative),
     "magnets.lever_arms": Field("floats", required=False, length=2, check=_lever_arms),
     "magnets.gravity": Field("float", required=False, default=9.81, check=_non_negative),
+    "bearings.law": Field("str", required=False, default="linear",
+                          check=_one_of("linear", "nonlinear")),
+    # amplifier, sensors, unbalance, speed ramp, touchdown (amb_plant.simulator and its parts)
+    "amplifier.current_limit": Field("float", required=False, check=_positive),
+    "amplifier.bandwidth": Field("float", required=False, check=_positive),
+    "sensors.gain": Field("float", required=False, default=1.0, check=_positive),
+    "sensors.noise": Field("float", required=False, default=0.0, check=_non_negative),
+    "sensors.velocity_noise": Field("float", required=False, default=0.0, check=_non_negative),
+    "sensors.quantization": Field("float", required=False, default=0.0, check=_non_negative),
+    "sensors.seed": Field("int", required=False, default=0),
+    "unbalance.mass": Field("float", required=False, default=0.0, check=_non_negative),
+    "unbalance.eccentricity": Field("float", required=False, default=0.0, check=_non_negative),
+    "unbalance.phase": Field("float", required=False, default=0.0),
+    "speed_ramp.rate": Field("float", required=False, default=0.0),
+    "speed_ramp.target": Field("float", required=False),
+    "touchdown.clearance": Field("float", required=False, check=_positive),
+    "touchdown.stiffness": Field("float", required=False, default=1.0e8, check=_positive),
+    "touchdown.damping": Field("float", required=False, default=2.0e3, check=_non_negative),
+    "touchdown.friction": Field("float", required=False, default=0.1, check=_non_negative),
+    "touchdown.journal_radius": Field("float", required=False, default=0.0,
+                                      check=_non_negative),
+    "touchdown.slip_velocity": Field("float", required=False, default=1.0e-3,
+                                     check=_positive),
     # --- runtime switching, watchdog, excitation: issue 7 / 8 ----------------------------
     # issue 7: runtime controller switch (amb_controller.switching), watchdog, command source
     "switching.max_current_step": Field("float", required=False, default=0.5, check=_positive),
@@ -163,6 +186,11 @@ class BearingsConfig:
 class SensorsConfig:
     positions: tuple[float, float]  # axial z of planes c, d [m]
     velocity: bool  # velocities measured too
+    gain: float = 1.0  # calibration factor on the measured displacement and velocity
+    noise: float = 0.0  # std of the position noise [m] (seeded, one draw per sample)
+    velocity_noise: float = 0.0  # std of the velocity noise [m/s]
+    quantization: float = 0.0  # position resolution (LSB) [m]; 0: none
+    seed: int = 0  # seed of the noise generator
 
 
 @dataclass(frozen=True)
@@ -374,6 +402,21 @@ def _check_cross_fields(values: Mapping[str, Any]) -> None:
         raise ConfigError(
             f"plant.integration_step: sample_time {values['sample_time']} must be a whole "
             f"multiple of it, got {values['plant.integration_step']}")
+    _check_plant_physics(values)
+
+
+def _check_plant_physics(values: Mapping[str, Any]) -> None:
+    """Bearing law, speed ramp and touchdown keys that only make sense together."""
+    if values["bearings.law"] == "nonlinear":
+        for key in ("air_gap", "pole_area", "turns", "bias_current", "supported_mass"):
+            if values[f"magnets.{key}"] is None:
+                raise ConfigError(f"magnets.{key}: missing (bearings.law nonlinear needs it)")
+    if values["speed_ramp.rate"] != 0 and values["speed_ramp.target"] is None:
+        raise ConfigError("speed_ramp.target: missing (speed_ramp.rate is not 0)")
+    clearance, gap = values["touchdown.clearance"], values["magnets.air_gap"]
+    if clearance is not None and gap is not None and clearance >= 0.95 * gap:
+        raise ConfigError(f"touchdown.clearance: must be < 0.95 magnets.air_gap = "
+                          f"{0.95 * gap} (the rotor must not reach the magnets), got {clearance}")
 
 
 def _build(values: Mapping[str, Any], source: str) -> BenchConfig:
@@ -390,7 +433,7 @@ def _build(values: Mapping[str, Any], source: str) -> BenchConfig:
             current_limit=tree["bearings"]["current_limit"],
         ),
         sensors=SensorsConfig(positions=tuple(tree["sensors"]["positions"]),
-                              velocity=tree["sensors"]["velocity"]),
+                              **{k: v for k, v in tree["sensors"].items() if k != "positions"}),
         controller=ControllerConfig(**tree["controller"]),
         recollocation=RecollocationConfig(
             mode=tree["recollocation"]["mode"],
