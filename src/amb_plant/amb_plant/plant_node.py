@@ -17,6 +17,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 
 from amb_interfaces.msg import CoilCurrents, PlantState
 from amb_plant import ros_io
+from amb_plant.command_source import CommandSource
 from amb_plant.rigid_rotor import BEARING_AXES, COORDINATES, SENSOR_AXES
 from amb_plant.simulator import PlantSimulator
 from amb_plant.validation import InputRejected, check_axis_signal
@@ -70,6 +71,8 @@ class PlantNode(Node):
         self.lockstep_timeouts = 0
         self.late_samples = 0
         self.rejections = ros_io.RejectionLog(self)
+        self.command_source = CommandSource(
+            self.config.section("command_source")["release_after"])  # one publisher only
 
         self.pub_displacement = self.create_publisher(
             ros_io.Displacement, ros_io.TOPIC_DISPLACEMENT, ros_io.BENCH_QOS)
@@ -121,6 +124,12 @@ class PlantNode(Node):
             currents = check_axis_signal(msg.axes, msg.current, BEARING_AXES, "currents")
         except InputRejected as error:
             self.rejections.reject(ros_io.TOPIC_CURRENTS, error)
+            return
+        if not self.command_source.accept(msg.header.frame_id, time.monotonic()):
+            self.get_logger().error(
+                f"second command source on {ros_io.TOPIC_CURRENTS}: ignoring "
+                f"{msg.header.frame_id or '(anonymous)'}, applying "
+                f"{self.command_source.active or '(anonymous)'}", throttle_duration_sec=1.0)
             return
         if self.mode == "realtime":
             self.currents, self.answered = currents, msg.sample
@@ -176,8 +185,16 @@ class PlantNode(Node):
                 f"{self.late_samples} late samples, {self.lockstep_timeouts} lockstep timeouts")
 
     def publish_diagnostics(self) -> None:
-        level = ros_io.ERROR if self.lockstep_timeouts else ros_io.OK
+        level = ros_io.ERROR if self.lockstep_timeouts or self.command_source.conflict \
+            else ros_io.OK
+        source = self.command_source
         self.pub_diag.publish(ros_io.diagnostics_msg(self, level, self.mode, {
+            "command_source": source.active or "",
+            "currents_publishers": self.sub_currents.get_publisher_count(),
+            "command_source_conflict": source.conflict,
+            "ignored_currents": source.ignored_total,
+            "ignored_sources": ",".join(name or "(anonymous)" for name in source.ignored),
+            "command_source_changes": source.changes,
             "sample": self.sim.sample,
             "lockstep_timeouts": self.lockstep_timeouts,
             "late_samples": self.late_samples,

@@ -85,9 +85,11 @@ def read_displacement(msg: Displacement,
 
 
 def currents_msg(sample: int, time: Time, axes: Sequence[str],
-                 currents: np.ndarray) -> CoilCurrents:
+                 currents: np.ndarray, source: str = "") -> CoilCurrents:
+    """``source``: the publisher's identity in header.frame_id (amb_plant.command_source)."""
     msg = CoilCurrents()
     msg.header.stamp = time
+    msg.header.frame_id = source
     msg.sample = sample
     msg.axes = list(axes)
     msg.current = currents.tolist()
