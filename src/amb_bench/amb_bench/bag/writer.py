@@ -1,0 +1,191 @@
+"""Writer of rosbag2-compatible MCAP bags (what rosbag2 Jazzy's mcap storage plugin writes).
+
+A bag is a folder with ``<name>_0.mcap`` and ``metadata.yaml`` (version 9,
+``rosbag2_bagfile_information``).  The MCAP file has profile ``ros2``; one schema per
+message type, named ``pkg/msg/Type``, encoding ``ros2msg``, text from
+:func:`definitions.full_text`; one channel per topic, message encoding ``cdr``, metadata
+``offered_qos_profiles`` (YAML) and ``topic_type_hash``; messages with log time (receive
+time) and publish time; chunks of ``chunk_size`` bytes, uncompressed, each written and
+flushed to the file when complete (so a killed recorder leaves every finished chunk); at
+the end the summary, a ``rosbag2`` metadata record (``serialized_metadata``) and an
+``amb_bench`` metadata record with the config and git revision of the run.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+from mcap.writer import CompressionType, Writer
+
+from amb_bench.bag import definitions
+from amb_bench.bag.qos import BENCH_PROFILE, dump_profiles
+
+METADATA_VERSION = 9
+ROS_DISTRO = "jazzy"
+DEFAULT_CHUNK_SIZE = 768 * 1024  # mcap::McapWriterOptions default, as rosbag2 uses it
+AMB_METADATA = "amb_bench"  # name of the MCAP metadata record with config and revision
+
+
+class BagError(RuntimeError):
+    """A bag that cannot be written or read; the message names the file."""
+
+
+@dataclass
+class Topic:
+    name: str
+    type: str
+    offered_qos_profiles: list[dict]
+    type_hash: str
+    channel_id: int
+    count: int = 0
+
+
+class _FlushingFile:
+    """File object for mcap's Writer that hands each record batch to the OS at once."""
+
+    def __init__(self, path: Path) -> None:
+        self.file = open(path, "xb", buffering=0)  # noqa: SIM115 - closed by close()
+        self.position = 0
+
+    def write(self, data) -> int:
+        view = memoryview(data)
+        while view:
+            written = self.file.write(view)
+            view = view[written:]
+        self.position += len(data)
+        return len(data)
+
+    def tell(self) -> int:
+        return self.position
+
+    def flush(self) -> None:
+        pass
+
+    def close(self) -> None:
+        self.file.close()
+
+
+def bag_file_name(folder: Path) -> str:
+    return f"{folder.name}_0.mcap"
+
+
+class BagWriter:
+    """Writes one bag folder; ``add_topic`` before ``write``; ``close`` finalizes it."""
+
+    def __init__(self, folder: str | os.PathLike, custom_data: Mapping[str, str] | None = None,
+                 chunk_size: int = DEFAULT_CHUNK_SIZE) -> None:
+        self.folder = Path(folder)
+        if self.folder.exists() and any(self.folder.iterdir()):
+            raise BagError(f"{self.folder}: output folder exists and is not empty")
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self.path = self.folder / bag_file_name(self.folder)
+        self.custom_data = {str(k): str(v) for k, v in (custom_data or {}).items()}
+        self.stream = _FlushingFile(self.path)
+        self.writer = Writer(self.stream, chunk_size=chunk_size,
+                             compression=CompressionType.NONE, enable_crcs=True)
+        self.writer.start(profile="ros2", library="amb_bench")
+        # first, so that a bag cut by SIGKILL still says how it was made (and again at the end)
+        self.writer.add_metadata(AMB_METADATA, self.custom_data)
+        self.topics: dict[str, Topic] = {}
+        self.schemas: dict[str, int] = {}
+        self.start_time: int | None = None
+        self.end_time = 0
+        self.closed = False
+
+    def add_topic(self, name: str, type_name: str,
+                  offered_qos_profiles: Sequence[Mapping] = (BENCH_PROFILE,),
+                  definition: str | None = None, type_hash: str | None = None) -> Topic:
+        """Register a topic (schema once per type, channel per topic).
+
+        ``definition`` and ``type_hash`` default to the installed type's (rosbag2's way);
+        recovery passes those of the damaged bag.
+        """
+        if name in self.topics:
+            return self.topics[name]
+        if type_name not in self.schemas:
+            text = definitions.full_text(type_name) if definition is None else definition
+            self.schemas[type_name] = self.writer.register_schema(
+                name=type_name, encoding="ros2msg", data=text.encode())
+        profiles = [dict(p) for p in offered_qos_profiles]
+        digest = definitions.type_hash(type_name) if type_hash is None else type_hash
+        channel = self.writer.register_channel(
+            topic=name, message_encoding="cdr", schema_id=self.schemas[type_name],
+            metadata={"offered_qos_profiles": dump_profiles(profiles),
+                      "topic_type_hash": digest})
+        self.topics[name] = Topic(name, type_name, profiles, digest, channel)
+        return self.topics[name]
+
+    def write(self, topic: str, data: bytes, log_time: int,
+              publish_time: int | None = None) -> None:
+        """One serialized (CDR) message; times in ns (log: received, publish: sent)."""
+        entry = self.topics[topic]
+        self.writer.add_message(entry.channel_id, log_time, data,
+                                log_time if publish_time is None else publish_time)
+        entry.count += 1
+        if self.start_time is None or log_time < self.start_time:
+            self.start_time = log_time
+        self.end_time = max(self.end_time, log_time)
+
+    @property
+    def message_count(self) -> int:
+        return sum(t.count for t in self.topics.values())
+
+    def metadata(self) -> dict:
+        """The ``metadata.yaml`` tree (rosbag2 version 9)."""
+        return bag_metadata(self.path.name, list(self.topics.values()), self.start_time or 0,
+                            self.end_time, self.custom_data)
+
+    def close(self) -> dict:
+        """Finish the MCAP file (summary, metadata records) and write metadata.yaml."""
+        if self.closed:
+            return self.metadata()
+        self.closed = True
+        info = self.metadata()
+        self.writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(
+            info["rosbag2_bagfile_information"], sort_keys=False)})
+        self.writer.finish()
+        self.stream.close()
+        write_metadata_file(self.folder, info)
+        return info
+
+    def __enter__(self) -> BagWriter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def bag_metadata(file_name: str, topics: Sequence[Topic], start: int, end: int,
+                 custom_data: Mapping[str, str]) -> dict:
+    count = sum(t.count for t in topics)
+    duration = max(0, end - start) if count else 0
+    return {"rosbag2_bagfile_information": {
+        "version": METADATA_VERSION,
+        "storage_identifier": "mcap",
+        "duration": {"nanoseconds": duration},
+        "starting_time": {"nanoseconds_since_epoch": start},
+        "message_count": count,
+        "topics_with_message_count": [{
+            "topic_metadata": {
+                "name": t.name, "type": t.type, "serialization_format": "cdr",
+                "offered_qos_profiles": t.offered_qos_profiles,
+                "type_description_hash": t.type_hash},
+            "message_count": t.count} for t in topics],
+        "compression_format": "",
+        "compression_mode": "",
+        "relative_file_paths": [file_name],
+        "files": [{"path": file_name, "starting_time": {"nanoseconds_since_epoch": start},
+                   "duration": {"nanoseconds": duration}, "message_count": count}],
+        "custom_data": dict(custom_data) or None,
+        "ros_distro": ROS_DISTRO,
+    }}
+
+
+def write_metadata_file(folder: Path, info: Mapping) -> None:
+    tmp = folder / "metadata.yaml.tmp"
+    tmp.write_text(yaml.safe_dump(dict(info), sort_keys=False))
+    tmp.replace(folder / "metadata.yaml")
