@@ -67,6 +67,13 @@ def _lever_arms(values: list[float]) -> str | None:
     return f"must be two distances >= 0 with a positive sum, got {values}"
 
 
+def _increasing_positive(values: list[float]) -> str | None:
+    pairs = zip(values, values[1:], strict=False)
+    if all(v > 0 for v in values) and all(a < b for a, b in pairs):
+        return None
+    return f"must be positive and increasing, got {values}"
+
+
 def _unit_margin(value: float) -> str | None:
     return None if 0 <= value < 1 else f"must be in [0, 1), got {value}"
 
@@ -163,6 +170,25 @@ SCHEMA: dict[str, Field] = {
                                    length=4),
     "command_source.release_after": Field("float", required=False, default=1.0,
                                           check=_positive),
+    # issue 8: excitation added to the control error (amb_controller.excitation) and the
+    # assessment of recordings (amb_bench.bag.assess)
+    "excitation.type": Field("str", required=False, default="none",
+                             check=_one_of("none", "chirp", "swept_sine")),
+    "excitation.axis": Field("str", required=False, default="all"),
+    "excitation.amplitude": Field("float", required=False, default=2.0e-6, check=_positive),
+    "excitation.f_start": Field("float", required=False, default=20.0, check=_positive),
+    "excitation.f_stop": Field("float", required=False, default=2000.0, check=_positive),
+    "excitation.period": Field("float", required=False, default=0.05, check=_positive),
+    "excitation.repeats": Field("int", required=False, default=4, check=_positive),
+    "excitation.start": Field("float", required=False, default=0.0, check=_non_negative),
+    "excitation.seed": Field("int", required=False, default=0),
+    "assessment.clearance": Field("float", required=False, check=_positive),
+    "assessment.zones": Field("floats", required=False, default=[0.3, 0.4, 0.5], length=3,
+                              check=_increasing_positive),
+    "assessment.sensitivity_zones": Field("floats", required=False, default=[3.0, 4.0, 5.0],
+                                          length=3, check=_increasing_positive),
+    "assessment.settling_band": Field("float", required=False, default=0.02,
+                                      check=_unit_margin),
 }
 
 
