@@ -46,6 +46,7 @@ import numpy as np
 
 from amb_controller.lqr import LQRController
 from amb_controller.pd import ControlOutput, DecentralizedPD
+from amb_controller.smc import SlidingModeController
 from amb_observer.recollocation import build_recollocation
 from amb_plant.config import BenchConfig
 
@@ -80,6 +81,7 @@ def _lqr(config: BenchConfig) -> LQRController:
 CONTROLLERS: dict[str, Callable[[BenchConfig], Controller]] = {
     "pd": DecentralizedPD,
     "lqr": _lqr,
+    "smc": SlidingModeController,
 }
 
 
