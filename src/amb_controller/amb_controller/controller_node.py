@@ -1,22 +1,36 @@
-"""controller_node: currents from displacements, one answer per sample.
+"""controller_node: currents from displacements, one answer per sample, switchable at runtime.
 
 Subscribes ``/amb/displacement_collocated`` (parameter ``input: collocated``) or
-``/amb/displacement`` (``input: raw``), publishes ``/amb/currents`` with the
-sample index of the measurement answered, and ``/amb/controller_status``.
-A repeated sample (the plant re-sending it in lockstep) gets the same answer again.
-The controller is the config's ``controller.type`` (``amb_controller.registry.build_controller``:
-``pd`` or ``lqr``); ``lqr`` computes its gains when the node starts and refuses to start
-(ValueError, reported by ``ros_io.run_node`` with exit code 2) if the sampled loop would be
-unstable.
+``/amb/displacement`` (``input: raw``), publishes ``/amb/currents`` with the sample index of
+the measurement answered (``header.frame_id``: this node's command-source identity,
+``amb_plant.command_source``), ``/amb/controller_status`` and ``/diagnostics``.
+A repeated sample (the plant re-sending it in lockstep) gets the same answer again; stale
+and out-of-order samples are dropped and counted.
+
+The controller starts as the config's ``controller.type`` (``amb_controller.registry``);
+it is switched at runtime by the service ``/amb/select_controller``
+(``amb_interfaces/srv/SelectController``) or by setting the parameter ``controller``; both
+go through ``amb_controller.switching.ControllerHost`` (interlock, bumpless transfer,
+strict: a refused switch changes nothing and the parameter change is refused with the
+reason).  The watchdog (``amb_controller.watchdog``) publishes ``watchdog.safe_current``
+when no valid measurement arrives in time.  A controller that cannot be built at start
+(e.g. an unstable ``lqr``) ends the node with exit code 2 (``ros_io.run_node``).
 """
 
 from __future__ import annotations
 
+import time
+import uuid
+
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
-from amb_controller.registry import build_controller
+from amb_controller.switching import ControllerHost
+from amb_controller.watchdog import Watchdog
 from amb_interfaces.msg import CoilCurrents, ControllerStatus, Displacement
+from amb_interfaces.srv import SelectController
 from amb_plant import ros_io
 from amb_plant.config import replace_keys
 from amb_plant.rigid_rotor import BEARING_AXES, SENSOR_AXES
@@ -44,25 +58,37 @@ class ControllerNode(Node):
         config = self.config
         if self.input != config.controller.input:  # the node parameter wins
             config = replace_keys(config, {"controller.input": self.input})
-        self.controller = build_controller(config)
+        self.host = ControllerHost(config)
+        ros_io.declare(self, "controller", self.host.name,
+                       "active controller type; setting it switches (refused if unsafe)")
+        self.source = f"{self.get_fully_qualified_name()}#{uuid.uuid4().hex[:12]}"
+        self.watchdog = Watchdog.from_config(config)
         self.sequencer = SampleSequencer()
         self.rejections = ros_io.RejectionLog(self)
         self.last_answer: CoilCurrents | None = None
-        self.status = ControllerStatus(active_controller=self.controller.name,
-                                       input_topic=self.topic)
+        self.status = ControllerStatus(active_controller=self.host.name, input_topic=self.topic)
         self.duplicates = 0
+        self.saturated_samples = 0
+        self.requests_refused: dict[str, int] = {}
+        self._switching_by_service = False
         self.pub = self.create_publisher(CoilCurrents, ros_io.TOPIC_CURRENTS, ros_io.BENCH_QOS)
         self.pub_status = self.create_publisher(
             ControllerStatus, ros_io.TOPIC_CONTROLLER_STATUS, 10)
         self.pub_diag = self.create_publisher(
             ros_io.DiagnosticArray, ros_io.TOPIC_DIAGNOSTICS, 10)
         self.create_subscription(Displacement, self.topic, self.on_displacement, ros_io.BENCH_QOS)
-        self.create_timer(1.0, self.publish_diagnostics,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
-        detail = getattr(self.controller, "description", None) or \
-            f"k_p = {self.controller.k_p}, k_d = {self.controller.k_d}"
-        self.get_logger().info(f"{self.controller.name} on {self.topic}: {detail}")
+        self.create_service(SelectController, ros_io.SERVICE_SELECT_CONTROLLER, self.on_select)
+        self.add_on_set_parameters_callback(self.on_parameters)
+        wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(1.0, self.publish_diagnostics, clock=wall)
+        self.create_timer(min(0.05, self.watchdog.timeout / 5), self.watch, clock=wall)
+        self.get_logger().info(f"{self.host.name} on {self.topic}: {self.describe()}")
 
+    def describe(self) -> str:
+        c = self.host.active
+        return getattr(c, "description", None) or f"k_p = {c.k_p}, k_d = {c.k_d}"
+
+    # --- samples ------------------------------------------------------------------------
     def on_displacement(self, msg: Displacement) -> None:
         try:
             position, velocity = ros_io.read_displacement(msg, self.axes)
@@ -75,10 +101,18 @@ class ControllerNode(Node):
             self.duplicates += 1
             self.pub.publish(self.last_answer)
             return
-        output = self.controller.update(position, velocity)
+        if self.watchdog.feed(time.monotonic()):
+            self.recover(msg.sample)
+        try:
+            output = self.host.update(position, velocity)
+        except InputRejected as error:  # e.g. no velocities for an estimator that needs them
+            self.rejections.reject(self.topic, error)
+            self.status.rejected = self.rejections.total
+            return
         self.last_answer = ros_io.currents_msg(msg.sample, msg.header.stamp, BEARING_AXES,
-                                               output.currents)
+                                               output.currents, self.source)
         self.pub.publish(self.last_answer)
+        self.saturated_samples += output.saturated
         self.status.header.stamp = msg.header.stamp
         self.status.sample = msg.sample
         self.status.saturated = output.saturated
@@ -86,13 +120,95 @@ class ControllerNode(Node):
         if msg.sample % self.status_every == 0 or output.saturated:
             self.pub_status.publish(self.status)
 
+    # --- watchdog -----------------------------------------------------------------------
+    def watch(self) -> None:
+        """Safe output while no valid measurement arrives within the watchdog time."""
+        if self.watchdog.check(time.monotonic()):
+            self.get_logger().error(
+                f"watchdog: no valid measurement on {self.topic} for "
+                f"{self.watchdog.timeout:g} s; output {self.watchdog.safe_current.tolist()} A")
+            self.status.watchdog_tripped = True
+            self.pub_status.publish(self.status)
+            self.publish_diagnostics()
+        if self.watchdog.tripped and self.last_answer is not None:
+            # the answered sample again: a lockstep plant ignores it, a realtime one holds it
+            self.pub.publish(ros_io.currents_msg(
+                self.last_answer.sample, self.last_answer.header.stamp, BEARING_AXES,
+                self.watchdog.safe_current, self.source))
+
+    def recover(self, sample: int) -> None:
+        """Measurements are back; when the plant ran on (realtime), continue from safe output."""
+        answered = self.last_answer.sample if self.last_answer is not None else -1
+        if sample > answered + 1:
+            self.host.hold(self.watchdog.safe_current)
+        self.status.watchdog_tripped = False
+        self.get_logger().warn(f"watchdog: measurements back at sample {sample}")
+
+    # --- switching ----------------------------------------------------------------------
+    def on_select(self, request: SelectController.Request,
+                  response: SelectController.Response) -> SelectController.Response:
+        """The select service: switch strictly, answer ok and the reason."""
+        keys = [kv.key for kv in request.parameters]
+        if len(set(keys)) != len(keys):
+            return self.refuse(response, "duplicate", f"refused: duplicate parameter keys "
+                                                      f"{keys}; {self.host.name} stays active")
+        try:
+            report = self.host.switch(request.controller,
+                                      {kv.key: kv.value for kv in request.parameters})
+        except Exception as error:  # noqa: BLE001 - a request must never end the node
+            return self.refuse(response, "error", f"refused: {error}")
+        if not report.ok:
+            return self.refuse(response, "refused", report.message)
+        self._switching_by_service = True
+        try:
+            self.set_parameters([Parameter("controller", value=self.host.name)])
+        finally:
+            self._switching_by_service = False
+        self.switched(report.message)
+        response.ok, response.message = True, report.message
+        return response
+
+    def refuse(self, response, kind: str, message: str):
+        self.requests_refused[kind] = self.requests_refused.get(kind, 0) + 1
+        self.get_logger().warn(f"switch {message}", throttle_duration_sec=1.0)
+        response.ok, response.message = False, message
+        return response
+
+    def on_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
+        """``controller`` set: the same switch as the service, refused with the reason."""
+        for parameter in parameters:
+            if parameter.name != "controller" or self._switching_by_service \
+                    or parameter.value == self.host.name:
+                continue
+            report = self.host.switch(str(parameter.value))
+            if not report.ok:
+                self.requests_refused["parameter"] = self.requests_refused.get("parameter", 0) + 1
+                return SetParametersResult(successful=False, reason=report.message)
+            self.switched(report.message)
+        return SetParametersResult(successful=True)
+
+    def switched(self, message: str) -> None:
+        self.get_logger().info(f"{message}; {self.describe()}")
+        self.status.active_controller = self.host.name
+        self.pub_status.publish(self.status)
+
+    # --- diagnostics --------------------------------------------------------------------
     def publish_diagnostics(self) -> None:
-        level = ros_io.WARN if self.rejections.total else ros_io.OK
-        self.pub_diag.publish(ros_io.diagnostics_msg(self, level, self.controller.name, {
-            "active_controller": self.controller.name, "input_topic": self.topic,
+        level = ros_io.ERROR if self.watchdog.tripped else \
+            ros_io.WARN if self.rejections.total or self.saturated_samples else ros_io.OK
+        host, dog = self.host, self.watchdog
+        self.pub_diag.publish(ros_io.diagnostics_msg(self, level, host.name, {
+            "active_controller": host.name, "input_topic": self.topic,
+            "command_source": self.source,
             "processed": self.status.processed, "duplicates": self.duplicates,
+            "saturated_samples": self.saturated_samples,
             "rejected": self.rejections.total, "resyncs": self.sequencer.resyncs,
-            **{f"rejected_{k}": v for k, v in self.rejections.counts.items()}}))
+            **{f"rejected_{k}": v for k, v in self.rejections.counts.items()},
+            "watchdog_tripped": dog.tripped, "watchdog_trips": dog.trips,
+            "watchdog_recoveries": dog.recoveries, "watchdog_timeout": dog.timeout,
+            "switches": host.switches, "switches_refused": host.refused,
+            **{f"requests_refused_{k}": v for k, v in self.requests_refused.items()},
+            "last_switch": host.last_message}))
 
 
 def main(args: list[str] | None = None) -> None:

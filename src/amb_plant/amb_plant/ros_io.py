@@ -29,6 +29,7 @@ TOPIC_CURRENTS = "/amb/currents"
 TOPIC_STATE = "/amb/state"
 TOPIC_CONTROLLER_STATUS = "/amb/controller_status"
 TOPIC_DIAGNOSTICS = "/diagnostics"
+SERVICE_SELECT_CONTROLLER = "/amb/select_controller"  # amb_interfaces/srv/SelectController
 
 #: Reliable, keep-last: lockstep must not lose a sample between the nodes, and a recorder
 #: that falls behind for up to 1000 samples loses none either.

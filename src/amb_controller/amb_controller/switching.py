@@ -1,0 +1,261 @@
+"""Runtime controller switch: interlock, bumpless transfer, strict hand-over (no rclpy).
+
+Modelled on ros2_control's SwitchController: a request names a controller type and optional
+parameters; either the switch happens or nothing changes.  ``ControllerHost`` holds the
+active controller; ``ControllerHost.switch`` builds the candidate from a copy of the config
+(``controller.type`` and the ``controller.*`` keys of the request), and
+
+1. interlock (``interlock``): closes the loop of the model config at the present speed
+   (``plant_model(config, speed)``, ZOH at ``sample_time``, measurement of
+   ``lqr.bench_measurement``) with the candidate as a discrete LTI system
+   (``discrete_system``: its estimator, filters and integrators included) and refuses when
+   the spectral radius rho = max |z| of the closed loop (``lqr.closed_loop_eigenvalues``)
+   leaves a stability margin 1 - rho below ``switching.min_stability_margin``;
+2. bumpless transfer (``initialize``): sets the candidate's internal state from the last
+   measurement and the last current as if it had been running (estimator at the measured
+   state, integrators chosen by least squares so that its output continues the last current,
+   derivative filter at the measured velocity); what remains of the current mismatch d is
+   added to its output and decays as d exp(-t / ``switching.transfer_time``).  With
+   ``transfer_time`` 0 a predicted mismatch above ``switching.max_current_step`` refuses the
+   switch;
+3. hand-over: the candidate becomes active between two samples (the host is locked while a
+   sample is computed), the active controller is never touched by a refused request.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import threading
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+import yaml
+
+from amb_controller.lqr import (
+    DiscreteController,
+    LQRController,
+    bench_measurement,
+    closed_loop_eigenvalues,
+)
+from amb_controller.pd import ControlOutput, DecentralizedPD
+from amb_controller.registry import Controller, build_controller
+from amb_plant.config import SCHEMA, BenchConfig, ConfigError, replace_keys
+from amb_plant.models import plant_model
+from amb_plant.rigid_rotor import discretize
+
+
+class SwitchRefused(ValueError):
+    """A switch request that leaves the active controller in place; the message says why."""
+
+
+@dataclass(frozen=True)
+class SwitchSettings:
+    """The ``switching.*`` keys."""
+
+    max_current_step: float  # [A] bound on the current step at the switch
+    min_stability_margin: float  # 1 - max |z| of the candidate's sampled closed loop
+    transfer_time: float  # [s] decay time of the remaining current mismatch (0: none)
+
+    @classmethod
+    def from_config(cls, config: BenchConfig) -> SwitchSettings:
+        return cls(**config.section("switching"))
+
+
+@dataclass(frozen=True)
+class Interlock:
+    """The candidate's sampled closed loop with the plant at ``speed``."""
+
+    speed: float  # [rad/s]
+    sample_time: float  # [s]
+    eigenvalues: np.ndarray
+    spectral_radius: float  # max |z|
+
+    @property
+    def margin(self) -> float:
+        return 1.0 - self.spectral_radius
+
+    @property
+    def decay_rate(self) -> float:
+        """[1/s] slowest decay of the loop, -ln(max |z|) / T (inf for a deadbeat loop)."""
+        if self.spectral_radius <= 0:
+            return math.inf
+        return -math.log(self.spectral_radius) / self.sample_time
+
+
+def candidate_config(config: BenchConfig, controller: str,
+                     parameters: Mapping[str, str]) -> BenchConfig:
+    """``config`` with ``controller.type`` = controller and the request's parameters.
+
+    A parameter key is a ``controller.*`` key, with or without the ``controller.`` prefix;
+    its value is YAML text (``"2400"``, ``"true"``).  Other keys cannot be switched.
+    """
+    values: dict[str, object] = {"controller.type": controller}
+    for key, text in parameters.items():
+        dotted = key if key.startswith("controller.") else f"controller.{key}"
+        if dotted not in SCHEMA or dotted == "controller.input":
+            raise ConfigError(f"{key}: not a switchable controller key (controller.* except "
+                              "controller.input)")
+        try:
+            values[dotted] = yaml.safe_load(text)
+        except yaml.YAMLError:
+            raise ConfigError(f"{dotted}: value {text!r} is not valid YAML") from None
+    return replace_keys(config, values)
+
+
+def interlock(config: BenchConfig, controller: Controller, speed: float) -> Interlock:
+    """Eigenvalues of the sampled loop: ZOH plant at ``speed`` with the controller (LTI)."""
+    plant = plant_model(config, speed).state_space()
+    phi, gamma = discretize(plant.A, plant.B, config.sample_time)
+    c_y = bench_measurement(config, plant)[0]
+    a_c, b_c, c_c, d_c = controller.discrete_system(config.sensors.velocity)
+    system = DiscreteController(a_c, b_c, c_c, d_c, config.sample_time)
+    eigenvalues = closed_loop_eigenvalues(phi, gamma, c_y, system)
+    return Interlock(speed, config.sample_time, eigenvalues,
+                     float(np.max(np.abs(eigenvalues))))
+
+
+def initialize(controller: Controller, position: np.ndarray, velocity: np.ndarray | None,
+               current: np.ndarray) -> None:
+    """Bumpless transfer: internal state from the last measurement and the last current.
+
+    The controller's own ``initialize`` when it has one, else the rule for ``pd`` (derivative
+    filter: last position, velocity measured or 0) and ``lqr`` (below), else ``reset()``.
+    """
+    if hasattr(controller, "initialize"):
+        controller.initialize(position, velocity, current)
+    elif isinstance(controller, LQRController):
+        _initialize_lqr(controller, position, velocity, current)
+    elif isinstance(controller, DecentralizedPD):
+        controller.reset()
+        controller._last_position = np.array(position, dtype=float)
+        if velocity is not None:
+            controller._velocity = np.array(velocity, dtype=float)
+    else:
+        controller.reset()
+
+
+def _initialize_lqr(lqr: LQRController, position: np.ndarray, velocity: np.ndarray | None,
+                    current: np.ndarray) -> None:
+    """State estimate x^ = C_y^+ y (least squares; unmeasured velocities 0), prediction
+    xbar = A_d x^ + B_d u_last for the next sample, and integrators z minimising
+    |K_x xbar + K_z z + u_last| so that the next output -K_x x^ - K_z z continues u_last."""
+    y = np.concatenate([position, velocity]) \
+        if lqr.measured_velocity and velocity is not None else np.asarray(position, float)
+    c_y = lqr.cy if y.size == lqr.cy.shape[0] else lqr.cy[: y.size]
+    estimate = np.linalg.lstsq(c_y, y, rcond=None)[0]
+    lqr.reset()
+    lqr._predicted = lqr.ad @ estimate + lqr.bd @ current
+    if lqr.kz.shape[1]:
+        lqr._integral = np.linalg.lstsq(lqr.kz, -(current + lqr.kx @ lqr._predicted),
+                                        rcond=None)[0]
+
+
+@dataclass
+class SwitchReport:
+    """What a switch did (the service's message is built from it)."""
+
+    ok: bool
+    message: str
+    interlock: Interlock | None = None
+    mismatch: float = 0.0  # [A] predicted |current step| before the transfer term
+
+
+class ControllerHost:
+    """The active controller with its transfer term; switches strictly, between samples."""
+
+    def __init__(self, config: BenchConfig, controller: Controller | None = None) -> None:
+        self.config = config
+        self.settings = SwitchSettings.from_config(config)
+        self.active = build_controller(config) if controller is None else controller
+        self.active_config = config
+        self.speed = config.rotor.speed
+        n = self.active.n_axes
+        self.offset = np.zeros(n)
+        self.decay = math.exp(-config.sample_time / self.settings.transfer_time) \
+            if self.settings.transfer_time > 0 else 0.0
+        self.last_position: np.ndarray | None = None
+        self.last_velocity: np.ndarray | None = None
+        self.last_current = np.zeros(n)
+        self.switches = 0
+        self.refused = 0
+        self.last_message = ""
+        self._lock = threading.Lock()
+
+    @property
+    def name(self) -> str:
+        return self.active.name
+
+    def update(self, position: np.ndarray, velocity: np.ndarray | None = None) -> ControlOutput:
+        """One sample with the active controller plus the decaying transfer term."""
+        with self._lock:
+            output = self.active.update(position, velocity)
+            limit = self.config.bearings.current_limit
+            raw = output.currents + self.offset
+            currents = np.clip(raw, -limit, limit)
+            self.offset = self.offset * self.decay
+            self.last_position = np.array(position, dtype=float)
+            self.last_velocity = None if velocity is None else np.array(velocity, dtype=float)
+            self.last_current = currents
+            return ControlOutput(currents, output.saturated or bool(np.any(currents != raw)))
+
+    def hold(self, current: np.ndarray) -> None:
+        """A current applied by someone else (the watchdog's safe output): continue from it."""
+        with self._lock:
+            self.last_current = np.array(current, dtype=float)
+            self.offset = np.zeros_like(self.offset)
+            if self.last_position is not None:
+                initialize(self.active, self.last_position, self.last_velocity,
+                           self.last_current)
+
+    def switch(self, controller: str, parameters: Mapping[str, str] | None = None
+               ) -> SwitchReport:
+        """Activate ``controller`` with ``parameters``, or refuse and change nothing."""
+        try:
+            report = self._switch(controller, dict(parameters or {}))
+        except (SwitchRefused, ValueError) as error:  # ConfigError, the controllers' checks
+            self.refused += 1
+            report = SwitchReport(False, f"refused: {error}; {self.active.name} stays active")
+        self.last_message = report.message
+        return report
+
+    def _switch(self, name: str, parameters: dict[str, str]) -> SwitchReport:
+        config = candidate_config(self.active_config, name, parameters)
+        candidate = build_controller(config)
+        check = interlock(config, candidate, self.speed)
+        wanted = self.settings.min_stability_margin
+        if check.margin < wanted:
+            raise SwitchRefused(
+                f"interlock: {name} closes the sampled loop at {self.speed:g} rad/s with "
+                f"max |z| = {check.spectral_radius:.6f} (margin {check.margin:.3g} < "
+                f"switching.min_stability_margin {wanted:g}"
+                f"{', unstable' if check.spectral_radius >= 1 else ''})")
+        with self._lock:  # between two samples
+            mismatch = self._prepare(candidate)
+            if self.decay == 0.0 and np.max(np.abs(mismatch)) > self.settings.max_current_step:
+                raise SwitchRefused(
+                    f"current step {np.max(np.abs(mismatch)):.4g} A at the switch exceeds "
+                    f"switching.max_current_step {self.settings.max_current_step:g} A "
+                    "(switching.transfer_time 0: no transfer term)")
+            previous = self.active.name
+            self.active, self.active_config = candidate, config
+            self.offset = -mismatch if self.decay else np.zeros_like(mismatch)
+            self.switches += 1
+        step = float(np.max(np.abs(mismatch)))
+        return SwitchReport(
+            True, f"switched {previous} -> {name}: sampled loop max |z| = "
+                  f"{check.spectral_radius:.6f} (margin {check.margin:.3g}) at "
+                  f"{self.speed:g} rad/s; predicted current mismatch {step:.3g} A"
+                  f"{' handed over by the transfer term' if self.decay else ''}",
+            check, step)
+
+    def _prepare(self, candidate: Controller) -> np.ndarray:
+        """Initialize the candidate; its predicted output minus the last current [A]."""
+        if self.last_position is None:
+            candidate.reset()
+            return np.zeros_like(self.last_current)
+        initialize(candidate, self.last_position, self.last_velocity, self.last_current)
+        probe = copy.deepcopy(candidate)  # the prediction must not advance the candidate
+        predicted = probe.update(self.last_position, self.last_velocity).currents
+        return predicted - self.last_current
