@@ -1,0 +1,195 @@
+"""Scripted in-process runs recorded as bags (reference bags, sensitivity runs, tests).
+
+The loop is the one of ``amb_bench.simulation.simulate`` (sensor signals y_k, optional
+recollocation, controller, plant holds u_k for one sample) with the excitation d_k of
+``amb_controller.excitation`` subtracted from the controller's position input, and every
+sample published as the node graph publishes it: ``/amb/displacement``,
+``/amb/displacement_collocated`` (collocated input), ``/amb/excitation`` (with excitation),
+``/amb/currents``, ``/amb/state`` and every ``status_every`` samples
+``/amb/controller_status``.  Log and publish times are the sim time of the sample (as
+``ros2 bag record --use-sim-time``), so a scenario's bag is reproducible bit for bit.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+from rosbags.interfaces import Nodetype
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+from amb_bench.bag import definitions
+from amb_bench.bag.runinfo import run_info
+from amb_bench.bag.writer import BagWriter
+from amb_controller.excitation import Excitation, build_excitation
+from amb_controller.registry import build_controller
+from amb_observer.recollocation import build_recollocation
+from amb_plant.config import BenchConfig, load_config
+from amb_plant.rigid_rotor import BEARING_AXES, COORDINATES, SENSOR_AXES
+from amb_plant.simulator import PlantSimulator
+
+TOPIC_TYPES = {
+    "/amb/displacement": "amb_interfaces/msg/Displacement",
+    "/amb/displacement_collocated": "amb_interfaces/msg/Displacement",
+    "/amb/excitation": "amb_interfaces/msg/Displacement",
+    "/amb/currents": "amb_interfaces/msg/CoilCurrents",
+    "/amb/state": "amb_interfaces/msg/PlantState",
+    "/amb/controller_status": "amb_interfaces/msg/ControllerStatus",
+}
+STATUS_EVERY = 100
+
+
+class Encoder:
+    """CDR encoders generated (by rosbags) from the definition text the bag embeds; no rclpy.
+
+    ``mcap_ros2``'s encoder gives the same bytes but takes about 10x longer per message.
+    """
+
+    def __init__(self) -> None:
+        self.store = get_typestore(Stores.EMPTY)
+
+    def __call__(self, type_name: str, msg: Mapping) -> bytes:
+        if type_name not in self.store.types:
+            self.store.register(get_types_from_msg(definitions.full_text(type_name), type_name))
+        return bytes(self.store.serialize_cdr(self.build(type_name, msg), type_name))
+
+    def build(self, type_name: str, value):
+        """The typestore's message object from nested dicts."""
+        cls = self.store.types[type_name]
+        fields = {}
+        for name, (kind, detail) in self.store.fielddefs[type_name][1]:
+            item = value[name]
+            if kind == Nodetype.NAME:
+                item = self.build(detail, item)
+            elif kind == Nodetype.SEQUENCE and detail[0][0] == Nodetype.BASE and \
+                    detail[0][1][0] != "string":
+                item = np.asarray(item, dtype=NUMPY_TYPES[detail[0][1][0]])
+            fields[name] = item
+        return cls(**fields)
+
+
+NUMPY_TYPES = {"float64": np.float64, "float32": np.float32, "uint8": np.uint8,
+               "int32": np.int32, "uint32": np.uint32, "int64": np.int64, "uint64": np.uint64,
+               "bool": np.bool_, "int8": np.int8, "int16": np.int16, "uint16": np.uint16}
+
+
+def header(ns: int) -> dict:
+    return {"stamp": {"sec": ns // 1_000_000_000, "nanosec": ns % 1_000_000_000},
+            "frame_id": ""}
+
+
+@dataclass
+class Scenario:
+    """A named, scripted run: config, overrides, duration and impulses."""
+
+    name: str
+    config: str
+    overrides: list[str] = field(default_factory=list)
+    duration: float = 0.05
+    impulses: dict[str, float] = field(default_factory=dict)
+    description: str = ""
+
+    def load(self) -> BenchConfig:
+        return load_config(self.config, self.overrides)
+
+
+#: the reference bags in bags/ (bags/README.md); ``make_reference_bags`` writes them
+SCENARIOS = {
+    "impulse_standstill": Scenario(
+        "impulse_standstill", "rigid_seed000", [], 0.05, {"x_a": 0.01},
+        "rigid rotor at standstill, PD, force impulse 0.01 N s at x_a at t = 0"),
+    "sensitivity_x_a": Scenario(
+        "sensitivity_x_a", "rigid_seed000",
+        ["excitation.type=chirp", "excitation.axis=x_a", "excitation.period=0.02",
+         "excitation.repeats=3"], 0.06, {},
+        "rigid rotor at standstill, PD, periodic chirp 20..2000 Hz of 2 um on x_a"),
+}
+
+
+def run_to_bag(config: BenchConfig, folder: str | os.PathLike, duration: float,
+               impulses: Mapping[str, float] | None = None, chunk_size: int | None = None,
+               **info: str) -> dict:
+    """Simulate and record; returns the bag's metadata tree."""
+    n = round(duration / config.sample_time)
+    collocated = config.controller.input == "collocated"
+    axes = BEARING_AXES if collocated else SENSOR_AXES
+    excitation = build_excitation(config, axes)
+    kwargs = {} if chunk_size is None else {"chunk_size": chunk_size}
+    writer = BagWriter(folder, run_info(config, **info), **kwargs)
+    encode = Encoder()
+    for topic, type_name in TOPIC_TYPES.items():
+        if topic == "/amb/displacement_collocated" and not collocated:
+            continue
+        if topic == "/amb/excitation" and excitation is None:
+            continue
+        writer.add_topic(topic, type_name)
+
+    def publish(topic: str, msg: dict, ns: int) -> None:
+        writer.write(topic, encode(TOPIC_TYPES[topic], msg), ns, ns)
+
+    for k, ns, parts in simulate_samples(config, n, impulses or {}, excitation):
+        h = header(ns)
+        publish("/amb/displacement", {"header": h, "sample": k, "axes": list(SENSOR_AXES),
+                                      "position": parts["position"].tolist(),
+                                      "velocity": parts["velocity"]}, ns)
+        if collocated:
+            publish("/amb/displacement_collocated", {
+                "header": h, "sample": k, "axes": list(BEARING_AXES),
+                "position": parts["input"].tolist(), "velocity": parts["input_velocity"]}, ns)
+        if excitation is not None:
+            publish("/amb/excitation", {"header": h, "sample": k, "axes": list(axes),
+                                        "position": parts["excitation"].tolist(),
+                                        "velocity": []}, ns)
+        publish("/amb/currents", {"header": h, "sample": k, "axes": list(BEARING_AXES),
+                                  "current": parts["currents"].tolist()}, ns)
+        publish("/amb/state", {"header": h, "sample": k, "coordinates": list(COORDINATES),
+                               "q": parts["q"].tolist(), "dq": parts["dq"].tolist(),
+                               "rotor_speed": float(config.rotor.speed), "touchdown": False,
+                               "touchdown_events": 0}, ns)
+        if k % STATUS_EVERY == 0 or parts["saturated"]:
+            publish("/amb/controller_status", {
+                "header": h, "sample": k, "active_controller": config.controller.type,
+                "input_topic": "/amb/displacement_collocated" if collocated
+                else "/amb/displacement",
+                "saturated": parts["saturated"], "processed": k + 1, "rejected": 0,
+                "watchdog_tripped": False}, ns)
+    return writer.close()
+
+
+def simulate_samples(config: BenchConfig, n: int, impulses: Mapping[str, float],
+                     excitation: Excitation | None):
+    """Yield (k, stamp ns, signals) for samples 0..n of the closed loop."""
+    plant = PlantSimulator(config)
+    for axis, impulse in impulses.items():
+        plant.apply_impulse(axis, impulse)
+    recollocation = build_recollocation(config) \
+        if config.controller.input == "collocated" else None
+    controller = build_controller(config)
+    dt_ns = round(config.sample_time * 1e9)
+    currents = np.zeros(len(BEARING_AXES))
+    for k in range(n + 1):
+        position = plant.sensor_positions()
+        velocity = plant.sensor_velocities() if config.sensors.velocity else None
+        if recollocation is not None:
+            seen, seen_velocity = recollocation.apply(position, velocity, currents)
+        else:
+            seen, seen_velocity = position, velocity
+        d = excitation.value(k) if excitation is not None else np.zeros(len(seen))
+        output = controller.update(seen - d, seen_velocity)
+        currents = output.currents
+        yield k, k * dt_ns, {
+            "position": position, "velocity": [] if velocity is None else velocity.tolist(),
+            "input": np.asarray(seen), "input_velocity": [] if seen_velocity is None
+            else np.asarray(seen_velocity).tolist(),
+            "excitation": d, "currents": currents, "saturated": bool(output.saturated),
+            "q": plant.q, "dq": plant.dq}
+        if k < n:
+            plant.step(currents)
+
+
+def record_scenario(name: str, folder: str | os.PathLike) -> dict:
+    scenario = SCENARIOS[name]
+    return run_to_bag(scenario.load(), folder, scenario.duration, scenario.impulses,
+                      scenario=name, command=f"amb bag scenario {name} -o {folder}")

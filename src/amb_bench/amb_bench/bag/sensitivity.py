@@ -1,0 +1,84 @@
+"""Sensitivity function of the AMB loop: H1 estimate from a recording, model prediction.
+
+ISO 14839-3: the sensitivity S = e'/d is measured by adding a test signal d to the control
+error (``amb_controller.excitation``); e' = d - y is the error the controller sees.  The H1
+estimator (Bendat & Piersol) is H1(f) = G_de(f) / G_dd(f) with the cross- and auto-spectral
+densities averaged over segments (``scipy.signal.csd`` / ``welch``).  The excitation is
+periodic, so segments are whole periods with a rectangular window (no leakage); the first
+period of each axis is left out (transient).  Zones by the peak |S|: A below 3 (9.5 dB),
+B below 4 (12 dB), C below 5 (14 dB), else D (``assessment.sensitivity_zones``).
+
+The model prediction is the sampled loop: ZOH plant (``control.c2d``) and the discrete
+controller (``build_controller(config).discrete_system``), measurement map of
+``amb_bench.analysis.measurement_map``; S = [(I - P K)^-1] at the excited position input.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import control
+import numpy as np
+from scipy import signal
+
+from amb_bench.analysis import measurement_map
+from amb_controller.registry import build_controller
+from amb_plant.config import BenchConfig
+from amb_plant.models import plant_model
+
+ZONES = "ABCD"
+
+
+def h1_estimate(d: np.ndarray, e: np.ndarray, sample_time: float,
+                period_samples: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(f [Hz], H1 = G_de / G_dd, G_dd) over whole periods of the excitation d."""
+    fs = 1.0 / sample_time
+    kw = {"fs": fs, "window": "boxcar", "nperseg": period_samples, "noverlap": 0,
+          "detrend": False, "scaling": "spectrum"}
+    f, g_dd = signal.welch(d, **kw)
+    _, g_de = signal.csd(d, e, **kw)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        h1 = g_de / g_dd
+    return f, h1, g_dd
+
+
+def excited_band(f: np.ndarray, g_dd: np.ndarray, f_start: float, f_stop: float,
+                 floor: float = 1e-2) -> np.ndarray:
+    """Mask of the frequencies inside [f_start, f_stop] carrying at least floor * max G_dd."""
+    inside = (f >= f_start) & (f <= f_stop)
+    if not np.any(inside):
+        return inside
+    return inside & (g_dd >= floor * np.max(g_dd[inside]))
+
+
+def model_sensitivity(config: BenchConfig, frequencies: Sequence[float],
+                      axis_index: int, speed: float | None = None) -> np.ndarray:
+    """S(e^{j w T}) from d to e' at controller position input ``axis_index`` (model)."""
+    model = plant_model(config, config.rotor.speed if speed is None else speed)
+    ss = model.state_space()
+    c_pos, c_vel = measurement_map(config, model)
+    measured = np.vstack([c_pos, c_vel]) if config.sensors.velocity else c_pos
+    dt = config.sample_time
+    plant = control.c2d(control.ss(ss.A, ss.B, measured, np.zeros((len(measured),
+                                                                      ss.B.shape[1]))), dt,
+                        method="zoh")
+    a_c, b_c, c_c, d_c = build_controller(config).discrete_system(config.sensors.velocity)
+    controller = control.ss(a_c, b_c, c_c, d_c, dt) if a_c.size else \
+        control.ss([], [], [], d_c, dt)
+    loop = plant * controller  # measured signals -> measured signals
+    n = loop.noutputs
+    sens = control.feedback(control.ss([], [], [], np.eye(n), dt), loop, sign=1)
+    z = np.exp(2j * np.pi * np.asarray(frequencies, float) * dt)
+    return np.array([sens(zk)[axis_index, axis_index] for zk in z])
+
+
+def zone(peak: float, limits: Sequence[float]) -> str:
+    """ISO 14839-3 zone of a sensitivity peak |S|max with zone limits (A/B, B/C, C/D)."""
+    for letter, limit in zip(ZONES, limits, strict=False):
+        if peak < limit:
+            return letter
+    return ZONES[-1]
+
+
+def db(value) -> np.ndarray:
+    return 20.0 * np.log10(np.abs(value))
