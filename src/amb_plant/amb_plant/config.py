@@ -9,6 +9,7 @@ Overrides use the same dotted keys with YAML values (``rotor.speed=3000``).
 from __future__ import annotations
 
 import copy
+import importlib
 import math
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
@@ -27,11 +28,13 @@ class ConfigError(ValueError):
 class Field:
     """One leaf of the config schema."""
 
-    kind: str  # "float", "int", "bool", "str", "floats"
+    kind: str  # "float", "int", "bool", "str", "floats", "ints", "matrix" (list of rows)
     required: bool = True
     default: Any = None
     check: Callable[[Any], str | None] | None = None  # returns a complaint or None
-    length: int | None = None  # for "floats"
+    length: int | None = None  # for "floats", "ints"
+    models: tuple[str, ...] | None = None  # models that use the key (None: every model);
+    # for the others the key is rejected when given and is None in the validated tree
 
 
 def _positive(value: float) -> str | None:
@@ -67,6 +70,18 @@ def _lever_arms(values: list[float]) -> str | None:
     return f"must be two distances >= 0 with a positive sum, got {values}"
 
 
+def _terms(value: int) -> str | None:
+    return None if 2 <= value <= 40 else f"must be between 2 and 40, got {value}"
+
+
+def _all_positive(values: list[float]) -> str | None:
+    return None if all(v > 0 for v in values) else f"must all be > 0, got {values}"
+
+
+def _all_non_negative(values: list[float]) -> str | None:
+    return None if all(v >= 0 for v in values) else f"must all be >= 0, got {values}"
+
+
 def _increasing_positive(values: list[float]) -> str | None:
     pairs = zip(values, values[1:], strict=False)
     if all(v > 0 for v in values) and all(a < b for a, b in pairs):
@@ -79,21 +94,26 @@ def _unit_margin(value: float) -> str | None:
 
 
 RECOLLOCATION_MODES = ("auto", "static", "observer")
-CONTROLLER_TYPES = ("pd", "lqr")
+MODELS = ("rigid_rotor", "flexible_beam", "rfe", "matrices")
+RIGID = ("rigid_rotor",)
+FLEXIBLE = ("flexible_beam",)
+GEOMETRIC = ("rigid_rotor", "flexible_beam")  # models with axial plane positions
+BENCH = ("rigid_rotor", "flexible_beam", "matrices")  # models with the four bench axes
+CONTROLLER_TYPES = ("pd", "lqr", "smc")
 CONTROLLER_INPUTS = ("collocated", "raw")
 
 SCHEMA: dict[str, Field] = {
-    "model": Field("str", check=_one_of("rigid_rotor")),
-    "rotor.mass": Field("float", check=_positive),
-    "rotor.inertia_transverse": Field("float", check=_positive),
-    "rotor.inertia_polar": Field("float", check=_non_negative),
-    "rotor.speed": Field("float", required=False, default=0.0),
-    "bearings.positions": Field("floats", length=2, check=_distinct),
-    "bearings.k_s": Field("float", check=_non_negative),
-    "bearings.k_i": Field("float", check=_positive),
-    "bearings.current_limit": Field("float", check=_positive),
-    "sensors.positions": Field("floats", length=2, check=_distinct),
-    "sensors.velocity": Field("bool", required=False, default=True),
+    "model": Field("str", check=_one_of(*MODELS)),
+    "rotor.mass": Field("float", check=_positive, models=RIGID),
+    "rotor.inertia_transverse": Field("float", check=_positive, models=RIGID),
+    "rotor.inertia_polar": Field("float", check=_non_negative, models=RIGID),
+    "rotor.speed": Field("float", required=False, default=0.0, models=BENCH),
+    "bearings.positions": Field("floats", length=2, check=_distinct, models=GEOMETRIC),
+    "bearings.k_s": Field("float", check=_non_negative, models=BENCH),
+    "bearings.k_i": Field("float", check=_positive, models=BENCH),
+    "bearings.current_limit": Field("float", check=_positive, models=BENCH),
+    "sensors.positions": Field("floats", length=2, check=_distinct, models=GEOMETRIC),
+    "sensors.velocity": Field("bool", required=False, default=True, models=BENCH),
     "controller.type": Field("str", required=False, default="pd",
                              check=_one_of(*CONTROLLER_TYPES)),
     "controller.input": Field("str", required=False, default="collocated",
@@ -123,6 +143,39 @@ SCHEMA: dict[str, Field] = {
     "sample_time": Field("float", check=_positive),
     "plant.integration_step": Field("float", required=False, check=_positive),
     # --- structural models (flexible_beam, rfe, matrices): issue 4 -----------------------
+    # flexible_beam: seed 002 eqs. (1)-(10) (amb_plant.flexible_rotor); z from the left end
+    "beam.length": Field("float", check=_positive),
+    "beam.mass_per_length": Field("float", check=_positive),
+    "beam.EI": Field("float", check=_positive),
+    "beam.damping_cd": Field("float", required=False, default=0.0, check=_non_negative),
+    "beam.galerkin_terms": Field("int", required=False, default=10, check=_terms),
+    "beam.reduction": Field("str", required=False, default="none",
+                            check=_one_of("none", "modal")),
+    "beam.retained_modes": Field("int", required=False, default=3, check=_terms),
+    "disks.positions": Field("floats", required=False, default=[]),
+    "disks.masses": Field("floats", required=False, default=[], check=_all_positive),
+    "disks.inertia_transverse": Field("floats", required=False, default=[],
+                                      check=_all_non_negative),
+    "disks.inertia_polar": Field("floats", required=False, default=[],
+                                 check=_all_non_negative),
+    "disks.unbalanced": Field("int", required=False, default=0),
+    # rfe: seed 001 §2 eqs. (1)-(8) (amb_plant.rfe), one translation per rigid element
+    "rfe.masses": Field("floats", check=_all_non_negative),
+    "rfe.given": Field("ints", required=False, default=[]),
+    "rfe.sde.first": Field("ints"),
+    "rfe.sde.second": Field("ints"),
+    "rfe.sde.stiffness": Field("floats", check=_all_non_negative),
+    "rfe.sde.damping": Field("floats", required=False, check=_all_non_negative),
+    "rfe.inputs": Field("ints", required=False, default=[]),
+    # matrices: M q'' + (C + Omega G) q' + K q = B F (amb_plant.matrix_model)
+    "matrices.M": Field("matrix"),
+    "matrices.C": Field("matrix", required=False),
+    "matrices.G": Field("matrix", required=False),
+    "matrices.K": Field("matrix"),
+    "matrices.B": Field("matrix"),
+    "matrices.C_sensor": Field("matrix"),
+    "matrices.C_actuator": Field("matrix", required=False),
+    "matrices.B_unbalance": Field("matrix", required=False),
     # --- bearings, amplifier, sensors, unbalance, touchdown: issue 4 ---------------------
     # magnets: seed 002 Appendix A.1-A.3 (amb_plant.magnets)
     "magnets.air_gap": Field("float", required=False, check=_positive),
@@ -189,20 +242,42 @@ SCHEMA: dict[str, Field] = {
                                           length=3, check=_increasing_positive),
     "assessment.settling_band": Field("float", required=False, default=0.02,
                                       check=_unit_margin),
+    # --- sliding-mode controller and coil currents: issue 6 (amb_controller.smc) ----------
+    "smc.lambda": Field("float", required=False, default=1000.0, check=_positive),
+    "smc.eta": Field("float", required=False, default=0.5, check=_positive),
+    "smc.unbalance_bound": Field("float", required=False, check=_non_negative),
+    "smc.initial_state_bound": Field("floats", required=False, default=[],
+                                     check=_all_non_negative),
+    "smc.currents": Field("str", required=False, default="linear",
+                          check=_one_of("linear", "nonlinear")),
+    "smc.design_model": Field("str", required=False, default="reduced",
+                              check=_one_of("reduced", "full")),
 }
+
+# Sections used by some models only (a Field's own ``models`` takes precedence).
+SECTION_MODELS: dict[str, tuple[str, ...]] = {
+    "controller": BENCH, "recollocation": BENCH, "sample_time": BENCH, "plant": BENCH,
+    "beam": FLEXIBLE, "disks": FLEXIBLE, "rfe": ("rfe",), "matrices": ("matrices",),
+}
+
+
+def key_models(key: str) -> tuple[str, ...] | None:
+    """The models that use a dotted key (None: every model)."""
+    field = SCHEMA[key]
+    return field.models if field.models is not None else SECTION_MODELS.get(key.split(".")[0])
 
 
 @dataclass(frozen=True)
 class RotorConfig:
-    mass: float  # m [kg]
-    inertia_transverse: float  # I_x = I_y [kg m^2]
-    inertia_polar: float  # I_z [kg m^2]
+    mass: float | None  # m [kg] (rigid_rotor; None for the other models)
+    inertia_transverse: float | None  # I_x = I_y [kg m^2] (rigid_rotor)
+    inertia_polar: float | None  # I_z [kg m^2] (rigid_rotor)
     speed: float  # Omega [rad/s]
 
 
 @dataclass(frozen=True)
 class BearingsConfig:
-    positions: tuple[float, float]  # axial z of planes a, b [m]
+    positions: tuple[float, float] | None  # axial z of planes a, b [m] (None: matrices)
     k_s: float  # position stiffness [N/m]
     k_i: float  # current stiffness [N/A]
     current_limit: float  # [A]
@@ -210,7 +285,7 @@ class BearingsConfig:
 
 @dataclass(frozen=True)
 class SensorsConfig:
-    positions: tuple[float, float]  # axial z of planes c, d [m]
+    positions: tuple[float, float] | None  # axial z of planes c, d [m] (None: matrices)
     velocity: bool  # velocities measured too
     gain: float = 1.0  # calibration factor on the measured displacement and velocity
     noise: float = 0.0  # std of the position noise [m] (seeded, one draw per sample)
@@ -251,13 +326,14 @@ class BenchConfig:
     """A validated bench config."""
 
     model: str
-    rotor: RotorConfig
-    bearings: BearingsConfig
-    sensors: SensorsConfig
-    controller: ControllerConfig
-    recollocation: RecollocationConfig
-    sample_time: float  # control sample period [s]
-    integration_step: float  # plant integration step [s]
+    # the bench sections are None for models without the bench axes (model rfe)
+    rotor: RotorConfig | None
+    bearings: BearingsConfig | None
+    sensors: SensorsConfig | None
+    controller: ControllerConfig | None
+    recollocation: RecollocationConfig | None
+    sample_time: float | None  # control sample period [s]
+    integration_step: float | None  # plant integration step [s]
     source: str  # built-in name or file path it was loaded from
     raw: Mapping[str, Any]  # the validated tree, with defaults filled in
 
@@ -318,10 +394,21 @@ def config_from_tree(tree: Mapping[str, Any], source: str = "<dict>") -> BenchCo
     for key in flat:
         if key not in SCHEMA:
             raise ConfigError(f"{key}: unknown key")
-    values = {key: _leaf(key, field, flat) for key, field in SCHEMA.items()}
+    model = _leaf("model", SCHEMA["model"], flat)
+    for key in flat:
+        models = key_models(key)
+        if models is not None and model not in models and flat[key] is not None:
+            raise ConfigError(f"{key}: not used by model {model!r} (only by {', '.join(models)})")
+    values = {key: _leaf(key, field, flat) if _uses(model, key) else None
+              for key, field in SCHEMA.items()}
     _fill_derived(values)
     _check_cross_fields(values)
     return _build(values, source)
+
+
+def _uses(model: str, key: str) -> bool:
+    models = key_models(key)
+    return models is None or model in models
 
 
 def _read_tree(name_or_path: str) -> dict[str, Any]:
@@ -392,11 +479,28 @@ def _coerce(key: str, field: Field, value: Any) -> Any:
         if not isinstance(value, str):
             raise ConfigError(f"{key}: must be a string, got {value!r}")
         return value
+    if field.kind == "matrix":
+        return _matrix(key, value)
     if not isinstance(value, list | tuple):
         raise ConfigError(f"{key}: must be a list of numbers, got {value!r}")
     if field.length is not None and len(value) != field.length:
         raise ConfigError(f"{key}: must have {field.length} entries, got {len(value)}")
+    if field.kind == "ints":
+        if any(isinstance(v, bool) or not isinstance(v, int) for v in value):
+            raise ConfigError(f"{key}: must be a list of integers, got {value!r}")
+        return list(value)
     return [_finite_float(key, v) for v in value]
+
+
+def _matrix(key: str, value: Any) -> list[list[float]]:
+    """A non-empty list of equally long rows of finite numbers."""
+    if (not isinstance(value, list | tuple) or not value
+            or not all(isinstance(row, list | tuple) and row for row in value)):
+        raise ConfigError(f"{key}: must be a matrix (a list of rows), got {value!r}")
+    if len({len(row) for row in value}) != 1:
+        raise ConfigError(f"{key}: rows must have equal lengths, got "
+                          f"{[len(row) for row in value]}")
+    return [[_finite_float(key, v) for v in row] for row in value]
 
 
 def _finite_float(key: str, value: Any) -> float:
@@ -414,6 +518,8 @@ def _finite_float(key: str, value: Any) -> float:
 
 def _fill_derived(values: dict[str, Any]) -> None:
     """Defaults that depend on other keys: PD gains of seed 000 §3.1, integration step."""
+    if values["model"] not in BENCH:
+        return
     if values["controller.k_p"] is None:
         values["controller.k_p"] = 1.5 * values["bearings.k_s"] / values["bearings.k_i"]
     if values["controller.k_d"] is None:
@@ -423,6 +529,9 @@ def _fill_derived(values: dict[str, Any]) -> None:
 
 
 def _check_cross_fields(values: Mapping[str, Any]) -> None:
+    _check_structural_model(values)
+    if values["model"] not in BENCH:
+        return
     ratio = values["sample_time"] / values["plant.integration_step"]
     if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
         raise ConfigError(
@@ -445,20 +554,35 @@ def _check_plant_physics(values: Mapping[str, Any]) -> None:
                           f"{0.95 * gap} (the rotor must not reach the magnets), got {clearance}")
 
 
+def _check_structural_model(values: Mapping[str, Any]) -> None:
+    """Checks of the structural models that need several keys (shapes, positions, lists)."""
+    checks = {"flexible_beam": "amb_plant.flexible_rotor", "rfe": "amb_plant.rfe",
+              "matrices": "amb_plant.matrix_model"}
+    if values["model"] in checks:
+        importlib.import_module(checks[values["model"]]).check_config(values)
+    if values["model"] == "matrices" and values["controller.input"] == "collocated":
+        raise ConfigError("controller.input: must be raw for model 'matrices' (no plane "
+                          "positions for the recollocation)")
+
+
 def _build(values: Mapping[str, Any], source: str) -> BenchConfig:
     tree: dict[str, Any] = {}
     for key, value in values.items():
         _set_dotted(tree, key, value)
+    if values["model"] not in BENCH:  # rfe: library / analysis model, no bench sections
+        return BenchConfig(model=values["model"], rotor=None, bearings=None, sensors=None,
+                           controller=None, recollocation=None, sample_time=None,
+                           integration_step=None, source=source, raw=tree)
     return BenchConfig(
         model=values["model"],
         rotor=RotorConfig(**tree["rotor"]),
         bearings=BearingsConfig(
-            positions=tuple(tree["bearings"]["positions"]),
+            positions=_pair(tree["bearings"]["positions"]),
             k_s=tree["bearings"]["k_s"],
             k_i=tree["bearings"]["k_i"],
             current_limit=tree["bearings"]["current_limit"],
         ),
-        sensors=SensorsConfig(positions=tuple(tree["sensors"]["positions"]),
+        sensors=SensorsConfig(positions=_pair(tree["sensors"]["positions"]),
                               **{k: v for k, v in tree["sensors"].items() if k != "positions"}),
         controller=ControllerConfig(**tree["controller"]),
         recollocation=RecollocationConfig(
@@ -470,3 +594,7 @@ def _build(values: Mapping[str, Any], source: str) -> BenchConfig:
         source=source,
         raw=tree,
     )
+
+
+def _pair(values: list[float] | None) -> tuple[float, float] | None:
+    return None if values is None else tuple(values)

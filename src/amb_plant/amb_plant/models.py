@@ -15,4 +15,16 @@ def plant_model(config: BenchConfig, speed: float | None = None):
     """The model of ``config.model`` at rotor speed ``speed`` (default ``rotor.speed``)."""
     if config.model == "rigid_rotor":
         return RigidRotorModel(config, speed)
+    if config.model == "flexible_beam":
+        from amb_plant.flexible_rotor import FlexibleRotorModel
+
+        return FlexibleRotorModel(config, speed)
+    if config.model == "matrices":
+        from amb_plant.matrix_model import MatrixModel
+
+        return MatrixModel(config, speed)
+    if config.model == "rfe":
+        raise ConfigError("model: 'rfe' is a one-dimensional chain without the bench axes "
+                          "x_a, x_b, y_a, y_b; it serves analysis only (amb_plant.rfe, "
+                          "amb analyze), not the bench plant")
     raise ConfigError(f"model: no builder for {config.model!r}")
