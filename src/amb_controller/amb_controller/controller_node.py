@@ -19,6 +19,7 @@ when no valid measurement arrives in time.  A controller that cannot be built at
 
 from __future__ import annotations
 
+import json
 import time
 import uuid
 
@@ -61,6 +62,10 @@ class ControllerNode(Node):
         self.host = ControllerHost(config)
         ros_io.declare(self, "controller", self.host.name,
                        "active controller type; setting it switches (refused if unsafe)")
+        self.schedule = parse_switch_schedule(ros_io.declare(
+            self, "switch_schedule", [], "scripted switches (amb_bench.scenario): JSON "
+            "{sample, controller, parameters} each, carried out before that sample",
+            read_only=True))
         self.source = f"{self.get_fully_qualified_name()}#{uuid.uuid4().hex[:12]}"
         self.watchdog = Watchdog.from_config(config)
         self.sequencer = SampleSequencer()
@@ -103,6 +108,8 @@ class ControllerNode(Node):
             return
         if self.watchdog.feed(time.monotonic()):
             self.recover(msg.sample)
+        while self.schedule and self.schedule[0][0] <= msg.sample:
+            self.scheduled_switch(*self.schedule.pop(0))
         try:
             output = self.host.update(position, velocity)
         except InputRejected as error:  # e.g. no velocities for an estimator that needs them
@@ -145,6 +152,20 @@ class ControllerNode(Node):
         self.get_logger().warn(f"watchdog: measurements back at sample {sample}")
 
     # --- switching ----------------------------------------------------------------------
+    def scheduled_switch(self, sample: int, controller: str, parameters: dict) -> None:
+        """A scenario's switch, before sample ``sample`` is computed."""
+        report = self.host.switch(controller, parameters)
+        if report.ok:
+            self._switching_by_service = True
+            try:
+                self.set_parameters([Parameter("controller", value=self.host.name)])
+            finally:
+                self._switching_by_service = False
+            self.switched(f"sample {sample}: {report.message}")
+        else:
+            self.requests_refused["scheduled"] = self.requests_refused.get("scheduled", 0) + 1
+            self.get_logger().error(f"scheduled switch at sample {sample}: {report.message}")
+
     def on_select(self, request: SelectController.Request,
                   response: SelectController.Response) -> SelectController.Response:
         """The select service: switch strictly, answer ok and the reason."""
@@ -209,6 +230,23 @@ class ControllerNode(Node):
             "switches": host.switches, "switches_refused": host.refused,
             **{f"requests_refused_{k}": v for k, v in self.requests_refused.items()},
             "last_switch": host.last_message}))
+
+
+def parse_switch_schedule(items: list[str]) -> list[tuple[int, str, dict[str, str]]]:
+    """``switch_schedule`` entries -> [(sample, controller, parameters)] sorted by sample."""
+    schedule = []
+    for item in items:
+        try:
+            entry = json.loads(item)
+            sample, name = int(entry["sample"]), str(entry["controller"])
+            parameters = {str(k): str(v) for k, v in entry.get("parameters", {}).items()}
+        except (ValueError, KeyError, TypeError, AttributeError):
+            raise ValueError(f"switch_schedule: expected JSON {{\"sample\": K, \"controller\": "
+                             f"NAME, \"parameters\": {{...}}}}, got {item!r}") from None
+        if sample < 0:
+            raise ValueError(f"switch_schedule: negative sample in {item!r}")
+        schedule.append((sample, name, parameters))
+    return sorted(schedule, key=lambda entry: entry[0])
 
 
 def main(args: list[str] | None = None) -> None:

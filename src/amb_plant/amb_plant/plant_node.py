@@ -9,6 +9,7 @@ timer advances the plant every sample period with the latest currents held
 
 from __future__ import annotations
 
+import math
 import time
 
 from rclpy.clock import Clock, ClockType
@@ -35,6 +36,23 @@ def parse_impulses(items: list[str]) -> dict[str, float]:
     return impulses
 
 
+def parse_impulse_schedule(items: list[str]) -> dict[int, dict[str, float]]:
+    """``["4000:x_a=0.01", ...]`` -> {sample: {axis: impulse [N s]}} (amb_bench.scenario)."""
+    schedule: dict[int, dict[str, float]] = {}
+    for item in items:
+        sample, sep, rest = item.partition(":")
+        try:
+            k = int(sample)
+            (axis, impulse), = parse_impulses([rest]).items()
+        except ValueError:
+            k, axis, impulse = -1, "", float("nan")
+        if not sep or k < 0 or axis not in BEARING_AXES or not math.isfinite(impulse):
+            raise ValueError(f"impulse_schedule: expected SAMPLE:AXIS=N_s with AXIS one of "
+                             f"{list(BEARING_AXES)}, got {item!r}")
+        schedule.setdefault(k, {})[axis] = schedule.get(k, {}).get(axis, 0.0) + impulse
+    return schedule
+
+
 class PlantNode(Node):
     """Thin ROS wrapper of :class:`PlantSimulator`."""
 
@@ -51,6 +69,8 @@ class PlantNode(Node):
         self.min_state_subscribers = d(self, "min_state_subscribers", 0,
                                        "lockstep start waits for this many /amb/state readers")
         impulses = parse_impulses(d(self, "impulses", [], "force impulses AXIS=N_s at t = 0"))
+        self.impulse_schedule = parse_impulse_schedule(d(
+            self, "impulse_schedule", [], "scripted impulses SAMPLE:AXIS=N_s at sample SAMPLE"))
         clock_period = d(self, "clock_period", 1e-3,
                          "sim seconds between /clock messages (at least one sample)")
         self.clock_every = max(1, round(clock_period / self.config.sample_time))
@@ -58,6 +78,7 @@ class PlantNode(Node):
         self.sim = PlantSimulator(self.config)
         for axis, impulse in impulses.items():
             self.sim.apply_impulse(axis, impulse)
+        self.apply_scheduled()
         self.dt_ns = ros_io.sample_time_ns(self.config)
         self.last_samples = round(self.duration / self.config.sample_time) \
             if self.duration > 0 else None
@@ -141,6 +162,7 @@ class PlantNode(Node):
             return  # an answer to a sample sent twice: already applied
         self.answered = msg.sample
         self.sim.step(currents)
+        self.apply_scheduled()
         self.waiting_since = time.monotonic()
         self.publish_sample()
 
@@ -157,7 +179,13 @@ class PlantNode(Node):
         if self.answered != self.sim.sample:
             self.late_samples += 1  # the currents answering this sample have not arrived
         self.sim.step(self.currents)
+        self.apply_scheduled()
         self.publish_sample()
+
+    def apply_scheduled(self) -> None:
+        """The scripted impulses of the sample just reached."""
+        for axis, impulse in self.impulse_schedule.pop(self.sim.sample, {}).items():
+            self.sim.apply_impulse(axis, impulse)
 
     # --- output ---------------------------------------------------------------------------
     def publish_sample(self) -> None:
