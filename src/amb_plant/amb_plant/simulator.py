@@ -1,55 +1,219 @@
-"""Time-stepping plant: the rigid rotor advanced by exact ZOH steps (no rclpy).
+"""Time-stepping plant on any model of ``amb_plant.models.plant_model`` (no rclpy).
 
-The plant integrates with ``integration_step`` and holds the currents over one
-control sample of ``sample_time`` (``substeps`` integration steps per sample).
+The plant integrates with ``integration_step`` and holds the commanded currents
+over one control sample of ``sample_time`` (``substeps`` integration steps per sample).
+
+Linear path (default: linear bearings ``F = k_i i + k_s x``, ideal amplifier and
+sensors, no unbalance, constant speed): the exact ZOH ``x+ = Phi x + Gamma u`` of
+the model, bit for bit as before.  Touchdown bearings, when configured, only act
+on a step that would end outside the clearance.
+
+Physics path (any of: ``bearings.law: nonlinear``, amplifier limit/bandwidth,
+unbalance, speed ramp): the exact ZOH of the linear part -- the model with the
+magnets' linearized stiffness (A.3) and, with a bandwidth, the coil currents as
+states -- and the nonlinear remainder held over the step:
+
+    x+ = Phi x + Gamma_cmd i_cmd + Gamma_f (F(i, x) - k_s x - k_i i)
+         + Gamma_u f_u(t + h/2) + (Omega(t + h/2) - Omega_ref) Gamma_G x
+
+with ``F`` the magnet law (A.1), ``f_u`` the unbalance force (eq. 4) at the step's
+midpoint and ``Gamma_G = integral_0^h e^{A s} ds A_G`` the change of the gyroscopic
+term with speed (``A(Omega) = A(0) + Omega A_G``; the ZOH is recomputed around the
+present speed when it has moved by more than ``SPEED_STEP``).
 """
 
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import expm
 
+from amb_plant.amplifier import Amplifier
 from amb_plant.config import BenchConfig
+from amb_plant.disturbance import SpeedProfile, Unbalance
+from amb_plant.magnets import GAP_FRACTION, magnet_bearings
 from amb_plant.models import plant_model
 from amb_plant.rigid_rotor import BEARING_AXES, discretize
+from amb_plant.sensors import SensorModel
+from amb_plant.touchdown import TouchdownBearings
 from amb_plant.validation import InputRejected, check_vector
+
+MAX_CURRENT = 1.0e3  # [A] hard clip of any commanded current (keeps every state finite)
+SPEED_STEP = 2.0  # [rad/s] speed change after which a ramp recomputes the ZOH
+
+
+def zoh_integrals(a: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray]:
+    """(Phi, Psi) = (e^{A h}, integral_0^h e^{A s} ds) from expm([[A, I], [0, 0]] h)."""
+    n = a.shape[0]
+    block = np.zeros((2 * n, 2 * n))
+    block[:n, :n], block[:n, n:] = a, np.eye(n)
+    transition = expm(block * step)
+    return transition[:n, :n], transition[:n, n:]
 
 
 class PlantSimulator:
-    """Sampled rigid-rotor plant with the state and sample index it has reached."""
+    """Sampled plant with the state and sample index it has reached."""
 
     def __init__(self, config: BenchConfig) -> None:
         self.config = config
         self.model = plant_model(config)
         self.ss = self.model.state_space()
-        self.phi, self.gamma = discretize(self.ss.A, self.ss.B, config.integration_step)
-        self.state = np.zeros(self.ss.A.shape[0])
+        self.n_q = len(self.model.coordinates)
+        self.h = config.integration_step
+        self.profile = SpeedProfile.from_config(self.model.speed, config.section("speed_ramp"))
+        self.unbalance = Unbalance.from_section(config.section("unbalance"))
+        self.amplifier = Amplifier.from_section(config.section("amplifier"))
+        self.sensors = SensorModel(config.sensors, len(self.ss.C_sensor))
+        self.touchdown_bearings = TouchdownBearings.from_section(config.section("touchdown"))
+        self.nonlinear = config.section("bearings").get("law", "linear") == "nonlinear"
+        self.magnets = magnet_bearings(config.section("magnets")) if self.nonlinear else None
+        if self.unbalance.active and self.ss.B_unbalance is None:
+            raise InputRejected("axes", f"model {config.model}: no unbalanced disk (B_unbalance)")
+        self.physics = (self.nonlinear or not self.amplifier.ideal or self.unbalance.active
+                        or not self.profile.constant)
+        n = self.ss.A.shape[0] + (len(BEARING_AXES) if self.amplifier.dynamic else 0)
+        self.state = np.zeros(n)
         self.sample = 0
+        self.touchdown = False
+        self.touchdown_events = 0
+        self.contact_force = np.zeros(len(BEARING_AXES))
+        self._contact = [False, False]
+        self.c_act = self._pad(self.ss.C_actuator)
+        self.c_act_velocity = self._pad(self._velocity_rows(self.ss.C_actuator))
+        if self.physics:
+            self._build_physics()
+        else:
+            self.phi, self.gamma = discretize(self.ss.A, self.ss.B, self.h)
+            if self.touchdown_bearings is not None:
+                self.gamma_force = discretize(self.ss.A, self.ss.B_force, self.h)[1]
+        if self.touchdown_bearings is not None:
+            self.g_y = self.c_act @ self.gamma_force
+            self.g_v = self.c_act_velocity @ self.gamma_force
 
+    # --- matrices -----------------------------------------------------------------------
+    def _velocity_rows(self, c: np.ndarray) -> np.ndarray:
+        """Rows giving the velocities of the displacements ``c @ [q, dq]``."""
+        return np.hstack([np.zeros((c.shape[0], self.n_q)), c[:, :self.n_q]])
+
+    def _pad(self, c: np.ndarray) -> np.ndarray:
+        """Output rows extended by zeros over the coil-current states."""
+        return np.hstack([c, np.zeros((c.shape[0], len(self.state) - c.shape[1]))])
+
+    def _linear_part(self, speed: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(A, B_cmd, B_force) of the exactly discretized part at rotor speed ``speed``."""
+        ss = self.ss
+        a, b = ss.A + (speed - self.model.speed) * self.a_model_gyro, ss.B
+        if self.nonlinear:  # the magnets' own linearization (A.3) replaces k_s, k_i
+            k_s = self.magnets.position_stiffness - self.config.bearings.k_s
+            a = a + ss.B_force @ (k_s[:, None] * ss.C_actuator)
+            b = ss.B_force * self.magnets.current_stiffness
+        b_force = ss.B_force
+        if self.amplifier.dynamic:
+            a, b = self.amplifier.augment(a, b)
+            b_force = np.vstack([b_force, np.zeros((len(BEARING_AXES), b_force.shape[1]))])
+        return a, b, b_force
+
+    def _build_physics(self) -> None:
+        self.a_model_gyro = (plant_model(self.config, self.model.speed + 1.0).state_space().A
+                             - self.ss.A)  # A_G: A(Omega) = A(Omega_0) + (Omega - Omega_0) A_G
+        self.a_gyro = self._pad(self._pad_rows(self.a_model_gyro))
+        if self.nonlinear:
+            m = self.magnets
+            self.gap_min = (1.0 - GAP_FRACTION) * m.air_gap
+            self.h8 = np.concatenate([np.full(4, m.constant), np.full(4, -m.constant)])
+            self.bias8 = np.concatenate([m.bias_top, np.full(4, m.bias_bottom)])
+        forces = (8 if self.nonlinear else 0) + (2 if self.unbalance.active else 0)
+        self.held = np.zeros(forces)  # magnet terms H I^2 / gap^2 and unbalance force, held
+        self.u = np.zeros(len(BEARING_AXES))
+        self._discretize(self.profile.speed(0.5 * self.h))
+
+    def _discretize(self, speed: float) -> None:
+        """The step matrices at the reference speed.
+
+        ``z = M [x; 1]`` gives ``[Phi' x + Gamma_cmd i_cmd + offset; 1]`` and, for the
+        magnets, the gaps ``h_0 -+ x`` and (with a bandwidth) the coil currents; then
+        ``[x+; 1] = z[:n + 1] + G held`` with the held magnet terms and unbalance force.
+        """
+        a, b_cmd, b_force = self._linear_part(speed)
+        n = len(self.state)
+        phi, psi = zoh_integrals(a, self.h)
+        self.gamma_cmd = psi @ b_cmd
+        self.gamma_force = psi @ b_force
+        self.gamma_gyro = psi @ self.a_gyro
+        self.offset = np.zeros(n)
+        columns = []
+        rows = [np.hstack([phi, np.zeros((n, 1))]), np.eye(1, n + 1, n)]
+        if self.nonlinear:  # hold F - k_s x - k_i i: fold -Gamma_f (k_s C + k_i S) into Phi
+            m = self.magnets
+            linear = m.position_stiffness[:, None] * self.c_act
+            if self.amplifier.dynamic:
+                linear[:, self.ss.A.shape[0]:] += np.diag(m.current_stiffness)
+            else:
+                self.gamma_cmd = self.gamma_cmd - self.gamma_force * m.current_stiffness
+            rows[0][:, :n] -= self.gamma_force @ linear
+            self.offset = -self.gamma_force @ m.weight
+            columns += [self.gamma_force, self.gamma_force]
+            c8 = np.vstack([-self.c_act, self.c_act])  # gaps h_0 - x, h_0 + x
+            rows.append(np.hstack([c8, np.full((8, 1), m.air_gap)]))
+            if self.amplifier.dynamic:
+                sel = np.zeros((4, n))
+                sel[:, self.ss.A.shape[0]:] = np.eye(4)
+                rows.append(np.hstack([np.vstack([sel, -sel]), self.bias8[:, None]]))
+        if self.unbalance.active:
+            columns.append(psi @ self._pad_rows(self.ss.B_unbalance))
+        self.kernel = np.vstack(rows)
+        self.kernel_held = np.vstack([np.hstack(columns), np.zeros((1, len(self.held)))]) \
+            if columns else None
+        self.speed_ref = speed
+        self._set_command(self.u)
+
+    def _set_command(self, u: np.ndarray) -> None:
+        """Held commanded currents of a sample: the constant column of the kernel."""
+        self.u = u
+        n = len(self.state)
+        self.kernel[:n, n] = self.gamma_cmd @ u + self.offset
+        if self.nonlinear and not self.amplifier.dynamic:  # coil currents held (A.4-A.5)
+            coils = np.maximum(self.bias8 + np.concatenate([u, -u]), 0.0)
+            self.w8 = self.h8 * coils * coils
+
+    def _pad_rows(self, b: np.ndarray) -> np.ndarray:
+        return np.vstack([b, np.zeros((len(self.state) - b.shape[0], b.shape[1]))])
+
+    # --- state --------------------------------------------------------------------------
     @property
     def time(self) -> float:
         """Sim time of the present sample [s]."""
         return self.sample * self.config.sample_time
 
     @property
+    def speed(self) -> float:
+        """Rotor speed Omega at the present sample [rad/s]."""
+        return self.profile.speed(self.time)
+
+    @property
     def q(self) -> np.ndarray:
-        """Generalized coordinates [x, beta, y, minus_alpha]."""
-        return self.state[:4].copy()
+        """Generalized coordinates (names in ``model.coordinates``)."""
+        return self.state[:self.n_q].copy()
 
     @property
     def dq(self) -> np.ndarray:
-        return self.state[4:].copy()
+        return self.state[self.n_q:2 * self.n_q].copy()
+
+    @property
+    def coil_currents(self) -> np.ndarray | None:
+        """Control currents in the coils [A] (states with an amplifier bandwidth, else None)."""
+        return self.state[2 * self.n_q:].copy() if self.amplifier.dynamic else None
 
     def sensor_positions(self) -> np.ndarray:
-        """Displacements at the sensor axes [x_c, x_d, y_c, y_d] [m]."""
-        return self.ss.C_sensor @ self.state
+        """Measured displacements at the sensor axes [x_c, x_d, y_c, y_d] [m]."""
+        return self.sensors.positions(self.ss.C_sensor @ self.state[:2 * self.n_q])
 
     def sensor_velocities(self) -> np.ndarray:
-        """Velocities at the sensor axes [m/s]."""
-        return self.ss.C_sensor_velocity @ self.state
+        """Measured velocities at the sensor axes [m/s]."""
+        return self.sensors.velocities(self.ss.C_sensor_velocity @ self.state[:2 * self.n_q])
 
     def bearing_positions(self) -> np.ndarray:
         """Displacements at the bearing axes [x_a, x_b, y_a, y_b] [m] (truth)."""
-        return self.ss.C_actuator @ self.state
+        return self.ss.C_actuator @ self.state[:2 * self.n_q]
 
     def apply_impulse(self, axis: str, impulse: float) -> None:
         """Force impulse [N s] at a bearing axis: an instant jump of the velocities."""
@@ -57,13 +221,76 @@ class PlantSimulator:
             raise InputRejected("axes", f"impulse axis {axis!r} is not one of {BEARING_AXES}")
         if not np.isfinite(impulse):
             raise InputRejected("nan", f"impulse on {axis} is not finite: {impulse}")
-        self.state = self.state + self.ss.B_force[:, BEARING_AXES.index(axis)] * impulse
+        column = self.ss.B_force[:, BEARING_AXES.index(axis)] * impulse
+        self.state = self.state + self._pad_rows(column[:, None])[:, 0]
 
+    # --- stepping -----------------------------------------------------------------------
     def step(self, currents: np.ndarray) -> None:
         """Advance one control sample holding the currents [x_a, x_b, y_a, y_b] [A]."""
         u = check_vector(currents, len(BEARING_AXES), "currents")
+        if np.abs(u).max() > MAX_CURRENT:
+            u = np.clip(u, -MAX_CURRENT, MAX_CURRENT)
         x = self.state
-        for _ in range(self.config.substeps):
-            x = self.phi @ x + self.gamma @ u
+        if self.physics:
+            x = self._physics_sample(x, self.amplifier.command(u))
+        elif self.touchdown_bearings is None:
+            for _ in range(self.config.substeps):
+                x = self.phi @ x + self.gamma @ u
+        else:
+            for _ in range(self.config.substeps):
+                x = self._touchdown(self.phi @ x + self.gamma @ u)
         self.state = x
         self.sample += 1
+        self.sensors.next_sample()
+
+    def _physics_sample(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        self._set_command(u)
+        n, h, t0 = len(self.state), self.h, self.time
+        ramp, unbalance = not self.profile.constant, self.unbalance.active
+        nonlinear, dynamic = self.nonlinear, self.amplifier.dynamic
+        touchdown = self.touchdown_bearings is not None
+        held = self.held
+        xa = np.append(x, 1.0)
+        for j in range(self.config.substeps):
+            t_mid = t0 + (j + 0.5) * h
+            if ramp:
+                speed = self.profile.speed(t_mid)
+                if abs(speed - self.speed_ref) > SPEED_STEP:
+                    self._discretize(speed)
+            z = self.kernel @ xa
+            if nonlinear:
+                gaps = z[n + 1:n + 9]
+                np.maximum(gaps, self.gap_min, out=gaps)
+                gaps *= gaps
+                if dynamic:
+                    coils = z[n + 9:]
+                    np.maximum(coils, 0.0, out=coils)
+                    coils *= coils
+                    coils *= self.h8
+                    np.divide(coils, gaps, out=held[:8])
+                else:
+                    np.divide(self.w8, gaps, out=held[:8])
+            if unbalance:
+                held[-2:] = self.unbalance.force(self.profile, t_mid)
+            xa = z[:n + 1] if self.kernel_held is None else z[:n + 1] + self.kernel_held @ held
+            if ramp:
+                xa[:n] += (speed - self.speed_ref) * (self.gamma_gyro @ xa[:n])
+            if touchdown:
+                xa[:n] = self._touchdown(xa[:n])
+        return xa[:n].copy()
+
+    def _touchdown(self, x_free: np.ndarray) -> np.ndarray:
+        """Add the implicit contact force of this step (amb_plant.touchdown), count events."""
+        bearings = self.touchdown_bearings
+        y_free = self.c_act @ x_free
+        if not self.touchdown and max(bearings.radii(y_free)) <= bearings.clearance:
+            return x_free
+        force, contact = bearings.contact_forces(
+            y_free, self.c_act_velocity @ x_free, self.g_y, self.g_v,
+            self.profile.speed(self.time))
+        self.touchdown_events += sum(1 for now, was in zip(contact, self._contact, strict=True)
+                                     if now and not was)
+        self._contact = contact
+        self.touchdown = any(contact)
+        self.contact_force = force
+        return x_free + self.gamma_force @ force if self.touchdown else x_free
