@@ -52,6 +52,7 @@ from functools import cached_property
 import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
+from scipy.optimize import minimize_scalar
 
 from amb_controller.coil_currents import coil_currents
 from amb_controller.lqr import DiscreteController, bench_measurement, closed_loop_eigenvalues
@@ -188,7 +189,8 @@ def error_bound(design: SlidingModeDesign, initial_bound: np.ndarray, unbalance_
     With F_d = F_bar Re(f e^{j Omega t}), f = [1, -j] (eq. 4), the integral is
     F_bar [Re(g e^{j Omega t}) - e^{A~ t} Re(g)], g = (j Omega I - A~)^-1 D f.  The grid step
     resolves the fastest of Omega and the eigenvalues of A~ by ``points_per_period``; the peak
-    includes sup_t |Re(g e^{j Omega t})| = |g| that the harmonic part keeps for ever.
+    includes sup_t |Re(g e^{j Omega t})| = |g| that the harmonic part keeps for ever, and each
+    state's grid maximum is refined by a bounded scalar search between its grid neighbours.
     """
     a = design.A_tilde
     n = a.shape[0]
@@ -217,7 +219,19 @@ def error_bound(design: SlidingModeDesign, initial_bound: np.ndarray, unbalance_
     for k in range(count):
         bound[k] = np.abs(e) @ x0 + np.abs(harmonic[k] - unbalance_bound * (e @ g.real))
         e = transition @ e
-    peak = np.maximum(bound.max(axis=0), unbalance_bound * np.abs(g))
+    def bound_at(t: float, i: int) -> float:
+        e_t = expm(a * t)[i]
+        forced = np.real(g[i] * np.exp(1j * speed * t)) - e_t @ g.real
+        return float(np.abs(e_t) @ x0 + unbalance_bound * abs(forced))
+
+    peak = bound.max(axis=0)
+    for i, k in enumerate(np.argmax(bound, axis=0)):  # refine each grid maximum
+        lo, hi = time[max(k - 1, 0)], time[min(k + 1, count - 1)]
+        if hi > lo:
+            best = minimize_scalar(lambda t, i=i: -bound_at(t, i), bounds=(lo, hi),
+                                   method="bounded", options={"xatol": 1e-12})
+            peak[i] = max(peak[i], -best.fun)
+    peak = np.maximum(peak, unbalance_bound * np.abs(g))
     return ErrorBound(time, bound, peak)
 
 
@@ -269,12 +283,17 @@ def unbalance_force(amplitude: float, speed: float, t: float | np.ndarray) -> np
 def simulate(design: SlidingModeDesign, gains: SlidingModeGains, x0: np.ndarray,
              duration: float, unbalance: float, speed: float,
              x_hat0: np.ndarray | None = None, max_step: float | None = None,
-             points: int = 4001, rtol: float = 1e-9) -> ClosedLoopRun:
-    """Integrate eqs. (8), (21), (25) and dZ/dt = Y_1 with solve_ivp (RK45)."""
+             points: int = 4001, rtol: float = 1e-9, z0: np.ndarray | None = None,
+             t0: float = 0.0, method: str = "RK45") -> ClosedLoopRun:
+    """Integrate eqs. (8), (21), (25) and dZ/dt = Y_1 with solve_ivp from t0 to t0 + duration.
+
+    Initial state X(t0) = x0, X^(t0) = x_hat0 (default 0), Z(t0) = z0 (default 0).
+    """
     p = design.plant
     n = p.order
     x_hat0 = np.zeros(n) if x_hat0 is None else np.asarray(x_hat0, float)
-    state0 = np.concatenate([np.asarray(x0, float), x_hat0, np.zeros(N_OUTPUTS)])
+    z0 = np.zeros(N_OUTPUTS) if z0 is None else np.asarray(z0, float)
+    state0 = np.concatenate([np.asarray(x0, float), x_hat0, z0])
     scale = max(float(np.max(np.abs(state0))), 1e-12)
 
     def rates(t: float, v: np.ndarray) -> np.ndarray:
@@ -286,9 +305,9 @@ def simulate(design: SlidingModeDesign, gains: SlidingModeGains, x0: np.ndarray,
         return np.concatenate([p.A @ x + p.B @ force + p.D @ fd,
                                design.estimator_rate(x_hat, s, gains), y[:N_OUTPUTS]])
 
-    time = np.linspace(0.0, duration, points)
-    sol = solve_ivp(rates, (0.0, duration), state0, t_eval=time, rtol=rtol,
-                    atol=rtol * scale * 1e-3, max_step=max_step or np.inf)
+    time = np.linspace(t0, t0 + duration, points)
+    sol = solve_ivp(rates, (t0, t0 + duration), state0, t_eval=time, rtol=rtol,
+                    atol=rtol * scale * 1e-3, max_step=max_step or np.inf, method=method)
     if not sol.success:
         raise RuntimeError(f"smc simulate: {sol.message}")
     v = sol.y.T

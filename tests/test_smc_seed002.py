@@ -1,0 +1,307 @@
+"""Sliding-mode output feedback of seed 002 (Lewis, Sinha & Wang), issue 6.
+
+(a) library on a small synthetic collocated rotor (free-free, mass-normalized modes): the error
+bound (28) against solve_ivp, eigenvalues of A_sys (32) against its three blocks, the harmonic
+steady state (35) against python-control's frequency response, the reaching condition that
+eq. (27) guarantees, the digital law against the continuous one;
+(b) flexible_seed002 at 6963 rpm with the paper's numbers: Table II property, K_v, boundary
+layer entry (Fig. 2), eq. (29), harmonic steady state = simulated to 1 %, Table III;
+(c) controller.type smc in the node graph on flexible_seed002.
+"""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from amb_controller import smc
+from amb_plant.config import builtin_names, load_config
+
+RPM = 2.0 * np.pi / 60.0
+CRITICAL = 6963.0 * RPM  # [rad/s], the paper's first open-loop critical speed
+LAMBDA, ETA, UNBALANCE, INITIAL = 1000.0, 0.5, 9.52, 2.01e-4  # seed 002, Table II text
+K_V_PAPER = np.array([42.81, 32.69, 42.81, 32.69])  # [N/kg]
+TABLE_II = np.array([2.01e-4, 8.34e-12, 6.59e-5, 5.92e-12, 6.81e-5, 9.41e-5,
+                     5.91e-2, 5.16e-9, 4.39e-2, 3.91e-9, 4.49e-2, 5.89e-2])  # analytical
+SEED002 = "flexible_seed002" in builtin_names()
+needs_seed002 = pytest.mark.skipif(not SEED002, reason="flexible_seed002 not built yet")
+
+
+def synthetic_plant(speed: float = 500.0) -> smc.ReducedPlant:
+    """Free-free rotor of 1.27 kg in mass-normalized modes per plane (translation, tilt, one
+    flexible mode at 750 rad/s with damping C_D K), gyroscopic tilt coupling, bearings at
+    z = -0.12 and 0.11 m, unbalanced disk at z = 0; bench axis order x_a, x_b, y_a, y_b."""
+    mass, inertia, polar = 1.27, 0.02, 0.002
+
+    def shapes(z: float) -> np.ndarray:
+        return np.array([1 / np.sqrt(mass), z / np.sqrt(inertia), (1 - 40 * z**2) / np.sqrt(mass)])
+
+    phi_b = np.array([shapes(z) for z in (-0.12, 0.11)]).T
+    k1, g1, z3 = np.diag([0.0, 0.0, 750.0**2]), np.zeros((3, 3)), np.zeros((3, 3))
+    g1[1, 1] = polar / inertia
+    k = np.block([[k1, z3], [z3, k1]])
+    damping = speed * np.block([[z3, g1], [-g1, z3]]) + 3e-5 * k
+    bm, dm = np.zeros((6, 4)), np.zeros((6, 2))
+    bm[:3, :2], bm[3:, 2:] = phi_b, phi_b
+    dm[:3, 0], dm[3:, 1] = shapes(0.0), shapes(0.0)
+    a = np.block([[np.zeros((6, 6)), np.eye(6)], [-k, -damping]])
+    c_star = np.block([[bm.T, np.zeros((4, 6))], [np.zeros((4, 6)), bm.T]])
+    return smc.ReducedPlant(a, np.vstack([np.zeros((6, 4)), bm]),
+                            np.vstack([np.zeros((6, 2)), dm]), c_star,
+                            C_disk=np.hstack([dm.T, np.zeros((2, 6))]))
+
+
+@pytest.fixture(scope="module")
+def synthetic():
+    speed = 700.0
+    design = smc.SlidingModeDesign(synthetic_plant(speed), LAMBDA)
+    gains = smc.design_gains(design, [INITIAL], UNBALANCE, speed, ETA)
+    x0 = np.zeros(12)
+    x0[0] = INITIAL
+    run = smc.simulate(design, gains, x0, 0.25, UNBALANCE, speed)
+    return design, gains, run, speed
+
+
+# --- (a) library on the synthetic rotor ---------------------------------------------------
+
+def test_error_bound_integral_matches_solve_ivp(synthetic):
+    """The closed-form forced part of eq. (28) equals the integrated error dynamics."""
+    design, _, _, speed = synthetic
+    bound = smc.error_bound(design, np.zeros(12), UNBALANCE, speed)
+    a, d = design.A_tilde, design.plant.D
+    t = bound.time[bound.time <= 0.05]
+    sol = solve_ivp(lambda s, e: a @ e + d @ smc.unbalance_force(UNBALANCE, speed, s),
+                    (0, t[-1]), np.zeros(12), t_eval=t, rtol=1e-10, atol=1e-14)
+    deviation = np.max(np.abs(np.abs(sol.y.T) - bound.bound[: len(t)])) / np.max(sol.y)
+    print(f"eq. (28) forced part vs solve_ivp: {deviation:.2e} of the peak")
+    assert deviation < 1e-6
+
+
+def test_synthetic_error_stays_below_bound(synthetic):
+    design, gains, run, _ = synthetic
+    simulated = np.max(np.abs(run.error), axis=0)
+    print("state  analytic      simulated")
+    for i, (b, s) in enumerate(zip(gains.error.peak, simulated, strict=True)):
+        print(f"{i + 1:5d}  {b:.4e}  {s:.4e}")
+    assert np.all(simulated <= gains.error.peak * (1 + 1e-6))
+
+
+def test_gains_follow_eq_27(synthetic):
+    design, gains, _, _ = synthetic
+    want = np.abs(design.PCA) @ gains.error.peak + np.abs(design.PCD) @ ([UNBALANCE] * 2) + ETA
+    np.testing.assert_allclose(gains.K_v, want, rtol=1e-12)
+    np.testing.assert_allclose(gains.phi, gains.K_v / LAMBDA, rtol=1e-12)  # eq. (23)
+
+
+def test_reaching_condition_outside_the_layer(synthetic):
+    """Eq. (27) makes d|s_i|/dt <= -eta_i wherever |s_i| > phi_i."""
+    _, gains, run, _ = synthetic
+    rate = np.gradient(np.abs(run.S), run.time, axis=0)
+    outside = np.abs(run.S) > 1.05 * gains.phi
+    assert np.any(outside)
+    worst = float(np.max(rate[outside]))
+    print(f"largest d|s|/dt outside the boundary layer: {worst:.3g} (need <= -{ETA})")
+    assert worst <= -ETA
+
+
+def test_eigenvalues_of_a_sys_are_its_blocks(synthetic):
+    design, gains, _, _ = synthetic
+    system = smc.steady_state_system(design, gains)
+    np.testing.assert_allclose(np.diag(system.K_prime), LAMBDA, rtol=1e-12)  # k_i/phi_i = lambda
+    blocks = smc.stability_blocks(design, system)
+    union = np.sort_complex(np.concatenate([blocks["A_tilde"], blocks["A_estimator"],
+                                            blocks["minus_K_prime"]]))
+    got = np.sort_complex(blocks["A_sys"])
+    # -lambda is a multiple eigenvalue (A~ + B~ P_bar C* A and -K'_G): computed to ~1e-5
+    assert np.max(np.abs(got - union)) < 1e-4 * np.max(np.abs(union))
+    assert np.max(got.real) < 0
+
+
+def test_harmonic_steady_state_equals_frequency_response(synthetic):
+    design, gains, _, speed = synthetic
+    system = smc.steady_state_system(design, gains)
+    rows = smc.state_rows(12, design.plant.C_position)
+    amplitude = smc.harmonic_steady_state(system, speed, UNBALANCE).amplitude(rows)
+    response = control.ss(system.A_sys, system.D_sys, rows, 0)(1j * speed)
+    want = np.abs(np.asarray(response) @ np.array([1.0, -1.0j])) * UNBALANCE
+    np.testing.assert_allclose(amplitude, want, rtol=1e-9)
+
+
+@pytest.mark.parametrize("measured", [True, False], ids=["measured_velocity", "difference"])
+def test_digital_law_matches_continuous_steady_state(synthetic, measured):
+    """The law at T = 1e-4 s on the ZOH plant: steady state within 3 % of eq. (35)."""
+    from amb_plant.rigid_rotor import discretize
+
+    design, gains, _, speed = synthetic
+    p, t = design.plant, 1e-4
+    law = smc.DigitalSlidingMode(design, gains, t)
+    ad, bd = discretize(p.A, np.hstack([p.B, p.D]), t)
+    x, peak = np.zeros(12), np.zeros(4)
+    steps = 3000
+    for k in range(steps):
+        y = p.C_star @ x
+        force = law.step(y[:4], y[4:] if measured else None)
+        x = ad @ x + bd @ np.concatenate([force, smc.unbalance_force(UNBALANCE, speed, k * t)])
+        if k > steps - 200:
+            peak = np.maximum(peak, np.abs(p.C_position @ x))
+    want = smc.harmonic_steady_state(smc.steady_state_system(design, gains), speed, UNBALANCE
+                                     ).amplitude(smc.state_rows(12, p.C_position))
+    print(f"digital ({'measured' if measured else 'difference'}) {peak} vs continuous {want}")
+    np.testing.assert_allclose(peak, want, rtol=0.03)
+
+
+def test_bad_input_is_refused():
+    plant = synthetic_plant()
+    with pytest.raises(ValueError, match="smc.lambda"):
+        smc.SlidingModeDesign(plant, -1.0)
+    design = smc.SlidingModeDesign(plant, LAMBDA)
+    with pytest.raises(ValueError, match="smc.initial_state_bound"):
+        smc.design_gains(design, np.ones(13), 1.0, 100.0)
+    with pytest.raises(ValueError, match="smc.eta"):
+        smc.design_gains(design, [], 1.0, 100.0, eta=0.0)
+    with pytest.raises(ValueError, match="C_star"):
+        smc.ReducedPlant(plant.A, plant.B, plant.D, plant.C_star[:4])
+
+
+# --- (b) flexible_seed002 with the paper's numbers -----------------------------------------
+
+def seed002_design(speed: float = CRITICAL, lam: float = LAMBDA):
+    """Design in the paper's order (x_a, y_a, x_b, y_b), model of amb_plant.flexible_rotor."""
+    from amb_plant.flexible_rotor import reduced_model
+
+    r = reduced_model(load_config("flexible_seed002"), speed)
+    n = r.A.shape[0] // 2
+    plant = smc.ReducedPlant(r.A, r.B, r.D, r.C_star,
+                             C_disk=np.hstack([r.D[n:].T, np.zeros((2, n))]))
+    return smc.SlidingModeDesign(plant, lam)
+
+
+@pytest.fixture(scope="module")
+def seed002():
+    design = seed002_design()
+    gains = smc.design_gains(design, [INITIAL], UNBALANCE, CRITICAL, ETA)
+    x0 = np.zeros(12)
+    x0[0] = INITIAL
+    run = smc.simulate(design, gains, x0, 1.5, UNBALANCE, CRITICAL, points=15001)
+    return design, gains, run
+
+
+@needs_seed002
+def test_table_ii_simulated_error_below_analytic_bound(seed002):
+    """Every simulated |X - X^|_i <= its bound (28) (relative slack 1e-6: solve_ivp's rtol)."""
+    _, gains, run = seed002
+    simulated = np.max(np.abs(run.error), axis=0)
+    print("Table II at 6963 rpm, lambda 1000: state, analytic, simulated (ours) | paper analytic")
+    for i in range(12):
+        print(f"{i + 1:3d}  {gains.error.peak[i]:.3e}  {simulated[i]:.3e} | {TABLE_II[i]:.2e}")
+    assert gains.error.peak[0] == pytest.approx(INITIAL, rel=1e-12)  # as Table II, state 1
+    assert np.all(simulated <= gains.error.peak * (1 + 1e-6))
+
+
+@needs_seed002
+def test_gain_vector_against_paper(seed002):
+    """K_v of eq. (27) against the paper's [42.81 32.69 42.81 32.69] N/kg.
+
+    Our model (flexible_seed002: assumed disks, a modal basis of translation/tilt per plane)
+    splits the gains between the bearings a and b, not between x and y: read in the bench
+    order (x_a, x_b, y_a, y_b) the pattern matches the paper's (bearing a larger).  Reached:
+    the mean gain within 3 % (1.1 %), each gain within 16 % of the paper's in that order.
+    The state-1 bound acts on a different mode than the paper's (its rigid-body basis is
+    not given), so element-wise agreement is not expected.
+    """
+    _, gains, _ = seed002
+    bench_order = gains.K_v[list(smc.PAPER_TO_BENCH)]
+    print(f"K_v ours (x_a, y_a, x_b, y_b) {np.round(gains.K_v, 2)}, "
+          f"bench order (x_a, x_b, y_a, y_b) {np.round(bench_order, 2)}, paper {K_V_PAPER}")
+    assert np.mean(gains.K_v) == pytest.approx(np.mean(K_V_PAPER), rel=0.03)
+    np.testing.assert_allclose(bench_order, K_V_PAPER, rtol=0.16)
+
+
+@needs_seed002
+def test_s1_enters_boundary_layer_and_outputs_obey_eq_29(seed002):
+    _, gains, run = seed002
+    reach = smc.reaching_time(run, gains.phi)
+    print(f"s(0) {run.S[0]}, phi {gains.phi}, reaching times {reach} s (paper: < 0.01 s)")
+    assert abs(run.S[0, 0]) > gains.phi[0]  # Fig. 2: s_1 starts outside
+    assert 0 < reach[0] < 0.02 and np.all(np.isfinite(reach))
+    after = run.time > np.max(reach) + 0.01  # the filter's initial transient (e^{-lambda t})
+    peak = np.max(np.abs(run.Y[after, :4]), axis=0)
+    print(f"max |y_i| after the reaching phase {peak} <= 2 phi/lambda {2 * gains.phi / LAMBDA}")
+    assert np.all(peak <= 2 * gains.phi / LAMBDA)
+
+
+@needs_seed002
+def test_harmonic_steady_state_equals_simulation(seed002):
+    design, gains, run = seed002
+    system = smc.steady_state_system(design, gains)
+    harmonic = smc.harmonic_steady_state(system, CRITICAL, UNBALANCE)
+    rows = smc.state_rows(12, np.vstack([design.plant.C_position, design.plant.C_disk]))
+    want = harmonic.amplitude(rows)
+    tail = run.time > 1.3  # A~ + B~ P_bar C* A keeps the open-loop flexible decay (~6 1/s)
+    got = np.max(np.abs(run.X[tail] @ rows[:, :12].T), axis=0)
+    print(f"steady-state amplitudes (y_1..y_4, disk x, y): eq. (35) {want}, simulated {got}; "
+          f"paper y_1 5.77e-06 m, disk 9.55e-05 m")
+    np.testing.assert_allclose(got, want, rtol=0.01)
+    assert want[4] == pytest.approx(9.55e-5, rel=0.1)  # disk: within 10 % of the paper
+
+
+@needs_seed002
+def test_table_iii_closed_loop_eigenvalues():
+    """Eigenvalues of A~ at 5750 rpm, lambda 1000, against Table III.
+
+    The four fast pairs agree in real part to 1.5 %; the flexible pair (paper -41.1 +- j548,
+    -47.3 +- j568) comes out at -34 +- j615, -39 +- j641: its frequency within 15 %.
+    """
+    eig = np.linalg.eigvals(seed002_design(5750 * RPM).A_tilde)
+    upper = np.sort_complex(eig[eig.imag > 0])
+    paper_fast = np.array([-1130.0, -974.0, -955.0, -871.0])
+    fast = np.sort(upper.real[upper.real < -500])
+    flexible = upper[upper.real > -500]
+    print(f"A~ eigenvalues (upper half): {np.round(upper, 1)}")
+    np.testing.assert_allclose(fast, paper_fast, rtol=0.015)
+    np.testing.assert_allclose(np.sort(flexible.imag), [548.0, 568.0], rtol=0.15)
+    assert np.all(flexible.real < 0)
+
+
+# --- (c) the node graph -------------------------------------------------------------------
+
+SMC_GRAPH = ["controller.type=smc", "controller.input=raw", "unbalance.mass=0",
+             "recollocation.mode=static",
+             f"smc.unbalance_bound={UNBALANCE}", f"smc.initial_state_bound=[{INITIAL}]"]
+
+
+@needs_seed002
+def test_bench_controller_levitates_flexible_rotor():
+    from amb_bench.simulation import simulate, summarize
+    from amb_controller.registry import build_controller
+
+    config = load_config("flexible_seed002", SMC_GRAPH)
+    controller = build_controller(config)
+    assert isinstance(controller, smc.SlidingModeController)
+    print(controller.description)
+    summary = summarize(simulate(config, 0.1, {"x_a": 1e-4}))
+    print(summary)
+    assert summary["stable"] and summary["saturated_samples"] == 0
+
+
+@needs_seed002
+def test_graph_smc_on_flexible_rotor(domain_id):
+    from amb_bench.graph import run_graph
+    from amb_bench.simulation import simulate
+
+    config = load_config("flexible_seed002", SMC_GRAPH)
+    duration, impulse = 0.03, {"x_a": 1e-4}
+    graph = run_graph(config, SMC_GRAPH, duration, impulse, domain_id=domain_id,
+                      timeout=120).trajectory
+    library = simulate(config, duration, impulse)
+    for field in ("state", "currents"):
+        got, want = getattr(graph, field), getattr(library, field)
+        deviation = float(np.max(np.abs(got - want)) / np.max(np.abs(want)))
+        print(f"smc {field}: graph vs in-process {deviation:.2e} of the peak")
+        assert deviation <= 1e-9
+    peak = np.max(np.abs(graph.bearing_position), axis=0)
+    final = np.max(np.abs(graph.bearing_position[-20:]), axis=0)
+    print(f"bearing peaks {peak}, last 2 ms {final}")
+    assert np.all(final < 0.5 * np.max(peak))
