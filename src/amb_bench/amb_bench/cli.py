@@ -1,7 +1,12 @@
 """The ``amb`` command: run the bench node graph, analyze a config.
 
     amb run CONFIG [--set KEY=VALUE ...] [--duration S] [--impulse AXIS=N_s] [--json]
+            [--scenario FILE.yaml]
+    amb switch CONTROLLER [--set KEY=VALUE ...] [--domain-id N] [--timeout S]
     amb analyze CONFIG [--set KEY=VALUE ...] [--speeds START:STOP:N] [--sensor-border I] --json
+                [--support free|pd]
+    amb plot campbell|modes CONFIG -o FILE.png [--set KEY=VALUE ...] [--speeds START:STOP:N]
+             [--support free|pd] [--modes N]
 """
 
 from __future__ import annotations
@@ -12,6 +17,7 @@ import math
 import signal
 import sys
 
+from amb_bench.bag import commands as bag_commands
 from amb_plant.config import ConfigError, load_config
 from amb_plant.rigid_rotor import BEARING_AXES
 
@@ -49,7 +55,10 @@ def build_parser() -> argparse.ArgumentParser:
                        metavar="KEY=VALUE", help="override a dotted config key (YAML value)")
         p.add_argument("--json", action="store_true", help="print one JSON object")
     run = sub.choices["run"]
-    run.add_argument("--duration", type=positive_float, default=0.1, help="sim seconds [0.1]")
+    run.add_argument("--duration", type=positive_float, default=None,
+                     help="sim seconds [the scenario's duration, else 0.1]")
+    run.add_argument("--scenario", default=None, metavar="FILE.yaml",
+                     help="scripted switches and impulses at sim times (amb_bench.scenario)")
     run.add_argument("--impulse", type=parse_impulse, action="append", default=[],
                      metavar="AXIS=N_s", help="force impulse at a bearing axis at t = 0")
     run.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
@@ -59,11 +68,38 @@ def build_parser() -> argparse.ArgumentParser:
                      help="ROS_DOMAIN_ID (default: a random isolated one)")
     run.add_argument("--timeout", type=positive_float, default=300.0,
                      help="wall seconds before an incomplete run is abandoned")
+    switch = sub.add_parser("switch", help="switch the controller of a running graph",
+                            description="call /amb/select_controller; prints ok and message")
+    switch.add_argument("controller", help="controller type, e.g. pd, lqr, smc")
+    switch.add_argument("--set", dest="parameters", action="append", default=[],
+                        metavar="KEY=VALUE", help="controller.* key (prefix optional), YAML value")
+    switch.add_argument("--domain-id", type=int, default=None,
+                        help="ROS_DOMAIN_ID of the running graph (amb run prints it; "
+                             "default: $ROS_DOMAIN_ID or 0)")
+    switch.add_argument("--timeout", type=positive_float, default=10.0,
+                        help="wall seconds to wait for the service [10]")
     analyze = sub.choices["analyze"]
     analyze.add_argument("--speeds", default="0:3000:31",
                          help="rotor speeds START:STOP:N [rad/s] (default 0:3000:31)")
     analyze.add_argument("--sensor-border", type=int, default=None, metavar="INDEX",
                          help="find the stability border positions of sensor plane INDEX (0, 1)")
+    analyze.add_argument("--support", choices=("free", "pd"), default="free",
+                         help="bearings in the rotordynamics keys of flexible/matrix/RFE "
+                              "models: free (free-free) or the PD as spring-damper [free]")
+    plot = sub.add_parser("plot", help="Campbell diagram or mode shapes as PNG",
+                          description="draw rotordynamics data with matplotlib (PNG)")
+    plot.add_argument("kind", choices=("campbell", "modes"))
+    plot.add_argument("config", help="built-in config name (e.g. flexible_seed002) or YAML path")
+    plot.add_argument("-o", "--output", required=True, metavar="FILE.png")
+    plot.add_argument("--set", dest="overrides", action="append", default=[],
+                      metavar="KEY=VALUE", help="override a dotted config key (YAML value)")
+    plot.add_argument("--speeds", default=None, help="rotor speeds START:STOP:N [rad/s] "
+                      "(default 0 to 1.5 x the lowest natural frequency, 41 speeds)")
+    plot.add_argument("--support", choices=("free", "pd"), default="free",
+                      help="bearings: free (free-free) or the PD as spring-damper [free]")
+    plot.add_argument("--modes", type=int, default=4, help="mode shapes drawn [4]")
+    bag_commands.add_run_options(sub.choices["run"])  # --record DIR
+    bag_commands.add_parsers(sub)  # record, bag, replay, assess
     return parser
 
 
@@ -74,10 +110,16 @@ def _interrupt(signum, frame) -> None:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     signal.signal(signal.SIGTERM, _interrupt)
+    if args.command == "switch":
+        return cmd_switch(args)
+    if args.command in bag_commands.COMMANDS:
+        return bag_commands.run(args)
     try:
         config = load_config(args.config, args.overrides)
         if args.command == "analyze":
             return cmd_analyze(args, config)
+        if args.command == "plot":
+            return cmd_plot(args, config)
         return cmd_run(args, config)
     except (ConfigError, ValueError) as error:
         print(f"amb {args.command}: {error}", file=sys.stderr)
@@ -87,7 +129,19 @@ def main(argv: list[str] | None = None) -> int:
 def cmd_analyze(args: argparse.Namespace, config) -> int:
     from amb_bench.analysis import analyze, parse_speeds
 
-    result = analyze(config, parse_speeds(args.speeds), args.sensor_border)
+    from amb_bench import rotordynamics
+
+    if config.model == "rfe":  # a chain without bench axes: structure only
+        result = rotordynamics.rfe_report(config)
+        if args.json:
+            print(json.dumps(result))
+        else:
+            print(f"{config.source}: eigenvalues {result['open_loop_eigenvalues']}")
+        return 0
+    speeds = parse_speeds(args.speeds)
+    result = analyze(config, speeds, args.sensor_border)
+    if config.model != "rigid_rotor":
+        result.update(rotordynamics.report(config, speeds, args.support))
     if args.json:
         print(json.dumps(result))
     else:
@@ -100,14 +154,32 @@ def cmd_analyze(args: argparse.Namespace, config) -> int:
     return 0
 
 
+def cmd_plot(args: argparse.Namespace, config) -> int:
+    from amb_bench.analysis import parse_speeds
+    from amb_bench.plots import plot
+
+    speeds = parse_speeds(args.speeds) if args.speeds else None
+    path = plot(args.kind, config, args.output, speeds, args.support, args.modes)
+    print(f"amb plot: wrote {path}")
+    return 0
+
+
 def cmd_run(args: argparse.Namespace, config) -> int:
-    from amb_bench.graph import GraphError, run_graph
+    from amb_bench.graph import GraphError, isolated_domain_id, run_graph
+    from amb_bench.scenario import controller_changes, load_scenario
     from amb_bench.simulation import summarize
 
+    scenario = load_scenario(args.scenario, config) if args.scenario else None
+    duration = args.duration or (scenario.duration if scenario else None) or 0.1
+    domain_id = isolated_domain_id() if args.domain_id is None else args.domain_id
+    print(f"amb run: graph on ROS_DOMAIN_ID {domain_id} "
+          f"(amb switch CONTROLLER --domain-id {domain_id})", file=sys.stderr, flush=True)
     try:
-        run = run_graph(config, args.overrides, args.duration, dict(args.impulse),
+        run = run_graph(config, args.overrides, duration, dict(args.impulse),
                         mode=args.mode, processes=not args.in_process, timeout=args.timeout,
-                        domain_id=args.domain_id)
+                        domain_id=domain_id,
+                        extra_parameters=scenario.node_parameters() if scenario else None,
+                        record=args.record)
     except GraphError as error:
         print(f"amb run: {error}", file=sys.stderr)
         return 1
@@ -119,11 +191,29 @@ def cmd_run(args: argparse.Namespace, config) -> int:
                    wall_time=run.wall_time,
                    steps_per_second=(summary["samples"] - 1) / run.wall_time
                    if run.wall_time > 0 else None)
+    summary["controllers"] = controller_changes(run.controller_status)
     if args.json:
         print(json.dumps(summary))
     else:
         print_summary(summary)
     return 0
+
+
+def cmd_switch(args: argparse.Namespace) -> int:
+    import os
+
+    from amb_bench.switch_client import parse_parameters, select_controller
+
+    domain_id = args.domain_id if args.domain_id is not None else \
+        int(os.environ.get("ROS_DOMAIN_ID") or 0)
+    try:
+        ok, message = select_controller(args.controller, parse_parameters(args.parameters),
+                                        domain_id, args.timeout)
+    except (ValueError, TimeoutError) as error:
+        print(f"amb switch: {error}", file=sys.stderr)
+        return 2
+    print(f"ok: {str(ok).lower()}\nmessage: {message}")
+    return 0 if ok else 1
 
 
 def print_summary(summary: dict) -> None:

@@ -28,8 +28,9 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from amb_bench.bag.graph_recording import RECORDER, recorder_parameters, wait_for_recorder
 from amb_bench.simulation import Trajectory
-from amb_interfaces.msg import CoilCurrents, Displacement, PlantState
+from amb_interfaces.msg import CoilCurrents, ControllerStatus, Displacement, PlantState
 from amb_plant import ros_io
 from amb_plant.config import BenchConfig
 from amb_plant.models import plant_model
@@ -50,6 +51,7 @@ class GraphRun:
     wall_time: float  # [s] from the first to the last sample
     domain_id: int
     logs: dict[str, str] = field(default_factory=dict)
+    controller_status: list[tuple[int, str]] = field(default_factory=list)  # (sample, active)
 
 
 class RunCollector(Node):
@@ -68,6 +70,10 @@ class RunCollector(Node):
             self.create_subscription(CoilCurrents, ros_io.TOPIC_CURRENTS, self.on_currents, qos)]
         self.state_subscription = None
         self.matched_at: float | None = None
+        self.controller_status: list[tuple[int, str]] = []
+        self.create_subscription(
+            ControllerStatus, ros_io.TOPIC_CONTROLLER_STATUS,
+            lambda m: self.controller_status.append((m.sample, m.active_controller)), qos)
 
     def connect(self) -> None:
         """Subscribe /amb/state once the other topics are matched.
@@ -166,12 +172,28 @@ def graph_environment(domain_id: int) -> dict[str, str]:
 def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
               impulses: Mapping[str, float] | None = None, *, mode: str = "lockstep",
               processes: bool = True, timeout: float = 120.0,
-              domain_id: int | None = None) -> GraphRun:
-    """Run the closed loop as a node graph and return what the collector recorded."""
+              domain_id: int | None = None,
+              extra_parameters: Mapping[str, dict] | None = None,
+              record: str | None = None) -> GraphRun:
+    """Run the closed loop as a node graph and return what the collector recorded.
+
+    ``record``: bag folder; the recorder runs as a fourth process (amb_bench.bag).
+
+    ``extra_parameters``: more parameters per node name, e.g. a scenario's
+    (``amb_bench.scenario.Scenario.node_parameters``).
+    """
     impulses = dict(impulses or {})
     domain_id = isolated_domain_id() if domain_id is None else domain_id
     params = node_parameters(config, overrides, duration, impulses, mode)
+    for name, values in (extra_parameters or {}).items():
+        params[name].update(values)
     last_sample = round(duration / config.sample_time)
+    if record is not None:
+        if not processes:
+            raise GraphError("--record needs the node processes (not --in-process)")
+        params["recorder_node"] = recorder_parameters(config.source, overrides, record,
+                                                      last_sample)
+        params["plant_node"]["min_state_subscribers"] = 2  # collector and recorder
     context = Context()
     os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     rclpy.init(context=context, domain_id=domain_id)
@@ -189,8 +211,12 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
                 nodes.extend(in_process_nodes(params, context))
             for node in nodes:
                 executor.add_node(node)
-            spin_until_complete(executor, collector, last_sample, children, timeout,
+            nodes_only = {k: v for k, v in children.items() if k != "recorder_node"}
+            spin_until_complete(executor, collector, last_sample, nodes_only, timeout,
                                 need_currents=mode == "lockstep")
+            if record is not None and (problem := wait_for_recorder(
+                    children.get("recorder_node"))):
+                raise GraphError(problem)
             trajectory = collector.trajectory(config, last_sample,
                                               hold_missing_currents=mode == "realtime")
             wall = collector.last_wall - (collector.first_wall or collector.last_wall)
@@ -207,7 +233,7 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
         tails = "".join(f"\n--- {name} (last lines) ---\n" + "\n".join(text.splitlines()[-15:])
                         for name, text in logs.items())
         raise GraphError(f"{failure}{tails}")
-    return GraphRun(trajectory, wall, domain_id, logs)
+    return GraphRun(trajectory, wall, domain_id, logs, collector.controller_status)
 
 
 def in_process_nodes(params: Mapping[str, dict], context: Context) -> list[Node]:
@@ -251,7 +277,7 @@ def start_processes(params: Mapping[str, dict], folder: Path,
         Dumper=_NoAliasDumper))  # rcl's params parser rejects YAML aliases
     env = graph_environment(domain_id)
     children = {}
-    for package, name in NODES:
+    for package, name in NODES + ((RECORDER,) if "recorder_node" in params else ()):
         log = open(folder / f"{name}.log", "w")  # noqa: SIM115 - closed in stop_processes
         children[name] = subprocess.Popen(
             [executable(package, name), "--ros-args", "--params-file", str(params_file)],

@@ -162,3 +162,12 @@ def _impulses(where: str, value) -> dict[str, float]:
             raise ScenarioError(f"{where}.{axis}: not a bearing axis ({', '.join(BEARING_AXES)})")
         result[axis] = _number(f"{where}.{axis}", impulse)
     return result
+
+
+def controller_changes(status: list[tuple[int, str]]) -> list[dict]:
+    """The (sample, active controller) reports reduced to the changes, in sample order."""
+    changes: list[dict] = []
+    for sample, name in sorted(status, key=lambda entry: entry[0]):
+        if not changes or changes[-1]["controller"] != name:
+            changes.append({"sample": sample, "controller": name})
+    return changes
