@@ -400,6 +400,13 @@ def harmonic_steady_state(system: SteadyStateSystem, speed: float, amplitude: fl
     return HarmonicSteadyState(solution[:m], solution[m:], float(speed))
 
 
+def force_rows(design: SlidingModeDesign, system: SteadyStateSystem) -> np.ndarray:
+    """Rows giving F_c from V = [X, X^, S] inside the layer: (P_bar C* B)^-1 times
+    [-P* C*, -P_bar C* A, -K'_G] (eqs. 20-21 with sat(S / phi) = S / phi)."""
+    u = np.hstack([-design.P_star @ design.plant.C_star, -design.PCA, -system.K_prime])
+    return design.PCB_inv @ u
+
+
 def state_rows(n: int, rows: np.ndarray) -> np.ndarray:
     """Rows acting on X embedded into rows acting on V = [X, X^, S]."""
     return np.hstack([rows, np.zeros((rows.shape[0], n + N_OUTPUTS))])
