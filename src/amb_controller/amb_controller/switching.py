@@ -140,15 +140,18 @@ def _initialize_lqr(lqr: LQRController, position: np.ndarray, velocity: np.ndarr
                     current: np.ndarray) -> None:
     """State estimate x^ = C_y^+ y (least squares; unmeasured velocities 0), prediction
     xbar = A_d x^ + B_d u_last for the next sample, and integrators z minimising
-    |K_x xbar + K_z z + u_last| so that the next output -K_x x^ - K_z z continues u_last."""
+    |K_x x^+ + K_z z + u_last| with x^+ = xbar + M (y - C_y xbar) the estimate the next
+    sample gives for an unchanged measurement, so that the output -K_x x^+ - K_z z
+    continues u_last (exactly when K_z is invertible)."""
     y = np.concatenate([position, velocity]) \
         if lqr.measured_velocity and velocity is not None else np.asarray(position, float)
     c_y = lqr.cy if y.size == lqr.cy.shape[0] else lqr.cy[: y.size]
     estimate = np.linalg.lstsq(c_y, y, rcond=None)[0]
     lqr.reset()
     lqr._predicted = lqr.ad @ estimate + lqr.bd @ current
-    if lqr.kz.shape[1]:
-        lqr._integral = np.linalg.lstsq(lqr.kz, -(current + lqr.kx @ lqr._predicted),
+    if lqr.kz.shape[1] and y.size == lqr.cy.shape[0]:
+        following = lqr._predicted + lqr.estimator_gain @ (y - lqr.cy @ lqr._predicted)
+        lqr._integral = np.linalg.lstsq(lqr.kz, -(current + lqr.kx @ following),
                                         rcond=None)[0]
 
 

@@ -1,0 +1,289 @@
+"""Runtime controller switch: interlock, bumpless transfer, strictness, service and parameter."""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+
+import control
+import numpy as np
+import pytest
+import rclpy
+from diagnostic_msgs.msg import KeyValue
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+
+from amb_controller.registry import CONTROLLERS, build_controller
+from amb_controller.switching import ControllerHost, interlock
+from amb_observer.recollocation import build_recollocation
+from amb_observer.static_recollocation import recollocation_matrix
+from amb_plant.config import load_config
+from amb_plant.models import plant_model
+from amb_plant.rigid_rotor import both_planes
+from amb_plant.simulator import PlantSimulator
+
+SPEED = ["rotor.speed=1000"]
+
+
+def python_control_poles(config) -> np.ndarray:
+    """Poles of the sampled loop built with python-control (c2d, feedback), u = K(y)."""
+    ss = plant_model(config).state_space()
+    p = both_planes(recollocation_matrix(config.bearings.positions, config.sensors.positions))
+    c_y = np.vstack([p @ ss.C_sensor, p @ ss.C_sensor_velocity])
+    plant = control.c2d(control.ss(ss.A, ss.B, c_y, 0), config.sample_time, "zoh")
+    a_c, b_c, c_c, d_c = build_controller(config).discrete_system(True)
+    if a_c.size == 0:  # a static gain: the loop is Phi + Gamma D C
+        return np.linalg.eigvals(plant.A + plant.B @ d_c @ plant.C)
+    law = control.ss(a_c, b_c, c_c, d_c, config.sample_time)
+    return control.poles(control.feedback(plant, law, sign=1))
+
+
+@pytest.mark.parametrize("controller", ["pd", "lqr"])
+def test_interlock_eigenvalues_equal_python_control(controller):
+    config = load_config("rigid_seed000", [*SPEED, f"controller.type={controller}"])
+    check = interlock(config, build_controller(config), 1000.0)
+    reference = python_control_poles(config)
+    radius = float(np.max(np.abs(reference)))
+    print(f"{controller}: max |z| interlock {check.spectral_radius:.12f}, python-control "
+          f"{radius:.12f}, margin {check.margin:.4g}, decay {check.decay_rate:.1f} 1/s")
+    assert len(check.eigenvalues) == len(reference)
+    assert abs(check.spectral_radius - radius) < 1e-9
+    assert np.allclose(np.sort_complex(check.eigenvalues), np.sort_complex(reference),
+                       atol=1e-8)
+
+
+def closed_loop(host: ControllerHost, config, samples: int, plant: PlantSimulator,
+                events: dict | None = None) -> np.ndarray:
+    """Run the plant with the host, calling events[k](host) before sample k; currents."""
+    recollocation = build_recollocation(config)
+    currents = np.zeros(4)
+    out = []
+    for k in range(samples):
+        if events and k in events:
+            events[k](host)
+        z, dz = recollocation.apply(plant.sensor_positions(), plant.sensor_velocities(),
+                                    currents)
+        currents = host.update(z, dz).currents
+        out.append(currents)
+        plant.step(currents)
+    return np.array(out)
+
+
+def moving_plant(config) -> PlantSimulator:
+    plant = PlantSimulator(config)
+    plant.apply_impulse("x_a", 0.01)
+    plant.apply_impulse("y_b", -0.005)
+    return plant
+
+
+def test_destabilizing_gains_are_refused_and_change_nothing():
+    config = load_config("rigid_seed000", SPEED)
+    k_crit = config.bearings.k_s / config.bearings.k_i
+    host, twin = ControllerHost(config), ControllerHost(config)
+    plant, plant_twin = moving_plant(config), moving_plant(config)
+    closed_loop(host, config, 100, plant)
+    closed_loop(twin, config, 100, plant_twin)
+    active = host.active
+    report = host.switch("pd", {"k_p": str(0.9 * k_crit)})
+    print(f"k_p = 0.9 k_s/k_i = {0.9 * k_crit:.1f} A/m: {report.message}")
+    assert not report.ok and "unstable" in report.message and "pd stays active" in report.message
+    assert host.active is active and host.refused == 1 and host.switches == 0
+    after, after_twin = closed_loop(host, config, 300, plant), \
+        closed_loop(twin, config, 300, plant_twin)
+    assert np.array_equal(after, after_twin)  # strict: nothing changed
+    assert np.max(np.abs(plant.bearing_positions())) < 1e-4  # still levitated
+
+
+def test_stability_margin_threshold():
+    """margin 1 - max|z|: pd at 1000 rad/s has 0.0118, lqr 0.0861 (python-control above)."""
+    config = load_config("rigid_seed000", [*SPEED, "switching.min_stability_margin=0.05"])
+    host = ControllerHost(config)
+    refused = host.switch("pd", {"k_p": "30000"})
+    assert not refused.ok and "switching.min_stability_margin 0.05" in refused.message
+    accepted = host.switch("lqr")
+    assert accepted.ok and accepted.interlock.margin > 0.05 and host.name == "lqr"
+
+
+BAD_REQUESTS = {
+    "unknown controller": ("lqg", {}),
+    "empty controller": ("", {}),
+    "unknown key": ("pd", {"k_q": "1"}),
+    "plant key": ("pd", {"rotor.speed": "0"}),
+    "input key": ("pd", {"controller.input": "raw"}),
+    "nan": ("pd", {"k_p": ".nan"}),
+    "inf": ("pd", {"k_d": ".inf"}),
+    "wrong type": ("pd", {"k_p": "[1, 2]"}),
+    "negative": ("lqr", {"r": "-1"}),
+    "not yaml": ("pd", {"k_p": "{"}),
+    "bad lqr weights": ("lqr", {"q_position": "1e-300", "r": "1e300"}),
+}
+
+
+def test_bad_requests_are_refused_with_the_key():
+    config = load_config("rigid_seed000", SPEED)
+    host = ControllerHost(config)
+    active = host.active
+    messages = {}
+    for kind, (name, parameters) in BAD_REQUESTS.items():
+        report = host.switch(name, parameters)
+        messages[kind] = report.message
+        assert not report.ok, kind
+        assert host.active is active
+    print(f"tried {len(BAD_REQUESTS)} kinds of bad request, refused {host.refused}")
+    for kind, message in messages.items():
+        print(f"  {kind}: {message}")
+    assert host.refused == len(BAD_REQUESTS)
+    assert "controller.k_q" in messages["unknown key"] or "k_q" in messages["unknown key"]
+    assert "rotor.speed" in messages["plant key"]
+    assert "controller.k_p" in messages["nan"] and "controller.k_d" in messages["inf"]
+
+
+def current_step(currents: np.ndarray, k: int) -> float:
+    return float(np.max(np.abs(currents[k] - currents[k - 1])))
+
+
+@pytest.mark.parametrize("target", sorted(set(CONTROLLERS) - {"pd"}))
+def test_bumpless_transfer_keeps_the_current_step_below_the_bound(target):
+    """PD -> target at sample 150 of an impulse response at 1000 rad/s, and back at 400.
+
+    Compared with a naive switch (fresh controller, no transfer term): printed.
+    """
+    config = load_config("rigid_seed000", SPEED)
+    bound = config.section("switching")["max_current_step"]
+    naive_config = load_config("rigid_seed000", [*SPEED, "switching.transfer_time=0",
+                                                 "switching.max_current_step=100"])
+
+    def naive(host):
+        fresh = build_controller(load_config("rigid_seed000", [*SPEED,
+                                                               f"controller.type={target}"]))
+        host.active = fresh  # what a switch without transfer does
+
+    events = {150: lambda h: h.switch(target), 400: lambda h: h.switch("pd")}
+    host = ControllerHost(config)
+    currents = closed_loop(host, config, 700, plant := moving_plant(config), events)
+    naive_host = ControllerHost(naive_config)
+    naive_currents = closed_loop(naive_host, naive_config, 300, moving_plant(config),
+                                 {150: naive})
+    assert host.switches == 2
+    steps = [current_step(currents, k) for k in (150, 400)]
+    typical = max(current_step(currents, k) for k in range(140, 150))
+    print(f"pd -> {target} -> pd: current step at the switches {steps} A (bound {bound} A, "
+          f"steps before the switch up to {typical:.3g} A); naive switch step "
+          f"{current_step(naive_currents, 150):.3g} A")
+    assert max(steps) < bound
+    assert max(steps) < current_step(naive_currents, 150)
+    assert np.max(np.abs(plant.bearing_positions())) < 1e-5
+
+
+def test_lqr_integrators_absorb_the_current_mismatch():
+    """With integral action the least-squares integrator state continues the last current."""
+    config = load_config("rigid_seed000", [*SPEED, "controller.integral=true"])
+    host = ControllerHost(config)
+    closed_loop(host, config, 150, moving_plant(config))
+    report = host.switch("lqr")
+    print(f"pd -> lqr with integral action: predicted mismatch {report.mismatch:.3g} A")
+    assert report.ok and report.mismatch < 1e-9
+
+
+def test_step_bound_refuses_without_transfer_term():
+    config = load_config("rigid_seed000", [*SPEED, "switching.transfer_time=0",
+                                           "switching.max_current_step=1e-4"])
+    host = ControllerHost(config)
+    closed_loop(host, config, 150, moving_plant(config))
+    before = copy.deepcopy(host.active.__dict__)
+    report = host.switch("pd", {"k_p": "40000", "k_d": "40"})
+    print(report.message)
+    assert not report.ok and "switching.max_current_step" in report.message
+    assert host.active.k_p == before["k_p"]
+
+
+# --- the node: service, parameter, malformed requests --------------------------------------
+
+
+@pytest.fixture
+def node_graph(domain_id):
+    from amb_controller.controller_node import ControllerNode
+
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    executor = SingleThreadedExecutor(context=context)
+    node = ControllerNode(context=context, parameter_overrides=[
+        Parameter("overrides", Parameter.Type.STRING_ARRAY, SPEED)])
+    probe = rclpy.create_node("probe", context=context)
+    executor.add_node(node)
+    executor.add_node(probe)
+    yield node, probe, executor
+    for n in (node, probe):
+        executor.remove_node(n)
+        n.destroy_node()
+    executor.shutdown()
+    context.try_shutdown()
+
+
+def call(executor, client, controller, parameters):
+    from amb_interfaces.srv import SelectController
+
+    request = SelectController.Request(controller=controller, parameters=[
+        KeyValue(key=k, value=v) for k, v in parameters])
+    future = client.call_async(request)
+    executor.spin_until_future_complete(future, timeout_sec=10)
+    assert future.done()
+    return future.result()
+
+
+def test_service_and_parameter_switch_strictly(node_graph):
+    from amb_interfaces.srv import SelectController
+    from amb_plant.ros_io import SERVICE_SELECT_CONTROLLER
+
+    node, probe, executor = node_graph
+    client = probe.create_client(SelectController, SERVICE_SELECT_CONTROLLER)
+    deadline = time.monotonic() + 10
+    while not client.service_is_ready() and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+    response = call(executor, client, "lqr", [])
+    assert response.ok and node.host.name == "lqr"
+    assert node.get_parameter("controller").value == "lqr"
+
+    bad = {kind: [(k, v) for k, v in params.items()] for kind, (_, params) in
+           BAD_REQUESTS.items()}
+    names = {kind: name for kind, (name, _) in BAD_REQUESTS.items()}
+    bad["duplicate keys"], names["duplicate keys"] = [("k_p", "1"), ("k_p", "2")], "pd"
+    bad["destabilizing"], names["destabilizing"] = [("k_p", "10000")], "pd"
+    bad["long name"], names["long name"] = [], "x" * 10000
+    bad["control characters"], names["control characters"] = [("k_p\n\0", "1")], "pd\x07"
+    for kind, parameters in bad.items():
+        response = call(executor, client, names[kind], parameters)
+        assert not response.ok and "refused" in response.message, kind
+        assert node.host.name == "lqr"
+    refused = sum(node.requests_refused.values())
+    print(f"service: tried {len(bad)} kinds of malformed request, refused {refused}: "
+          f"{node.requests_refused}")
+    assert refused == len(bad)
+
+    result = node.set_parameters([Parameter("controller", value="lqg")])[0]
+    assert not result.successful and "refused" in result.reason and node.host.name == "lqr"
+    assert node.get_parameter("controller").value == "lqr"
+    result = node.set_parameters([Parameter("controller", value=5)])[0]
+    assert not result.successful
+    result = node.set_parameters([Parameter("controller", value="pd")])[0]
+    assert result.successful and node.host.name == "pd"
+    print(f"parameter: lqg and 5 refused, pd accepted; switches {node.host.switches}")
+    assert node.host.switches == 2
+
+    from amb_interfaces.msg import CoilCurrents, Displacement
+
+    answers = []
+    probe.create_subscription(CoilCurrents, "/amb/currents", answers.append, 10)
+    pub = probe.create_publisher(Displacement, node.topic, 10)
+    deadline = time.monotonic() + 10
+    while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+    pub.publish(Displacement(sample=0, axes=["x_a", "x_b", "y_a", "y_b"],
+                             position=[1e-6, 0, 0, 0], velocity=[0, 0, 0, 0]))
+    deadline = time.monotonic() + 10
+    while not answers and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+    assert answers and all(math.isfinite(v) for v in answers[0].current)
+    assert answers[0].header.frame_id == node.source
