@@ -28,6 +28,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from amb_controller.excitation import TOPIC_EXCITATION, build_excitation
 from amb_controller.switching import ControllerHost
 from amb_controller.watchdog import Watchdog
 from amb_interfaces.msg import CoilCurrents, ControllerStatus, Displacement
@@ -77,6 +78,10 @@ class ControllerNode(Node):
         self.requests_refused: dict[str, int] = {}
         self._switching_by_service = False
         self.pub = self.create_publisher(CoilCurrents, ros_io.TOPIC_CURRENTS, ros_io.BENCH_QOS)
+        # excitation d added to the control error, published on /amb/excitation (issue 8)
+        self.excitation = build_excitation(config, self.axes)
+        self.pub_excitation = self.create_publisher(
+            Displacement, TOPIC_EXCITATION, ros_io.BENCH_QOS) if self.excitation else None
         self.pub_status = self.create_publisher(
             ControllerStatus, ros_io.TOPIC_CONTROLLER_STATUS, 10)
         self.pub_diag = self.create_publisher(
@@ -110,6 +115,11 @@ class ControllerNode(Node):
             self.recover(msg.sample)
         while self.schedule and self.schedule[0][0] <= msg.sample:
             self.scheduled_switch(*self.schedule.pop(0))
+        if self.excitation is not None:  # the controller sees y - d, i.e. the error d - y
+            d = self.excitation.value(msg.sample)
+            position = position - d
+            self.pub_excitation.publish(ros_io.displacement_msg(
+                msg.sample, msg.header.stamp, self.axes, d, None))
         try:
             output = self.host.update(position, velocity)
         except InputRejected as error:  # e.g. no velocities for an estimator that needs them

@@ -8,7 +8,8 @@
   ``assessment.settling_band`` (default 2 %) of the peak, None if it never does;
 * coil current: peak and RMS, and time in saturation (|i| at ``bearings.current_limit``);
 * touchdown events (``/amb/state``) and lost, repeated or late samples per sampled topic
-  (late: the currents answering sample k were logged after the displacement of k + 1);
+  (late: the currents answering sample k were published after the displacement of k + 1,
+  by the publish times, i.e. the writers' source timestamps);
 * sensitivity, when the bag has ``/amb/excitation``: the H1 estimate per excited axis, its
   peak, the ISO 14839-3 zone, and the model prediction beside it
   (``amb_bench.bag.sensitivity``).
@@ -39,7 +40,7 @@ class Series:
 
     sample: np.ndarray  # (N,) int
     stamp: np.ndarray  # (N,) [s] header stamps
-    log_time: np.ndarray  # (N,) [ns]
+    publish_time: np.ndarray  # (N,) [ns] source time stamp of the message
     axes: list[str]
     values: np.ndarray  # (N, axes)
     received: int  # messages including duplicates
@@ -57,7 +58,7 @@ def series(bag: Bag, topic: str, field: str) -> Series | None:
         received += 1
         axes = list(getattr(msg, "axes", None) or getattr(msg, "coordinates", None) or axes)
         stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        rows.setdefault(int(msg.sample), (stamp, m.log_time, list(getattr(msg, field))))
+        rows.setdefault(int(msg.sample), (stamp, m.publish_time, list(getattr(msg, field))))
     if not rows:
         return None
     keys = sorted(rows)
@@ -119,10 +120,10 @@ def sample_figures(all_series: dict[str, Series], sample_time: float) -> dict:
     late = 0
     displacement, currents = all_series.get("/amb/displacement"), all_series.get("/amb/currents")
     if displacement is not None and currents is not None:
-        next_log = dict(zip(displacement.sample.tolist(), displacement.log_time.tolist(),
+        next_sent = dict(zip(displacement.sample.tolist(), displacement.publish_time.tolist(),
                             strict=True))
-        for k, logged in zip(currents.sample.tolist(), currents.log_time.tolist(), strict=True):
-            if k + 1 in next_log and logged > next_log[k + 1]:
+        for k, sent in zip(currents.sample.tolist(), currents.publish_time.tolist(), strict=True):
+            if k + 1 in next_sent and sent > next_sent[k + 1]:
                 late += 1
     return {"last_sample": last, "per_topic": result, "late_answers": late}
 

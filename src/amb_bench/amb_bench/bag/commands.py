@@ -1,0 +1,187 @@
+"""The ``amb`` subcommands for recordings (registered in ``amb_bench.cli``).
+
+    amb record [TOPICS...] -o DIR [--duration S] [--config NAME] [--set KEY=VALUE]
+    amb bag recover DIR
+    amb bag scenario NAME -o DIR
+    amb replay BAG [--rate F | --lockstep] [--topics T ...]
+    amb replay BAG --through controller=TYPE|observer=MODE -o DIR
+    amb assess BAG [--json] [--plots DIR]
+
+Every bag problem ends with one line naming the file and exit code 2, no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from amb_bench.bag.writer import BagError
+from amb_plant.config import ConfigError
+
+COMMANDS = ("record", "bag", "replay", "assess")
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
+
+
+def add_parsers(sub) -> None:
+    """Add record, bag, replay and assess to the ``amb`` subparsers."""
+    record = sub.add_parser("record", help="record topics into a rosbag2 MCAP bag",
+                            description="record topics into a rosbag2 MCAP bag (until SIGINT)")
+    record.add_argument("topics", nargs="*", help="topics (default: the bench topics)")
+    record.add_argument("-o", "--output", required=True, metavar="DIR", help="bag folder")
+    record.add_argument("--duration", type=_positive, default=None,
+                        help="stop after S wall seconds (default: until SIGINT)")
+    record.add_argument("--config", default="rigid_seed000",
+                        help="config stored in the bag as the run's config")
+    record.add_argument("--set", dest="overrides", action="append", default=[],
+                        metavar="KEY=VALUE")
+    bag = sub.add_parser("bag", help="bag tools: recover, scenario")
+    bag_sub = bag.add_subparsers(dest="bag_command", required=True)
+    recover = bag_sub.add_parser("recover", help="rebuild a bag cut short from its chunks")
+    recover.add_argument("folder", metavar="DIR")
+    scenario = bag_sub.add_parser("scenario", help="record a scripted in-process scenario")
+    scenario.add_argument("name", help="scenario name (see bags/README.md)")
+    scenario.add_argument("-o", "--output", required=True, metavar="DIR")
+    replay = sub.add_parser("replay", help="publish a bag, or re-run a controller on it")
+    replay.add_argument("bag", metavar="BAG")
+    timing = replay.add_mutually_exclusive_group()
+    timing.add_argument("--rate", type=_positive, default=None,
+                        help="time factor on the recorded timing (default 1)")
+    timing.add_argument("--lockstep", action="store_true",
+                        help="as fast as the subscribers acknowledge")
+    timing.add_argument("--through", metavar="KIND=NAME",
+                        help="controller=TYPE or observer=MODE, in-process, needs -o")
+    replay.add_argument("--topics", nargs="+", default=None, help="topics to publish")
+    replay.add_argument("--wait", type=float, default=2.0,
+                        help="wall seconds to wait for subscribers first [2]")
+    replay.add_argument("-o", "--output", metavar="DIR", help="bag folder for --through")
+    assess = sub.add_parser("assess", help="figures of merit of a recorded run")
+    assess.add_argument("bag", metavar="BAG")
+    assess.add_argument("--json", action="store_true", help="print one JSON object")
+    assess.add_argument("--plots", metavar="DIR", help="write PNG plots into DIR")
+
+
+def add_run_options(run_parser) -> None:
+    run_parser.add_argument("--record", metavar="DIR", default=None,
+                            help="record the run into a bag (recorder as a fourth process)")
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        return {"record": cmd_record, "bag": cmd_bag, "replay": cmd_replay,
+                "assess": cmd_assess}[args.command](args)
+    except (BagError, ConfigError, ValueError, TimeoutError, OSError) as error:
+        print(f"amb {args.command}: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+def cmd_record(args: argparse.Namespace) -> int:
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from amb_bench.bag.recorder_node import DEFAULT_TOPICS, RecorderNode, spin_recorder
+    from amb_plant.config import load_config
+
+    load_config(args.config, args.overrides)  # bad config: clear error before anything starts
+    params = [Parameter("output", value=args.output), Parameter("config", value=args.config),
+              Parameter("topics", Parameter.Type.STRING_ARRAY, args.topics or DEFAULT_TOPICS)]
+    if args.overrides:
+        params.append(Parameter("overrides", Parameter.Type.STRING_ARRAY, args.overrides))
+    rclpy.init()
+    node = None
+    try:
+        node = RecorderNode(parameter_overrides=params)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        spin_recorder(node, executor, args.duration)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def cmd_bag(args: argparse.Namespace) -> int:
+    if args.bag_command == "recover":
+        from amb_bench.bag.recover import recover
+
+        print(recover(args.folder).report())
+        return 0
+    from amb_bench.bag.scenarios import SCENARIOS, record_scenario
+
+    if args.name not in SCENARIOS:
+        raise ValueError(f"scenario {args.name!r}: known are {', '.join(SCENARIOS)}")
+    info = record_scenario(args.name, args.output)["rosbag2_bagfile_information"]
+    print(f"amb bag scenario {args.name}: {info['message_count']} messages in {args.output}")
+    return 0
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    from amb_bench.bag.reader import open_bag
+
+    bag = open_bag(args.bag)
+    if args.through:
+        if not args.output:
+            raise ValueError("--through needs -o DIR for the new bag")
+        from amb_bench.bag.replay import replay_through
+
+        info = replay_through(bag, args.through, args.output)["rosbag2_bagfile_information"]
+        print(f"amb replay {args.bag} --through {args.through}: {info['message_count']} "
+              f"messages in {args.output}")
+        return 0
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from amb_bench.bag.replay_node import BagPlayer
+
+    rclpy.init()
+    try:
+        player = BagPlayer(bag, args.topics)
+        executor = SingleThreadedExecutor()
+        executor.add_node(player)
+        if not player.wait_for_subscribers(executor, args.wait) and args.lockstep:
+            print("amb replay: not every topic has a subscriber; publishing anyway",
+                  file=sys.stderr)
+        count = player.play(rate=None if args.lockstep else (args.rate or 1.0),
+                            lockstep=args.lockstep)
+        print(f"amb replay {args.bag}: published {count} messages")
+        player.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+    return 0
+
+
+def cmd_assess(args: argparse.Namespace) -> int:
+    from amb_bench.bag.assess import assess, print_assessment
+    from amb_bench.bag.reader import open_bag
+
+    result = assess(open_bag(args.bag), keep_curves=bool(args.plots))
+    if args.plots:
+        from amb_bench.bag.plots import write_plots
+
+        result["plots"] = [str(p) for p in write_plots(result, args.plots)]
+    public = {k: v for k, v in result.items() if not k.startswith("_")}
+    if public.get("sensitivity"):
+        for entry in public["sensitivity"]["axes"].values():
+            entry.pop("curve", None)
+    if args.json:
+        print(json.dumps(public))
+    else:
+        print_assessment(public)
+        for path in public.get("plots", []):
+            print(f"plot: {path}")
+    return 0

@@ -1,0 +1,187 @@
+"""recorder_node: records topics in serialized form into a rosbag2-compatible MCAP bag.
+
+Subscribes each topic with ``raw=True`` (the CDR bytes as received, no deserialization)
+and the bench QoS (reliable, keep last 1000: ``amb_plant.ros_io.BENCH_QOS``), so nothing a
+reliable publisher sends is lost while the recorder keeps up within 1000 messages.  The
+log time of a message is its receive time, the publish time its source timestamp (from the
+message info), both in ns of the system clock, as rosbag2 records them.
+
+Parameters: ``output`` (bag folder, must not exist or be empty), ``topics`` (names;
+types of the bench topics are known, others are discovered), ``config`` / ``overrides``
+(stored in the bag with the git revision), ``chunk_size`` [bytes], ``gate_topic`` (default
+``/amb/state``: subscribed last, once every other recorded topic has a publisher, so that a
+plant that waits for its /amb/state readers starts only when the recorder is ready),
+``until_sample`` with ``sample_topics`` (stop by itself once each of these topics has
+delivered that sample index; -1: run until SIGINT), ``discovery_timeout`` [s].  SIGINT (or
+reaching ``until_sample``) closes the bag: summary, metadata.yaml; the message counts per
+topic are logged and published on ``/diagnostics``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import time
+
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rclpy.serialization import deserialize_message
+
+from amb_bench.bag import qos as bag_qos
+from amb_bench.bag.runinfo import run_info
+from amb_bench.bag.scenarios import TOPIC_TYPES
+from amb_bench.bag.writer import DEFAULT_CHUNK_SIZE, BagError, BagWriter
+from amb_plant import ros_io
+
+DEFAULT_TOPICS = list(TOPIC_TYPES)
+
+
+def message_class(type_name: str):
+    """``pkg/msg/Type`` -> the generated Python class."""
+    package, namespace, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{package}.{namespace}"), name)
+
+
+def profile_of(qos: QoSProfile) -> dict:
+    """rclpy QoSProfile -> the v9 dict of ``offered_qos_profiles``."""
+    return bag_qos.profile(history=qos.history.name.lower(), depth=qos.depth,
+                           reliability=qos.reliability.name.lower(),
+                           durability=qos.durability.name.lower(),
+                           liveliness=qos.liveliness.name.lower())
+
+
+class RecorderNode(Node):
+    """Thin ROS wrapper of :class:`amb_bench.bag.writer.BagWriter`."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__("recorder_node", **kwargs)
+        d = ros_io.declare
+        self.output = d(self, "output", "", "bag folder to write", read_only=True)
+        if not self.output:
+            raise ValueError("output: a bag folder is required")
+        self.wanted = list(d(self, "topics", DEFAULT_TOPICS, "topics to record",
+                             read_only=True))
+        config = ros_io.declare_config(self)
+        chunk_size = d(self, "chunk_size", DEFAULT_CHUNK_SIZE, "MCAP chunk size [bytes]")
+        self.gate_topic = d(self, "gate_topic", ros_io.TOPIC_STATE,
+                            "topic subscribed last, once the others have publishers")
+        self.until_sample = d(self, "until_sample", -1,
+                              "stop after this sample index on every sample topic (-1: never)")
+        self.sample_topics = list(d(self, "sample_topics", [
+            ros_io.TOPIC_DISPLACEMENT, ros_io.TOPIC_CURRENTS, ros_io.TOPIC_STATE],
+            "topics whose sample index until_sample watches"))
+        self.discovery_timeout = d(self, "discovery_timeout", 10.0,
+                                   "wall seconds to wait for the type of an unknown topic")
+        self.writer = BagWriter(self.output, run_info(config, recorder="recorder_node"),
+                                chunk_size=chunk_size)
+        self.subscriptions_by_topic: dict[str, object] = {}
+        self.types: dict[str, str] = {}
+        self.last_sample: dict[str, int] = {}
+        self.done = False
+        self.started = time.monotonic()
+        self.gate_since: float | None = None
+        self.pub_diag = self.create_publisher(ros_io.DiagnosticArray, ros_io.TOPIC_DIAGNOSTICS,
+                                              10)
+        self.create_timer(0.05, self.connect, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.create_timer(1.0, self.publish_diagnostics,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.connect()
+        self.get_logger().info(f"recording {', '.join(self.wanted)} into {self.output}")
+
+    def connect(self) -> None:
+        """Subscribe every topic whose type is known; the gate topic last."""
+        discovered = dict((name, types[0]) for name, types in self.get_topic_names_and_types())
+        for topic in self.wanted:
+            if topic in self.subscriptions_by_topic or topic == self.gate_topic:
+                continue
+            type_name = TOPIC_TYPES.get(topic) or discovered.get(topic)
+            if type_name is None:
+                if time.monotonic() - self.started > self.discovery_timeout:
+                    raise ValueError(f"topics: no type known or discovered for {topic} "
+                                     f"within {self.discovery_timeout} s")
+                continue
+            self.subscribe(topic, type_name)
+        if self.gate_topic in self.wanted and self.gate_topic not in self.subscriptions_by_topic:
+            others = [s for t, s in self.subscriptions_by_topic.items()]
+            ready = all(s.get_publisher_count() > 0 for s in others) and \
+                len(others) == len(self.wanted) - 1
+            if ready or time.monotonic() - self.started > self.discovery_timeout:
+                self.gate_since = self.gate_since or time.monotonic()
+                if time.monotonic() - self.gate_since > 0.5 or not ready:  # as the collector
+                    self.subscribe(self.gate_topic, TOPIC_TYPES.get(self.gate_topic)
+                                   or discovered[self.gate_topic])
+
+    def subscribe(self, topic: str, type_name: str) -> None:
+        qos = ros_io.BENCH_QOS
+        offered = [profile_of(p.qos_profile) for p in self.get_publishers_info_by_topic(topic)]
+        self.writer.add_topic(topic, type_name, offered or [profile_of(qos)])
+        self.types[topic] = type_name
+        cls = message_class(type_name)
+        watch = self.until_sample >= 0 and topic in self.sample_topics
+
+        def on_message(data: bytes, info: dict) -> None:  # two arguments: rclpy passes info
+            received = info.get("received_timestamp") or time.time_ns()
+            self.writer.write(topic, data, received, info.get("source_timestamp") or received)
+            if watch:
+                sample = deserialize_message(data, cls).sample
+                self.last_sample[topic] = max(self.last_sample.get(topic, -1), sample)
+                self.check_done()
+
+        self.subscriptions_by_topic[topic] = self.create_subscription(
+            cls, topic, on_message, qos, raw=True)
+
+    def check_done(self) -> None:
+        if all(self.last_sample.get(t, -1) >= self.until_sample
+               for t in self.sample_topics if t in self.wanted):
+            self.done = True
+
+    def counts(self) -> dict[str, int]:
+        return {t.name: t.count for t in self.writer.topics.values()}
+
+    def publish_diagnostics(self) -> None:
+        self.pub_diag.publish(ros_io.diagnostics_msg(
+            self, ros_io.OK, f"{self.writer.message_count} messages",
+            {"output": self.output, **{f"count {t}": n for t, n in self.counts().items()}}))
+
+    def close(self) -> dict:
+        info = self.writer.close()
+        counts = ", ".join(f"{t}: {n}" for t, n in self.counts().items())
+        print(f"recorder_node: {self.writer.message_count} messages in {self.output} "
+              f"({counts})", flush=True)
+        return info
+
+    def destroy_node(self) -> None:
+        self.close()
+        super().destroy_node()
+
+
+def spin_recorder(node: RecorderNode, executor, duration: float | None = None) -> None:
+    """Spin until SIGINT, ``until_sample`` reached, or ``duration`` wall seconds."""
+    end = None if duration is None else time.monotonic() + duration
+    while rclpy.ok(context=node.context) and not node.done:
+        executor.spin_once(timeout_sec=0.1)
+        if end is not None and time.monotonic() > end:
+            break
+
+
+def main(args: list[str] | None = None) -> None:
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = RecorderNode()
+        executor = SingleThreadedExecutor()  # passes the message info (receive/source times)
+        executor.add_node(node)
+        spin_recorder(node, executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ValueError, BagError) as error:
+        print(f"recorder_node: {error}", flush=True)
+        raise SystemExit(2) from None
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
