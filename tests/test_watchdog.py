@@ -1,0 +1,115 @@
+"""Measurement watchdog: safe output when measurements stop, ERROR, recovery; bad samples."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+
+from amb_controller.watchdog import Watchdog
+from amb_interfaces.msg import CoilCurrents, ControllerStatus, Displacement
+from amb_plant.config import load_config
+
+BEARING = ["x_a", "x_b", "y_a", "y_b"]
+
+
+def test_timeout_is_periods_or_the_wall_floor():
+    assert Watchdog.from_config(load_config("rigid_seed000")).timeout == 0.25  # 50 x 1e-4 s
+    slow = load_config("rigid_seed000", ["sample_time=0.01", "watchdog.periods=40"])
+    assert Watchdog.from_config(slow).timeout == pytest.approx(0.4)
+
+
+def test_trip_and_recovery_are_counted():
+    dog = Watchdog(0.1, np.zeros(4))
+    assert not dog.check(100.0)  # not armed before the first measurement
+    dog.feed(0.0)
+    assert not dog.check(0.1) and not dog.tripped
+    assert dog.check(0.1001) and dog.tripped
+    assert not dog.check(5.0)  # one trip per outage
+    assert dog.feed(5.1) and not dog.tripped
+    assert not dog.feed(5.2)
+    assert (dog.trips, dog.recoveries) == (1, 1)
+
+
+@pytest.fixture
+def controller(domain_id):
+    from amb_controller.controller_node import ControllerNode
+
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    executor = SingleThreadedExecutor(context=context)
+    node = ControllerNode(context=context, parameter_overrides=[Parameter(
+        "overrides", Parameter.Type.STRING_ARRAY,
+        ["watchdog.min_timeout=0.2", "watchdog.safe_current=[0.1, 0.0, -0.1, 0.0]"])])
+    probe = rclpy.create_node("probe", context=context)
+    for n in (node, probe):
+        executor.add_node(n)
+    yield node, probe, executor
+    for n in (node, probe):
+        executor.remove_node(n)
+        n.destroy_node()
+    executor.shutdown()
+    context.try_shutdown()
+
+
+def spin_until(executor, condition, timeout=10.0):
+    deadline = time.monotonic() + timeout
+    while not condition() and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.02)
+    return condition()
+
+
+def test_node_outputs_safe_current_reports_error_and_recovers(controller):
+    node, probe, executor = controller
+    answers, status, diagnostics = [], [], []
+    probe.create_subscription(CoilCurrents, "/amb/currents", answers.append, 100)
+    probe.create_subscription(ControllerStatus, "/amb/controller_status", status.append, 100)
+    probe.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, 100)
+    pub = probe.create_publisher(Displacement, node.topic, 100)
+    assert spin_until(executor, lambda: pub.get_subscription_count() > 0
+                      and probe.count_publishers("/amb/currents") > 0)
+
+    def send(sample, x=1e-6):
+        pub.publish(Displacement(sample=sample, axes=BEARING, position=[x, 0.0, 0.0, 0.0],
+                                 velocity=[0.0] * 4))
+
+    for k in range(5):
+        send(k)
+    assert spin_until(executor, lambda: len(answers) == 5)
+    assert not node.watchdog.tripped
+    started = time.monotonic()
+    assert spin_until(executor, lambda: node.watchdog.tripped, timeout=3)
+    waited = time.monotonic() - started
+    assert spin_until(executor, lambda: any(
+        s.level == DiagnosticStatus.ERROR and s.name == "/controller_node"
+        for d in diagnostics for s in d.status))
+    safe = [a for a in answers[5:]]
+    print(f"watchdog tripped after {waited:.2f} s (timeout {node.watchdog.timeout} s); "
+          f"{len(safe)} safe outputs {safe[0].current.tolist()} for sample {safe[0].sample}")
+    assert 0.15 < waited < 1.0
+    assert safe and all(list(a.current) == [0.1, 0.0, -0.1, 0.0] and a.sample == 4
+                        for a in safe)
+    assert any(s.watchdog_tripped for s in status)
+
+    for sample in (3, 4, 2**62):  # stale, duplicate, absurd: none of them feeds the watchdog
+        send(sample)
+    spin_until(executor, lambda: False, timeout=0.3)
+    assert node.watchdog.tripped
+    assert node.rejections.counts["sample"] == 2 and node.duplicates == 1
+
+    count = len(answers)
+    send(5)  # measurements are back
+    assert spin_until(executor, lambda: not node.watchdog.tripped)
+    assert spin_until(executor, lambda: any(a.sample == 5 for a in answers[count:]))
+    assert node.watchdog.recoveries == 1 and not node.status.watchdog_tripped
+    send(60)  # the plant ran on without us (realtime): continue from the safe current
+    assert spin_until(executor, lambda: any(a.sample == 60 for a in answers))
+    print(f"recovered; diagnostics: trips {node.watchdog.trips}, recoveries "
+          f"{node.watchdog.recoveries}, stale/absurd {node.rejections.counts['sample']}, "
+          f"duplicates {node.duplicates}")
