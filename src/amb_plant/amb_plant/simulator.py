@@ -77,6 +77,7 @@ class PlantSimulator:
         self.touchdown_events = 0
         self.contact_force = np.zeros(len(BEARING_AXES))
         self._contact = [False, False]
+        self._normal = [0.0, 0.0]  # normal contact forces of the last step [N]
         self.c_act = self._pad(self.ss.C_actuator)
         self.c_act_velocity = self._pad(self._velocity_rows(self.ss.C_actuator))
         if self.physics:
@@ -285,9 +286,9 @@ class PlantSimulator:
         y_free = self.c_act @ x_free
         if not self.touchdown and max(bearings.radii(y_free)) <= bearings.clearance:
             return x_free
-        force, contact = bearings.contact_forces(
+        force, contact, self._normal = bearings.contact_forces(
             y_free, self.c_act_velocity @ x_free, self.g_y, self.g_v,
-            self.profile.speed(self.time))
+            self.profile.speed(self.time), self._normal)
         self.touchdown_events += sum(1 for now, was in zip(contact, self._contact, strict=True)
                                      if now and not was)
         self._contact = contact

@@ -56,54 +56,70 @@ class TouchdownBearings:
 
     def radii(self, y: np.ndarray) -> list[float]:
         """Radial displacement per plane [m] from ``[x_a, x_b, y_a, y_b]``."""
+        y = y.tolist()
         return [math.hypot(y[ix], y[iy]) for ix, iy in PLANES]
 
     def contact_forces(self, y_free: np.ndarray, v_free: np.ndarray, g_y: np.ndarray,
-                       g_v: np.ndarray, speed: float) -> tuple[np.ndarray, list[bool]]:
-        """Contact forces [N] at ``[x_a, x_b, y_a, y_b]`` held over the step, and the planes
-        in contact.  ``y_free``, ``v_free``: displacements and velocities at the end of the
-        step without contact; ``g_y``, ``g_v``: their change per newton of held force."""
-        active = [r > self.clearance for r in self.radii(y_free)]
-        force = np.zeros(4)
+                       g_v: np.ndarray, speed: float, normal_guess: list[float] | None = None
+                       ) -> tuple[np.ndarray, list[bool], list[float]]:
+        """Contact forces [N] at ``[x_a, x_b, y_a, y_b]`` held over the step, the planes in
+        contact and their normal forces [N].  ``y_free``, ``v_free``: displacements and
+        velocities at the end of the step without contact; ``g_y``, ``g_v``: their change
+        per newton of held force; ``normal_guess``: last step's normal forces (they set
+        the friction coefficient at once; else a normal-only solve comes first)."""
+        y, v = y_free.tolist(), v_free.tolist()
+        active = [math.hypot(y[ix], y[iy]) > self.clearance for ix, iy in PLANES]
+        normal = [0.0, 0.0]
         if not any(active):
-            return force, active
-        normals = {}
+            return np.zeros(4), active, normal
+        normals = [(0.0, 0.0)] * 2
         for p, (ix, iy) in enumerate(PLANES):
             if active[p]:
-                r = math.hypot(y_free[ix], y_free[iy])
-                normals[p] = (y_free[ix] / r, y_free[iy] / r)
-        slip = {p: 0.0 for p in normals}
-        for stage in range(4):  # normal solve, friction solve, releases of pulling planes
+                r = math.hypot(y[ix], y[iy])
+                normals[p] = (y[ix] / r, y[iy] / r)
+        guess = normal_guess or [0.0, 0.0]
+        friction_set = self.friction == 0 or all(guess[p] > 0 for p in (0, 1) if active[p])
+        slip = [self._slip(guess[p], normals[p], v, p, speed) for p in (0, 1)]
+        force = np.zeros(4)
+        for _ in range(5):  # friction-coefficient update, releases of pulling planes
             force = self._solve(y_free, v_free, g_y, g_v, speed, active, normals, slip)
-            normal = {p: -(n[0] * force[PLANES[p][0]] + n[1] * force[PLANES[p][1]])
-                      for p, n in normals.items() if active[p]}
-            pulling = [p for p, value in normal.items() if value < 0]
+            f = force.tolist()
+            normal = [-(n[0] * f[ix] + n[1] * f[iy]) if on else 0.0
+                      for n, (ix, iy), on in zip(normals, PLANES, active, strict=True)]
+            pulling = [p for p in (0, 1) if active[p] and normal[p] < 0]
             for p in pulling:
                 active[p] = False
             if not any(active):
-                return np.zeros(4), active
-            if pulling:
-                continue
-            if stage > 0 or self.friction == 0:
-                return force, active
-            for p, value in normal.items():
-                ix, iy = PLANES[p]
-                nx, ny = normals[p]
-                v_rel = -ny * v_free[ix] + nx * v_free[iy] + speed * self.journal_radius
-                slip[p] = self.friction * value / math.hypot(v_rel, self.slip_velocity)
-        return force, active
+                return np.zeros(4), active, [0.0, 0.0]
+            if not pulling and friction_set:
+                break
+            if not pulling:
+                slip = [self._slip(normal[p], normals[p], v, p, speed) for p in (0, 1)]
+                friction_set = True
+        return force, active, normal
+
+    def _slip(self, normal: float, n: tuple[float, float], v: list[float], plane: int,
+              speed: float) -> float:
+        """c_t = mu N / sqrt(v_rel^2 + v_eps^2) [N s/m] at the predicted slip velocity."""
+        if normal <= 0:
+            return 0.0
+        ix, iy = PLANES[plane]
+        v_rel = -n[1] * v[ix] + n[0] * v[iy] + speed * self.journal_radius
+        return self.friction * normal / math.hypot(v_rel, self.slip_velocity)
 
     def _solve(self, y_free, v_free, g_y, g_v, speed, active, normals, slip) -> np.ndarray:
         k_mat, d_mat, rhs = np.zeros((4, 4)), np.zeros((4, 4)), np.zeros(4)
-        for p, (nx, ny) in normals.items():
+        k, d, c, spin = self.stiffness, self.damping, self.clearance, speed * self.journal_radius
+        for p, (ix, iy) in enumerate(PLANES):
             if not active[p]:
                 continue
-            idx = np.array(PLANES[p])
-            n, t = np.array([nx, ny]), np.array([-ny, nx])
-            k_mat[np.ix_(idx, idx)] = self.stiffness * np.outer(n, n)
-            d_mat[np.ix_(idx, idx)] = self.damping * np.outer(n, n) + slip[p] * np.outer(t, t)
-            rhs[idx] = (self.stiffness * self.clearance * n
-                        - slip[p] * speed * self.journal_radius * t)
+            nx, ny = normals[p]
+            s = slip[p]
+            k_mat[ix, ix], k_mat[ix, iy], k_mat[iy, iy] = k * nx * nx, k * nx * ny, k * ny * ny
+            k_mat[iy, ix] = k_mat[ix, iy]
+            d_mat[ix, ix] = d * nx * nx + s * ny * ny
+            d_mat[iy, iy] = d * ny * ny + s * nx * nx
+            d_mat[ix, iy] = d_mat[iy, ix] = (d - s) * nx * ny
+            rhs[ix], rhs[iy] = k * c * nx + s * spin * ny, k * c * ny - s * spin * nx
         lhs = np.eye(4) + k_mat @ g_y + d_mat @ g_v
-        rhs = rhs - k_mat @ y_free - d_mat @ v_free
-        return np.linalg.solve(lhs, rhs)
+        return np.linalg.solve(lhs, rhs - k_mat @ y_free - d_mat @ v_free)

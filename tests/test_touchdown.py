@@ -1,0 +1,121 @@
+"""Touchdown bearings: rest without control, stiff-contact stability, no NaN, no effect inside."""
+
+import numpy as np
+import pytest
+
+from amb_bench.simulation import simulate
+from amb_plant.config import load_config
+from amb_plant.simulator import PlantSimulator
+from amb_plant.touchdown import PLANES
+
+CLEARANCE = 2.5e-4  # [m], half the air gap of seed 002
+
+
+def radii(y: np.ndarray) -> np.ndarray:
+    return np.hypot(y[[0, 1]], y[[2, 3]])
+
+
+def run_uncontrolled(sim: PlantSimulator, samples: int) -> list[int]:
+    """Zero currents after a small kick; the event count per sample."""
+    sim.apply_impulse("x_a", 1e-5)
+    sim.apply_impulse("y_b", -1e-5)
+    events = []
+    for _ in range(samples):
+        sim.step(np.zeros(4))
+        events.append(sim.touchdown_events)
+    return events
+
+
+@pytest.mark.parametrize("name, overrides", [
+    ("rigid_seed000", ["touchdown.clearance=2.5e-4"]),
+    ("flexible_seed002", ["touchdown.clearance=2.5e-4", "unbalance.mass=0"]),
+    ("flexible_seed002", ["touchdown.clearance=2.5e-4", "bearings.law=nonlinear",
+                          "unbalance.mass=0"]),
+])
+def test_without_control_the_rotor_comes_to_rest_on_the_touchdown_bearings(name, overrides):
+    sim = PlantSimulator(load_config(name, overrides))
+    events = run_uncontrolled(sim, 6000)  # 0.6 s
+    r = radii(sim.bearing_positions())
+    velocity = sim.ss.C_sensor_velocity @ sim.state
+    assert np.all(np.isfinite(sim.state))
+    assert np.all(r > CLEARANCE) and np.all(r < 1.02 * CLEARANCE)  # on the rings
+    assert np.abs(velocity).max() < 1e-5  # [m/s] at rest
+    assert sim.touchdown
+    assert events[-1] >= 2  # both planes touched down (bounces count again)
+    assert events[-1] == events[-2000]  # resting contact is one event, not one per step
+
+
+def test_rigid_rotor_rests_where_contact_balances_the_negative_stiffness():
+    """Static balance per bearing plane: k_c (r - c) = k_s r, so r = c k_c / (k_c - k_s)."""
+    config = load_config("rigid_seed000", ["touchdown.clearance=2.5e-4"])
+    sim = PlantSimulator(config)
+    run_uncontrolled(sim, 6000)
+    k_c, k_s = 1.0e8, config.bearings.k_s
+    np.testing.assert_allclose(radii(sim.bearing_positions()),
+                               CLEARANCE * k_c / (k_c - k_s), rtol=1e-5)
+    normal = np.hypot(sim.contact_force[[0, 1]], sim.contact_force[[2, 3]])
+    np.testing.assert_allclose(normal, k_s * CLEARANCE * k_c / (k_c - k_s), rtol=1e-4)
+
+
+def explicit_contact_run(sim: PlantSimulator, samples: int) -> float:
+    """The same plant with the contact force computed from the state at the *start* of the
+    step and held (explicit); returns the largest bearing-plane radius reached [m]."""
+    td = sim.touchdown_bearings
+    x = sim.state.copy()
+    largest = 0.0
+    for _ in range(samples):
+        y, v = sim.c_act @ x, sim.c_act_velocity @ x
+        force = np.zeros(4)
+        for ix, iy in PLANES:
+            r = np.hypot(y[ix], y[iy])
+            if r > td.clearance:
+                n = np.array([y[ix], y[iy]]) / r
+                normal = max(td.stiffness * (r - td.clearance) + td.damping * (n @ v[[ix, iy]]),
+                             0.0)
+                force[[ix, iy]] = -normal * n
+        x = sim.phi @ x + sim.gamma_force @ force
+        largest = max(largest, float(radii(sim.c_act @ x).max()))
+        if not np.isfinite(largest) or largest > 1.0:
+            break
+    return largest
+
+
+def test_stiff_contact_is_stable_where_an_explicit_step_is_not():
+    """1e8 N/m on the flexible rotor at 1e-4 s: the held explicit contact force blows up,
+    the implicit contact force of the simulator comes to rest on the ring."""
+    config = load_config("flexible_seed002", ["touchdown.clearance=2.5e-4", "unbalance.mass=0",
+                                              "touchdown.friction=0"])
+    implicit = PlantSimulator(config)
+    run_uncontrolled(implicit, 3000)
+    assert radii(implicit.bearing_positions()).max() < 1.01 * CLEARANCE
+    explicit = PlantSimulator(config)
+    explicit.state = implicit.state.copy()  # start resting on the rings
+    assert explicit_contact_run(explicit, 3000) > 10 * CLEARANCE
+
+
+@pytest.mark.parametrize("overrides", [
+    [],
+    ["bearings.law=nonlinear"],
+    ["bearings.law=nonlinear", "amplifier.bandwidth=1000", "amplifier.current_limit=2.0"],
+])
+def test_no_nan_or_inf_under_saturated_currents(overrides):
+    config = load_config("flexible_seed002", ["touchdown.clearance=2.5e-4", *overrides])
+    sim = PlantSimulator(config)
+    rng = np.random.default_rng(1)
+    for _ in range(3000):
+        sim.step(rng.choice([-1e12, 1e12], 4))  # bang-bang far beyond any amplifier
+        assert np.all(np.isfinite(sim.state))
+    assert np.all(np.isfinite(sim.sensor_positions()))
+    assert sim.touchdown_events > 0
+    if "amplifier.current_limit=2.0" in overrides:  # 2 A: contact force ~150 N, 1.5 um deep
+        assert radii(sim.bearing_positions()).max() < CLEARANCE + 1e-5
+
+
+def test_touchdown_inside_the_clearance_changes_nothing(seed000):
+    """A controlled run that stays inside the clearance is bit-identical with and without."""
+    with_rings = load_config("rigid_seed000", ["touchdown.clearance=2.5e-4"])
+    plain = simulate(seed000, 0.05, {"x_a": 1e-3})
+    ringed = simulate(with_rings, 0.05, {"x_a": 1e-3})
+    assert np.abs(plain.bearing_position).max() < CLEARANCE
+    assert np.array_equal(plain.state, ringed.state)
+    assert np.array_equal(plain.currents, ringed.currents)
