@@ -112,21 +112,23 @@ def sensor_border_positions(config: BenchConfig, index: int, speeds: Sequence[fl
 def analyze(config: BenchConfig, speeds: Sequence[float],
             sensor_border: int | None = None) -> dict:
     """The JSON object printed by ``amb analyze`` (keys documented in the README)."""
-    ss = plant_model(config).state_space()
+    model = plant_model(config)
+    ss = model.state_space()
+    coordinates = getattr(model, "coordinates", COORDINATES)
     real_parts = [max_real_part(config, s) for s in speeds]
     sampled = [float(np.max(np.abs(np.linalg.eigvals(sampled_closed_loop(config, s)))))
                for s in speeds]
     result = {
         "config": config.source,
-        "state_order": [*COORDINATES, *(f"d{c}/dt" for c in COORDINATES)],
+        "state_order": [*coordinates, *(f"d{c}/dt" for c in coordinates)],
         "input_axes": list(BEARING_AXES),
         "sensor_axes": list(SENSOR_AXES),
         "A": ss.A.tolist(),
         "B": ss.B.tolist(),
         "C_sensor": ss.C_sensor.tolist(),
         "C_actuator": ss.C_actuator.tolist(),
-        "recollocation": recollocation_matrix(config.bearings.positions,
-                                              config.sensors.positions).tolist(),
+        "recollocation": None if config.sensors.positions is None  # model matrices
+        else recollocation_matrix(config.bearings.positions, config.sensors.positions).tolist(),
         "controller": dataclasses.asdict(config.controller),
         "speeds": [float(s) for s in speeds],
         "max_real_part": real_parts,

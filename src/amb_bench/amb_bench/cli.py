@@ -127,9 +127,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def cmd_analyze(args: argparse.Namespace, config) -> int:
-    from amb_bench.analysis import analyze, parse_speeds
-
     from amb_bench import rotordynamics
+    from amb_bench.analysis import analyze, parse_speeds
 
     if config.model == "rfe":  # a chain without bench axes: structure only
         result = rotordynamics.rfe_report(config)

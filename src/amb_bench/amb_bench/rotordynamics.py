@@ -1,0 +1,280 @@
+"""Rotordynamic analysis of the structural models (no rclpy).
+
+Natural frequencies and mode shapes of the undamped, non-rotating structure
+(K v = omega^2 M v), whirl frequencies over a speed range (Campbell diagram), the
+synchronous critical speeds (whirl frequency = rotor speed) and the eigenvalues of
+M r'' + (G(Omega) + C) r' + K r = 0 at one speed (seed 002 eqs. 1, 8-9; seed 001 eq. 9).
+
+The bearings are "free" (free-free structure, as the paper's A of eq. 9, whose
+F_c is the net bearing force) or "pd": the ideal collocated PD of the config as a
+spring k_i k_p - k_s and a damper k_i k_d at each bearing axis (seed 000 eq. 17).
+Whirl direction of a mode with positive frequency omega and eigenvector (p, q) of the
+x and y planes: w = -2 Im(p^H M_1 q) / (p^H M_1 p + q^H M_1 q) in [-1, 1]; w > 0 is
+forward whirl (with the rotation x -> y), w < 0 backward.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from amb_plant.config import BenchConfig
+from amb_plant.models import plant_model
+
+SUPPORTS = ("free", "pd")
+ZERO_FREQUENCY = 1e-2  # [rad/s] eigenvalues below this are rigid-body zeros
+CIRCULAR = 0.5  # |w| above this: the whirl direction is defined (else a degenerate pair)
+
+
+@dataclass(frozen=True)
+class Structure:
+    """Second-order matrices of a model at a rotor speed, with how to read its coordinates."""
+
+    mass: np.ndarray
+    damping: np.ndarray  # G(Omega) + C (+ bearing damping)
+    stiffness: np.ndarray  # K (+ bearing stiffness)
+    planes: bool  # coordinates are [x plane, y plane] with equal plane blocks
+    shape: Callable[[np.ndarray], np.ndarray] | None = None  # plane vector -> u(z_grid)
+    grid: np.ndarray | None = None  # axial positions of the shape [m]
+
+
+def _support(config: BenchConfig, support: str) -> tuple[float, float]:
+    """(stiffness, damping) [N/m, N s/m] added at each bearing axis."""
+    if support not in SUPPORTS:
+        raise ValueError(f"support: must be one of {list(SUPPORTS)}, got {support!r}")
+    if support == "free":
+        return 0.0, 0.0
+    c, b = config.controller, config.bearings
+    return b.k_i * c.k_p - b.k_s, b.k_i * c.k_d
+
+
+@dataclass(frozen=True)
+class Family:
+    """The structure at any speed: damping G(Omega) + C = damping_0 + Omega gyroscopic."""
+
+    rest: Structure  # at Omega = 0
+    gyroscopic: np.ndarray  # G per unit speed
+
+    def at(self, speed: float) -> Structure:
+        return dataclasses.replace(self.rest, damping=self.rest.damping + speed * self.gyroscopic)
+
+
+def family(config: BenchConfig, support: str = "free", points: int = 101) -> Family:
+    """The structural matrices of ``config`` with the given bearings, for any rotor speed."""
+    if config.model == "rfe":
+        from amb_plant.rfe import rfe_from_config
+
+        rfe = rfe_from_config(config)
+        return Family(Structure(rfe.M, rfe.L, rfe.K, planes=False), np.zeros_like(rfe.M))
+    stiffness_add, damping_add = _support(config, support)
+    model, unit = plant_model(config, 0.0), plant_model(config, 1.0)
+    if config.model == "rigid_rotor":
+        t1 = model.bearing_transformation
+        bearing = t1.T @ t1
+        rest = Structure(model.mass_matrix, damping_add * bearing, stiffness_add * bearing,
+                         planes=True)
+        return Family(rest, unit.gyroscopic_matrix)
+    mass, damping, stiffness = model.second_order(-stiffness_add)
+    bearing = model.second_order(-1.0)[2] - model.second_order(0.0)[2]  # B C_actuator
+    damping = damping + damping_add * bearing
+    gyroscopic = unit.second_order()[1] - model.second_order()[1]
+    if config.model == "flexible_beam":
+        grid = np.linspace(0.0, model.beam.length, points)
+        n = mass.shape[0] // 2
+        functions = model.beam.functions(grid)[0].T @ model.basis[:model.beam.terms, :n]
+        rest = Structure(mass, damping, stiffness, planes=True,
+                         shape=lambda v: functions @ v, grid=grid)
+        return Family(rest, gyroscopic)
+    n = mass.shape[0]
+    half = n // 2
+    planes = (n % 2 == 0 and np.allclose(mass[:half, :half], mass[half:, half:])
+              and np.allclose(mass[:half, half:], 0.0))
+    return Family(Structure(mass, damping, stiffness, planes=bool(planes)), gyroscopic)
+
+
+def structure(config: BenchConfig, speed: float = 0.0, support: str = "free",
+              points: int = 101) -> Structure:
+    """The structural matrices of ``config`` at ``speed`` [rad/s] with the given bearings."""
+    return family(config, support, points).at(speed)
+
+
+def state_matrix(s: Structure) -> np.ndarray:
+    """A = [[0, I], [-M^-1 K, -M^-1 D]] of the structure."""
+    n = s.mass.shape[0]
+    return np.block([[np.zeros((n, n)), np.eye(n)],
+                     [-np.linalg.solve(s.mass, s.stiffness), -np.linalg.solve(s.mass, s.damping)]])
+
+
+def natural_modes(s: Structure) -> tuple[np.ndarray, np.ndarray]:
+    """Undamped, non-gyroscopic frequencies [rad/s] and mass-normalized modes of one plane.
+
+    For plane models the x plane block (the y plane has the same modes); else the whole
+    model.  Negative eigenvalues (unstable support) give negative "frequencies"
+    -sqrt(-lambda).
+    """
+    n = s.mass.shape[0] // 2 if s.planes else s.mass.shape[0]
+    values, vectors = scipy.linalg.eigh(s.stiffness[:n, :n], s.mass[:n, :n])
+    frequencies = np.sign(values) * np.sqrt(np.abs(values))
+    frequencies[np.abs(frequencies) < ZERO_FREQUENCY] = 0.0
+    return frequencies, vectors
+
+
+def whirl(s: Structure, vector: np.ndarray) -> float:
+    """Whirl measure w of an eigenvector [r, r'] (module docstring); 0 when not a plane model."""
+    if not s.planes:
+        return 0.0
+    n = s.mass.shape[0] // 2
+    p, q = vector[:n], vector[n:2 * n]
+    m1 = s.mass[:n, :n]
+    norm = np.real(p.conj() @ m1 @ p + q.conj() @ m1 @ q)
+    return float(-2.0 * np.imag(p.conj() @ m1 @ q) / norm) if norm > 0 else 0.0
+
+
+@dataclass(frozen=True)
+class Whirl:
+    """Oscillating modes at one speed: forward and backward, ascending frequency."""
+
+    forward: np.ndarray  # eigenvalues lambda (Im > 0) of forward whirl
+    backward: np.ndarray  # of backward whirl
+
+
+def whirl_modes(s: Structure) -> Whirl:
+    """Split the eigenvalues with Im > 0 into forward and backward whirl.
+
+    Where the direction is not defined (|w| < 0.5: the pairs at rest are degenerate),
+    consecutive frequencies pair up, the lower taken as backward.
+    """
+    values, vectors = scipy.linalg.eig(state_matrix(s))
+    keep = values.imag > ZERO_FREQUENCY
+    values, vectors = values[keep], vectors[:, keep]
+    order = np.argsort(values.imag)
+    values, vectors = values[order], vectors[:, order]
+    w = np.array([whirl(s, vectors[:, k]) for k in range(len(values))])
+    if s.planes and np.all(np.abs(w) > CIRCULAR):
+        return Whirl(forward=values[w > 0], backward=values[w < 0])
+    return Whirl(forward=values[1::2], backward=values[0::2])
+
+
+def campbell(config: BenchConfig, speeds: Sequence[float], support: str = "free") -> dict:
+    """Whirl frequencies [rad/s] and damping ratios per speed (lists of lists, ascending)."""
+    forward, backward, forward_zeta, backward_zeta = [], [], [], []
+    structures = family(config, support)
+    for speed in speeds:
+        modes = whirl_modes(structures.at(speed))
+        forward.append(modes.forward.imag.tolist())
+        backward.append(modes.backward.imag.tolist())
+        forward_zeta.append((-modes.forward.real / np.abs(modes.forward)).tolist())
+        backward_zeta.append((-modes.backward.real / np.abs(modes.backward)).tolist())
+    return {"speeds": [float(s) for s in speeds], "forward": forward, "backward": backward,
+            "forward_damping_ratio": forward_zeta, "backward_damping_ratio": backward_zeta}
+
+
+def _below(structures: Family, speed: float, direction: str) -> int:
+    """Number of whirl frequencies of ``direction`` below the rotor speed."""
+    modes = whirl_modes(structures.at(speed))
+    return int(np.sum(getattr(modes, direction).imag < speed))
+
+
+def critical_speeds(config: BenchConfig, top: float, direction: str = "forward",
+                    support: str = "free", points: int = 60, tolerance: float = 1e-6
+                    ) -> list[float]:
+    """Speeds [rad/s] up to ``top`` where a whirl frequency equals the rotor speed.
+
+    The number of whirl frequencies below Omega changes by one at each synchronous
+    crossing; the changes are found on a grid and refined by bisection.
+    """
+    if direction not in ("forward", "backward"):
+        raise ValueError(f"direction: must be forward or backward, got {direction!r}")
+    structures = family(config, support)
+    grid = np.linspace(top / points, top, points)
+    counts = [_below(structures, s, direction) for s in grid]
+    found = []
+    for lo, hi, c_lo, c_hi in zip(grid[:-1], grid[1:], counts[:-1], counts[1:], strict=True):
+        if c_lo == c_hi:
+            continue
+        while hi - lo > tolerance * hi:
+            mid = 0.5 * (lo + hi)
+            if _below(structures, mid, direction) == c_lo:
+                lo = mid
+            else:
+                hi = mid
+        found.append(0.5 * (lo + hi))
+    return found
+
+
+def eigenvalues_at(config: BenchConfig, speed: float, support: str = "free") -> np.ndarray:
+    """Eigenvalues of the structure at ``speed`` sorted by imaginary, then real part."""
+    values = np.linalg.eigvals(state_matrix(structure(config, speed, support)))
+    return values[np.lexsort((values.real, values.imag))]
+
+
+def mode_shapes(config: BenchConfig, count: int = 4, support: str = "free",
+                points: int = 101) -> dict:
+    """The ``count`` lowest natural modes of one plane: frequencies and shapes.
+
+    Flexible beam: u(z) on ``points`` axial positions, scaled to max |u| = 1 (sign: the
+    largest value positive).  Other models: the mode vectors scaled the same way.
+    """
+    s = structure(config, 0.0, support, points)
+    frequencies, vectors = natural_modes(s)
+    shapes = []
+    for k in range(min(count, vectors.shape[1])):
+        u = s.shape(vectors[:, k]) if s.shape is not None else vectors[:, k]
+        u = u / u[np.argmax(np.abs(u))]
+        shapes.append(u.tolist())
+    return {"frequencies": frequencies[:count].tolist(),
+            "positions": None if s.grid is None else s.grid.tolist(), "shapes": shapes}
+
+
+def _complex(values: np.ndarray) -> list[list[float]]:
+    return [[float(v.real), float(v.imag)] for v in values]
+
+
+def report(config: BenchConfig, speeds: Sequence[float], support: str = "free",
+           modes: int = 4) -> dict:
+    """The rotordynamics keys of ``amb analyze --json`` (documented in the README)."""
+    top = max(speeds) if len(speeds) and max(speeds) > 0 else 0.0
+    shapes = mode_shapes(config, modes, support)
+    result = {
+        "support": support,
+        "natural_frequencies": natural_modes(structure(config, 0.0, support))[0].tolist(),
+        "mode_shapes": shapes,
+        "open_loop_eigenvalues": _complex(eigenvalues_at(config, config.rotor.speed, support)),
+        "bench_eigenvalues": _complex(np.linalg.eigvals(
+            plant_model(config).state_space().A)),
+        "campbell": campbell(config, speeds, support),
+        "critical_speeds": {
+            "forward": critical_speeds(config, top, "forward", support) if top else [],
+            "backward": critical_speeds(config, top, "backward", support) if top else [],
+        },
+    }
+    return result
+
+
+def rfe_report(config: BenchConfig) -> dict:
+    """``amb analyze --json`` of a ``model: rfe`` config: eq. (9) and its eigenvalues."""
+    from amb_plant.rfe import rfe_from_config, rfe_state_space
+
+    rfe = rfe_from_config(config)
+    a, b = rfe_state_space(config)
+    values = np.linalg.eigvals(a)
+    values = values[np.lexsort((values.real, values.imag))]
+    s = structure(config)
+    frequencies, vectors = natural_modes(s)
+    return {
+        "config": config.source,
+        "model": config.model,
+        "state_order": [*(f"q{i}" for i in rfe.unknown), *(f"dq{i}/dt" for i in rfe.unknown)],
+        "A": a.tolist(),
+        "B": b.tolist(),
+        "M": rfe.M.tolist(), "L": rfe.L.tolist(), "K": rfe.K.tolist(),
+        "open_loop_eigenvalues": _complex(values),
+        "damping_ratios": (-values.real / np.abs(values)).tolist(),
+        "natural_frequencies": frequencies.tolist(),
+        "mode_shapes": {"frequencies": frequencies.tolist(), "positions": None,
+                        "shapes": [(v / v[np.argmax(np.abs(v))]).tolist() for v in vectors.T]},
+    }
