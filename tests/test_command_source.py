@@ -1,0 +1,146 @@
+"""Single command source: a second publisher on /amb/currents is ignored and reported."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
+
+from amb_interfaces.msg import CoilCurrents, Displacement
+from amb_plant.command_source import CommandSource
+
+BEARING = ["x_a", "x_b", "y_a", "y_b"]
+
+
+def test_first_source_is_kept_until_it_falls_silent():
+    source = CommandSource(release_after=1.0)
+    assert source.accept("ctrl#1", 0.0)
+    assert not source.accept("rogue", 0.5) and not source.accept("rogue", 0.95)
+    assert source.accept("ctrl#1", 1.0)
+    assert not source.accept("rogue", 1.9)
+    assert source.accept("ctrl#1", 1.45)
+    assert not source.accept("ctrl#2", 2.4)  # silent for 0.95 s only
+    assert source.accept("ctrl#2", 2.5) and source.active == "ctrl#2"  # after 1.05 s
+    assert not source.accept("ctrl#1", 2.6)
+    assert source.conflict and source.changes == 1
+    assert dict(source.ignored) == {"rogue": 3, "ctrl#2": 1, "ctrl#1": 1}
+
+
+def spin_until(executor, condition, timeout=10.0):
+    deadline = time.monotonic() + timeout
+    while not condition() and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.02)
+    return condition()
+
+
+def test_plant_applies_one_source_and_reports_the_other(domain_id):
+    from amb_plant.plant_node import PlantNode
+
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    executor = SingleThreadedExecutor(context=context)
+    plant = PlantNode(context=context)
+    probe = rclpy.create_node("probe", context=context)
+    nodes = [plant, probe]
+    try:
+        for n in nodes:
+            executor.add_node(n)
+        first = probe.create_publisher(CoilCurrents, "/amb/currents", 10)
+        second = probe.create_publisher(CoilCurrents, "/amb/currents", 10)
+        diagnostics = []
+        probe.create_subscription(Displacement, "/amb/displacement", lambda m: None, 10)
+        probe.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, 10)
+        assert spin_until(executor, lambda: plant.started
+                          and plant.sub_currents.get_publisher_count() == 2)
+
+        def currents(sample, source, value):
+            msg = CoilCurrents(sample=sample, axes=BEARING, current=[value, 0.0, 0.0, 0.0])
+            msg.header.frame_id = source
+            return msg
+
+        first.publish(currents(0, "/controller_node#a", 0.1))
+        assert spin_until(executor, lambda: plant.sim.sample == 1)
+        state = plant.sim.state.copy()
+        second.publish(currents(1, "/rogue#b", 5.0))
+        spin_until(executor, lambda: False, timeout=0.3)
+        assert plant.sim.sample == 1 and np.array_equal(plant.sim.state, state)
+        first.publish(currents(1, "/controller_node#a", 0.1))
+        assert spin_until(executor, lambda: plant.sim.sample == 2)
+
+        def reported():
+            for array in diagnostics:
+                values = {kv.key: kv.value for s in array.status if s.name == "/plant_node"
+                          for kv in s.values}
+                if values.get("command_source_conflict") == "True":
+                    return values
+            return None
+
+        assert spin_until(executor, lambda: reported() is not None, timeout=5)
+        values = reported()
+        print(f"plant diagnostics: command_source {values['command_source']}, publishers "
+              f"{values['currents_publishers']}, ignored {values['ignored_currents']} from "
+              f"{values['ignored_sources']}")
+        assert values["command_source"] == "/controller_node#a"
+        assert values["currents_publishers"] == "2" and values["ignored_sources"] == "/rogue#b"
+        assert values["ignored_currents"] == "1"
+    finally:
+        for n in nodes:
+            executor.remove_node(n)
+            n.destroy_node()
+        executor.shutdown()
+        context.try_shutdown()
+
+
+def test_rogue_publisher_does_not_change_the_trajectory(domain_id):
+    """A node graph with a rogue answering every sample with 3 A from sample 50 on."""
+    from amb_bench.graph import RunCollector, in_process_nodes, node_parameters
+    from amb_bench.simulation import simulate
+    from amb_plant.config import load_config
+
+    config = load_config("rigid_seed000", ["rotor.speed=1000"])
+    duration, impulses = 0.03, {"x_a": 0.01}
+    last = round(duration / config.sample_time)
+    params = node_parameters(config, ["rotor.speed=1000"], duration, impulses, "lockstep")
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    executor = EventsExecutor(context=context)
+    collector = RunCollector(context=context)
+    nodes = [collector, *in_process_nodes(params, context)]
+    rogue = rclpy.create_node("rogue", context=context)
+    nodes.append(rogue)
+    rogue_pub = rogue.create_publisher(CoilCurrents, "/amb/currents", 100)
+    sent = []
+
+    def answer(msg: Displacement) -> None:
+        if msg.sample >= 50:
+            rogue_pub.publish(CoilCurrents(sample=msg.sample, axes=BEARING, current=[3.0] * 4))
+            sent.append(msg.sample)
+
+    rogue.create_subscription(Displacement, "/amb/displacement", answer, 100)
+    try:
+        for n in nodes:
+            executor.add_node(n)
+        deadline = time.monotonic() + 60
+        while not collector.complete(last) and time.monotonic() < deadline:
+            collector.connect()
+            executor.spin_once(timeout_sec=0.05)
+        trajectory = collector.trajectory(config, last)
+        plant = nodes[1]
+        ignored = plant.command_source.ignored_total
+    finally:
+        for n in nodes:
+            executor.remove_node(n)
+            n.destroy_node()
+        executor.shutdown()
+        context.try_shutdown()
+    library = simulate(config, duration, impulses)
+    error = np.max(np.abs(trajectory.state - library.state))
+    print(f"rogue sent {len(sent)} answers, plant ignored {ignored}; state deviation from the "
+          f"library simulation {error:.3e}")
+    assert len(sent) > 200 and ignored > 200
+    assert error <= 1e-9 * np.max(np.abs(library.state))
