@@ -1,0 +1,93 @@
+"""H1 sensitivity from a simulated excitation run equals the model's sensitivity function.
+
+The run: rigid_seed000 (PD, collocated), periodic chirp 20..2000 Hz on each bearing axis in
+turn (``excitation.axis: all``), recorded as a bag and assessed from the bag alone.  The
+model is computed here independently of amb_bench.bag.sensitivity: ZOH plant by
+``scipy.linalg.expm`` of the augmented matrix, the discrete controller of
+``build_controller(config).discrete_system`` closed around it with numpy, and
+S(z) = I - C_pos (zI - A_cl)^-1 B_d at the controller's position input (ISO 14839-3:
+S = e'/d with e' = d - y).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from amb_bench.analysis import measurement_map
+from amb_bench.bag.assess import assess
+from amb_bench.bag.reader import open_bag
+from amb_bench.bag.scenarios import run_to_bag
+from amb_bench.bag.sensitivity import model_sensitivity, zone
+from amb_controller.registry import build_controller
+from amb_plant.config import load_config
+from amb_plant.models import plant_model
+from amb_plant.rigid_rotor import BEARING_AXES
+
+OVERRIDES = ["excitation.type=chirp", "excitation.axis=all", "excitation.period=0.05",
+             "excitation.repeats=3", "excitation.amplitude=2.0e-6"]
+TOLERANCE = 0.03  # "a few percent" over the excited band
+
+
+def sensitivity_by_hand(config, frequencies) -> np.ndarray:
+    """(len(f), 4, 4) S(e^{jwT}) of the sampled loop, from matrices only."""
+    model = plant_model(config)
+    ss = model.state_space()
+    n, m, dt = ss.A.shape[0], ss.B.shape[1], config.sample_time
+    aug = np.zeros((n + m, n + m))
+    aug[:n, :n], aug[:n, n:] = ss.A, ss.B
+    e = expm(aug * dt)
+    phi, gamma = e[:n, :n], e[:n, n:]
+    c_pos, c_vel = measurement_map(config, model)
+    meas = np.vstack([c_pos, c_vel]) if config.sensors.velocity else c_pos
+    a_c, b_c, c_c, d_c = build_controller(config).discrete_system(config.sensors.velocity)
+    k = a_c.shape[0]
+    select = np.zeros((meas.shape[0], 4))
+    select[:4, :4] = np.eye(4)  # d enters the position rows only
+    a_cl = np.block([[phi + gamma @ d_c @ meas, gamma @ c_c], [b_c @ meas, a_c]])
+    b_cl = np.vstack([-gamma @ d_c @ select, -b_c @ select])
+    c_cl = np.hstack([c_pos, np.zeros((4, k))])
+    eye = np.eye(n + k)
+    return np.array([np.eye(4) - c_cl @ np.linalg.solve(np.exp(2j * np.pi * f * dt) * eye - a_cl,
+                                                        b_cl) for f in frequencies])
+
+
+@pytest.fixture(scope="module")
+def excitation_run(tmp_path_factory):
+    config = load_config("rigid_seed000", OVERRIDES)
+    folder = tmp_path_factory.mktemp("excitation") / "bag"
+    run_to_bag(config, folder, 0.6, scenario="test_bag_sensitivity")
+    return config, assess(open_bag(folder), keep_curves=True)
+
+
+def test_h1_estimate_equals_model_sensitivity_on_every_axis(excitation_run):
+    config, result = excitation_run
+    axes = result["sensitivity"]["axes"]
+    assert list(axes) == list(BEARING_AXES)
+    for index, (axis, entry) in enumerate(axes.items()):
+        curve = entry["curve"]
+        want = sensitivity_by_hand(config, curve["f"])[:, index, index]
+        error = np.abs(curve["estimate"] - want) / np.abs(want)
+        print(f"{axis}: {len(want)} lines {curve['f'][0]:.0f}..{curve['f'][-1]:.0f} Hz, "
+              f"peak |S| {entry['peak']:.4f} (model {np.max(np.abs(want)):.4f}), max deviation "
+              f"{100 * error.max():.3f} %")
+        assert len(want) >= 30 and curve["f"][0] <= 40 and curve["f"][-1] >= 1900
+        assert error.max() < TOLERANCE
+        assert entry["peak"] == pytest.approx(np.max(np.abs(want)), rel=TOLERANCE)
+        assert entry["zone"] == zone(float(np.max(np.abs(want))), [3.0, 4.0, 5.0])
+
+
+def test_python_control_model_equals_matrix_formula(excitation_run):
+    config, _ = excitation_run
+    f = np.array([25.0, 100.0, 400.0, 1500.0])
+    by_hand = sensitivity_by_hand(config, f)
+    for index in range(4):
+        got = model_sensitivity(config, f, index)
+        assert np.allclose(got, by_hand[:, index, index], rtol=1e-8, atol=0)
+
+
+def test_zone_limits_are_iso_14839_3_defaults():
+    assert [zone(v, [3.0, 4.0, 5.0]) for v in (2.99, 3.0, 3.99, 4.5, 5.0, 9.0)] == \
+        ["A", "B", "B", "C", "D", "D"]
+    assert np.allclose(20 * np.log10([3.0, 4.0, 5.0]), [9.54, 12.04, 13.98], atol=0.01)
