@@ -1,0 +1,161 @@
+"""Damaged bags give one clear line naming the file; a recorder killed with SIGKILL is recovered.
+
+Recovery is checked against an independent walk of the damaged file's records (opcode,
+length, body per the MCAP spec): every chunk that lies wholly inside the file must be saved,
+with all its messages.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import shutil
+import signal
+import struct
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from amb_bench.bag.reader import open_bag
+from amb_bench.bag.scenarios import record_scenario
+from amb_bench.bag.writer import BagError
+from amb_bench.cli import main
+from amb_bench.graph import executable
+
+CHUNK = 4096
+AXES = ["x_c", "x_d", "y_c", "y_d"]
+
+
+@pytest.fixture(scope="module")
+def good_bag(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("good") / "impulse"
+    record_scenario("impulse_standstill", folder)
+    return folder
+
+
+def damaged_copy(good: Path, tmp_path: Path, how: str) -> Path:
+    folder = tmp_path / how
+    shutil.copytree(good, folder)
+    path = next(folder.glob("*.mcap"))
+    data = bytearray(path.read_bytes())
+    if how == "truncated":
+        data = data[: len(data) // 2]
+    elif how == "empty":
+        data = bytearray()
+    elif how == "bitflip":
+        data[len(data) // 3] ^= 0x10  # inside a chunk's message data
+    elif how == "magic":
+        data[1] ^= 0xFF
+    path.write_bytes(bytes(data))
+    return folder
+
+
+@pytest.mark.parametrize("how", ["truncated", "empty", "bitflip", "magic"])
+def test_damaged_bag_gives_a_clear_error(good_bag, tmp_path, how, capsys):
+    folder = damaged_copy(good_bag, tmp_path, how)
+    file = next(folder.glob("*.mcap"))
+    with pytest.raises(BagError, match=str(file)):
+        open_bag(folder)
+    for args in (["assess", str(folder)], ["replay", str(folder), "--through",
+                                           "controller=pd", "-o", str(tmp_path / "out")]):
+        assert main(args) == 2
+        err = capsys.readouterr().err
+        assert str(file) in err and "Traceback" not in err and len(err.splitlines()) == 1
+        print(err.strip())
+
+
+def test_damaged_bag_from_the_command_line_has_no_traceback(good_bag, tmp_path):
+    folder = damaged_copy(good_bag, tmp_path, "truncated")
+    done = subprocess.run(["amb", "assess", str(folder)], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 2
+    assert "Traceback" not in done.stderr and "truncated" in done.stderr
+    assert str(next(folder.glob("*.mcap"))) in done.stderr
+
+
+def complete_chunk_messages(path: Path) -> tuple[int, int]:
+    """(complete chunks, messages in them) by walking the records of the file."""
+    data = path.read_bytes()
+    offset, chunks, messages = 8, 0, 0
+    while offset + 9 <= len(data):
+        opcode, length = data[offset], struct.unpack_from("<Q", data, offset + 1)[0]
+        body = offset + 9
+        if body + length > len(data):
+            break  # cut inside this record
+        if opcode == 0x06:  # Chunk: start, end, size, crc, compression, records
+            pos = body + 8 + 8 + 8 + 4
+            pos += 4 + struct.unpack_from("<I", data, pos)[0]
+            records_length = struct.unpack_from("<Q", data, pos)[0]
+            pos += 8
+            end = pos + records_length
+            while pos < end:
+                inner, inner_length = data[pos], struct.unpack_from("<Q", data, pos + 1)[0]
+                messages += inner == 0x05
+                pos += 9 + inner_length
+            chunks += 1
+        offset = body + length
+    return chunks, messages
+
+
+def test_recovery_after_sigkill_saves_every_complete_chunk(tmp_path):
+    import rclpy
+    from rclpy.context import Context
+
+    from amb_interfaces.msg import Displacement
+    from amb_plant import ros_io
+
+    domain = random.randint(101, 200)
+    folder = tmp_path / "killed"
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    recorder = subprocess.Popen(
+        [executable("amb_bench", "recorder_node"), "--ros-args", "-p", f"output:={folder}",
+         "-p", "topics:=['/amb/displacement']", "-p", f"chunk_size:={CHUNK}"],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    context = Context()
+    rclpy.init(context=context, domain_id=domain)
+    try:
+        node = rclpy.create_node("damage_publisher", context=context)
+        pub = node.create_publisher(Displacement, ros_io.TOPIC_DISPLACEMENT, ros_io.BENCH_QOS)
+        deadline = time.monotonic() + 30
+        while pub.get_subscription_count() == 0:
+            assert time.monotonic() < deadline, "recorder did not subscribe"
+            time.sleep(0.05)
+        path = folder / f"{folder.name}_0.mcap"
+        k = 0
+        while not (path.exists() and path.stat().st_size > 12 * CHUNK):
+            msg = ros_io.displacement_msg(k, ros_io.stamp(k, 100_000), AXES,
+                                          np.full(4, 1e-6 * k), None)
+            pub.publish(msg)
+            k += 1
+            time.sleep(0.0005)
+            assert time.monotonic() < deadline + 30, "recorder wrote nothing"
+        recorder.send_signal(signal.SIGKILL)  # mid-run: messages are still coming
+        for _ in range(50):
+            pub.publish(msg)
+        recorder.wait(timeout=10)
+        node.destroy_node()
+    finally:
+        if recorder.poll() is None:
+            recorder.kill()
+        context.try_shutdown()
+    assert recorder.returncode == -signal.SIGKILL
+    chunks, messages = complete_chunk_messages(path)
+    assert chunks >= 10 and messages > 0
+    with pytest.raises(BagError):
+        open_bag(folder)  # no summary, no metadata.yaml: not readable as it is
+    done = subprocess.run(["amb", "bag", "recover", str(folder)], capture_output=True,
+                          text=True, timeout=60)
+    print(done.stdout, done.stderr)
+    assert done.returncode == 0
+    assert f"recovered {messages} messages from {chunks} complete chunks" in done.stdout
+    bag = open_bag(folder)  # metadata.yaml rewritten, counts checked on open
+    samples = [m.sample for m in bag.iter_topic("/amb/displacement")]
+    assert samples == list(range(messages))  # in order, nothing missing before the cut
+    assert bag.run_info["config_source"] == "rigid_seed000"
+    from rosbags.rosbag2 import Reader
+
+    with Reader(folder) as reader:
+        assert reader.message_count == messages
