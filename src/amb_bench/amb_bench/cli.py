@@ -7,6 +7,8 @@
                 [--support free|pd]
     amb plot campbell|modes CONFIG -o FILE.png [--set KEY=VALUE ...] [--speeds START:STOP:N]
              [--support free|pd] [--modes N]
+    amb analyze CONFIG --smc-gains --json
+    amb study smc CONFIG -o DIR [--speeds RPM...] [--lambdas L...] [--target M] [--json]
 """
 
 from __future__ import annotations
@@ -98,6 +100,30 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--support", choices=("free", "pd"), default="free",
                       help="bearings: free (free-free) or the PD as spring-damper [free]")
     plot.add_argument("--modes", type=int, default=4, help="mode shapes drawn [4]")
+    analyze.add_argument("--smc-gains", action="store_true",
+                         help="add the sliding-mode gains of eqs. (27)-(28) (key smc_gains)")
+    study = sub.add_parser("study", help="parametric study of a controller (CSV + PNG)",
+                           description="sliding-mode steady state vs speed and lambda "
+                                       "(seed 002, Figs. 3-7)")
+    study.add_argument("kind", choices=("smc",))
+    study.add_argument("config", help="built-in config name (e.g. flexible_seed002) or YAML path")
+    study.add_argument("-o", "--output", required=True, metavar="DIR")
+    study.add_argument("--set", dest="overrides", action="append", default=[],
+                       metavar="KEY=VALUE", help="override a dotted config key (YAML value)")
+    study.add_argument("--speeds", default="3000:9000:25",
+                       help="rotor speeds [rpm]: START:STOP:N or A,B,C [3000:9000:25]")
+    study.add_argument("--lambdas", default="400,600,800,1000,1500,2000,3000,5000",
+                       help="lambda values [rad/s]: START:STOP:N or A,B,C")
+    study.add_argument("--target", type=positive_float, default=None,
+                       help="bearing amplitude [m] for Fig. 6 (default 1e-5)")
+    study.add_argument("--target-velocity", type=positive_float, default=None,
+                       help="bearing velocity amplitude [m/s] for Fig. 6 instead of --target")
+    study.add_argument("--unbalance-force", type=positive_float, default=None,
+                       help="unbalance force [N] at --unbalance-speed, scaled with speed^2 "
+                            "(default rho e Omega^2 of the unbalance section)")
+    study.add_argument("--unbalance-speed", type=positive_float, default=6963.0,
+                       help="speed [rpm] of --unbalance-force [6963]")
+    study.add_argument("--json", action="store_true", help="print the summary as JSON")
     bag_commands.add_run_options(sub.choices["run"])  # --record DIR
     bag_commands.add_parsers(sub)  # record, bag, replay, assess
     return parser
@@ -120,6 +146,10 @@ def main(argv: list[str] | None = None) -> int:
             return cmd_analyze(args, config)
         if args.command == "plot":
             return cmd_plot(args, config)
+        if args.command == "study":
+            from amb_bench.study import command
+
+            return command(args, config)
         return cmd_run(args, config)
     except (ConfigError, ValueError) as error:
         print(f"amb {args.command}: {error}", file=sys.stderr)
@@ -141,6 +171,10 @@ def cmd_analyze(args: argparse.Namespace, config) -> int:
     result = analyze(config, speeds, args.sensor_border)
     if config.model != "rigid_rotor":
         result.update(rotordynamics.report(config, speeds, args.support))
+    if args.smc_gains:
+        from amb_bench.study import gains_report
+
+        result["smc_gains"] = gains_report(config)
     if args.json:
         print(json.dumps(result))
     else:

@@ -52,7 +52,6 @@ from functools import cached_property
 import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
-from scipy.optimize import minimize_scalar
 
 from amb_controller.coil_currents import coil_currents
 from amb_controller.lqr import DiscreteController, bench_measurement, closed_loop_eigenvalues
@@ -63,6 +62,7 @@ from amb_plant.rigid_rotor import BEARING_AXES, discretize
 from amb_plant.validation import check_vector
 
 N_OUTPUTS = 4
+REFINE = 256  # sub-steps per grid step around each maximum of the bound (28)
 
 
 @dataclass(frozen=True)
@@ -190,7 +190,8 @@ def error_bound(design: SlidingModeDesign, initial_bound: np.ndarray, unbalance_
     F_bar [Re(g e^{j Omega t}) - e^{A~ t} Re(g)], g = (j Omega I - A~)^-1 D f.  The grid step
     resolves the fastest of Omega and the eigenvalues of A~ by ``points_per_period``; the peak
     includes sup_t |Re(g e^{j Omega t})| = |g| that the harmonic part keeps for ever, and each
-    state's grid maximum is refined by a bounded scalar search between its grid neighbours.
+    state's grid maximum is refined on a grid ``REFINE`` times finer between its neighbours
+    (sampling error of the peak ~ (pi / points_per_period / REFINE)^2 / 2 ~ 1e-8 relative).
     """
     a = design.A_tilde
     n = a.shape[0]
@@ -214,23 +215,22 @@ def error_bound(design: SlidingModeDesign, initial_bound: np.ndarray, unbalance_
     g = np.linalg.solve(1j * speed * np.eye(n) - a, design.plant.D @ np.array([1.0, -1.0j]))
     harmonic = unbalance_bound * np.real(np.outer(np.exp(1j * speed * time), g))
     transition = expm(a * step)
-    e = np.eye(n)
-    bound = np.empty((count, n))
-    for k in range(count):
-        bound[k] = np.abs(e) @ x0 + np.abs(harmonic[k] - unbalance_bound * (e @ g.real))
-        e = transition @ e
-    def bound_at(t: float, i: int) -> float:
-        e_t = expm(a * t)[i]
-        forced = np.real(g[i] * np.exp(1j * speed * t)) - e_t @ g.real
-        return float(np.abs(e_t) @ x0 + unbalance_bound * abs(forced))
+    powers = np.empty((count, n, n))  # e^{A~ t_k}
+    powers[0] = np.eye(n)
+    for k in range(1, count):
+        powers[k] = transition @ powers[k - 1]
+    bound = np.abs(powers) @ x0 + np.abs(harmonic - unbalance_bound * (powers @ g.real))
 
     peak = bound.max(axis=0)
+    fine = expm(a * step / REFINE)
     for i, k in enumerate(np.argmax(bound, axis=0)):  # refine each grid maximum
-        lo, hi = time[max(k - 1, 0)], time[min(k + 1, count - 1)]
-        if hi > lo:
-            best = minimize_scalar(lambda t, i=i: -bound_at(t, i), bounds=(lo, hi),
-                                   method="bounded", options={"xatol": 1e-12})
-            peak[i] = max(peak[i], -best.fun)
+        lo, hi = max(k - 1, 0), min(k + 1, count - 1)
+        e_t = powers[lo]
+        for j in range(1, (hi - lo) * REFINE):
+            e_t = fine @ e_t
+            t = time[lo] + j * step / REFINE
+            forced = np.real(g[i] * np.exp(1j * speed * t)) - e_t[i] @ g.real
+            peak[i] = max(peak[i], float(np.abs(e_t[i]) @ x0 + unbalance_bound * abs(forced)))
     peak = np.maximum(peak, unbalance_bound * np.abs(g))
     return ErrorBound(time, bound, peak)
 
