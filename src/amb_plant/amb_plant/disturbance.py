@@ -83,3 +83,24 @@ class Unbalance:
         c, s = math.cos(phi), math.sin(phi)
         w2 = omega * omega
         return me * (w2 * c + alpha * s), me * (w2 * s - alpha * c)
+
+    def force_rate(self, profile: SpeedProfile, t: float) -> tuple[float, float]:
+        """d/dt of :meth:`force` [N/s] (alpha held): rho e [3 Omega alpha cos phi -
+        Omega^3 sin phi, 3 Omega alpha sin phi + Omega^3 cos phi]."""
+        me = self.mass * self.eccentricity
+        omega, alpha = profile.speed(t), profile.acceleration(t)
+        phi = profile.angle(t) + self.phase
+        c, s = math.cos(phi), math.sin(phi)
+        w3, wa = omega**3, 3.0 * omega * alpha
+        return me * (wa * c - w3 * s), me * (wa * s + w3 * c)
+
+    def step_terms(self, profile: SpeedProfile, t_mid: float, step: float
+                   ) -> tuple[float, float, float, float]:
+        """Force over a step centred at ``t_mid`` as mean + slope (s - h/2): the midpoint
+        force times sinc(Omega h / 2) (the exact mean of a vector rotating at constant
+        speed) and the midpoint rate [N, N, N/s, N/s]."""
+        half = 0.5 * profile.speed(t_mid) * step
+        scale = math.sin(half) / half if half != 0 else 1.0
+        f_x, f_y = self.force(profile, t_mid)
+        r_x, r_y = self.force_rate(profile, t_mid)
+        return scale * f_x, scale * f_y, r_x, r_y

@@ -50,6 +50,19 @@ def zoh_integrals(a: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray]:
     return transition[:n, :n], transition[:n, n:]
 
 
+def first_order_hold(a: np.ndarray, b: np.ndarray, step: float) -> list[np.ndarray]:
+    """[Gamma_0, Gamma_1]: response over one step to ``b (f + f' (s - h/2))``, s in [0, h]:
+    Gamma_0 = int_0^h e^{A (h-s)} ds b, Gamma_1 = int_0^h e^{A (h-s)} (s - h/2) ds b, from
+    expm([[A, b, 0], [0, 0, I], [0, 0, 0]] h) (a ramp input through an integrator)."""
+    n, m = b.shape
+    block = np.zeros((n + 2 * m, n + 2 * m))
+    block[:n, :n], block[:n, n:n + m] = a, b
+    block[n:n + m, n + m:] = np.eye(m)
+    transition = expm(block * step)
+    gamma_0, gamma_s = transition[:n, n:n + m], transition[:n, n + m:]
+    return [gamma_0, gamma_s - 0.5 * step * gamma_0]
+
+
 class PlantSimulator:
     """Sampled plant with the state and sample index it has reached."""
 
@@ -122,9 +135,10 @@ class PlantSimulator:
             self.gap_min = (1.0 - GAP_FRACTION) * m.air_gap
             self.h8 = np.concatenate([np.full(4, m.constant), np.full(4, -m.constant)])
             self.bias8 = np.concatenate([m.bias_top, np.full(4, m.bias_bottom)])
-        forces = (8 if self.nonlinear else 0) + (2 if self.unbalance.active else 0)
+        forces = (8 if self.nonlinear else 0) + (4 if self.unbalance.active else 0)
         self.held = np.zeros(forces)  # magnet terms H I^2 / gap^2 and unbalance force, held
         self.u = np.zeros(len(BEARING_AXES))
+        self._xa, self._x_view = None, None
         self._discretize(self.profile.speed(0.5 * self.h))
 
     def _discretize(self, speed: float) -> None:
@@ -160,10 +174,14 @@ class PlantSimulator:
                 sel[:, self.ss.A.shape[0]:] = np.eye(4)
                 rows.append(np.hstack([np.vstack([sel, -sel]), self.bias8[:, None]]))
         if self.unbalance.active:
-            columns.append(psi @ self._pad_rows(self.ss.B_unbalance))
+            columns += first_order_hold(a, self._pad_rows(self.ss.B_unbalance), self.h)
         self.kernel = np.vstack(rows)
         self.kernel_held = np.vstack([np.hstack(columns), np.zeros((1, len(self.held)))]) \
             if columns else None
+        self.command_column, self.command_offset = self.gamma_cmd, self.offset
+        if self.nonlinear and not self.amplifier.dynamic:  # coil currents bias8 +- u
+            self.command_column = np.vstack([self.gamma_cmd, np.eye(4), -np.eye(4)])
+            self.command_offset = np.concatenate([self.offset, self.bias8])
         self.speed_ref = speed
         self._set_command(self.u)
 
@@ -171,10 +189,14 @@ class PlantSimulator:
         """Held commanded currents of a sample: the constant column of the kernel."""
         self.u = u
         n = len(self.state)
-        self.kernel[:n, n] = self.gamma_cmd @ u + self.offset
+        column = self.command_column @ u + self.command_offset
+        self.kernel[:n, n] = column[:n]
         if self.nonlinear and not self.amplifier.dynamic:  # coil currents held (A.4-A.5)
-            coils = np.maximum(self.bias8 + np.concatenate([u, -u]), 0.0)
-            self.w8 = self.h8 * coils * coils
+            coils = column[n:]
+            np.maximum(coils, 0.0, out=coils)
+            coils *= coils
+            coils *= self.h8
+            self.w8 = coils
 
     def _pad_rows(self, b: np.ndarray) -> np.ndarray:
         return np.vstack([b, np.zeros((len(self.state) - b.shape[0], b.shape[1]))])
@@ -229,7 +251,7 @@ class PlantSimulator:
     def step(self, currents: np.ndarray) -> None:
         """Advance one control sample holding the currents [x_a, x_b, y_a, y_b] [A]."""
         u = check_vector(currents, len(BEARING_AXES), "currents")
-        if np.abs(u).max() > MAX_CURRENT:
+        if max(map(abs, u.tolist())) > MAX_CURRENT:
             u = np.clip(u, -MAX_CURRENT, MAX_CURRENT)
         x = self.state
         if self.physics:
@@ -251,7 +273,7 @@ class PlantSimulator:
         nonlinear, dynamic = self.nonlinear, self.amplifier.dynamic
         touchdown = self.touchdown_bearings is not None
         held = self.held
-        xa = np.append(x, 1.0)
+        xa = self._xa if x is self._x_view else np.append(x, 1.0)
         for j in range(self.config.substeps):
             t_mid = t0 + (j + 0.5) * h
             if ramp:
@@ -272,13 +294,14 @@ class PlantSimulator:
                 else:
                     np.divide(self.w8, gaps, out=held[:8])
             if unbalance:
-                held[-2:] = self.unbalance.force(self.profile, t_mid)
+                held[-4:] = self.unbalance.step_terms(self.profile, t_mid, h)
             xa = z[:n + 1] if self.kernel_held is None else z[:n + 1] + self.kernel_held @ held
             if ramp:
                 xa[:n] += (speed - self.speed_ref) * (self.gamma_gyro @ xa[:n])
             if touchdown:
                 xa[:n] = self._touchdown(xa[:n])
-        return xa[:n].copy()
+        self._xa, self._x_view = xa, xa[:n]  # the next sample goes on from xa unless reset
+        return self._x_view
 
     def _touchdown(self, x_free: np.ndarray) -> np.ndarray:
         """Add the implicit contact force of this step (amb_plant.touchdown), count events."""
