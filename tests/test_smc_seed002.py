@@ -305,3 +305,66 @@ def test_graph_smc_on_flexible_rotor(domain_id):
     final = np.max(np.abs(graph.bearing_position[-20:]), axis=0)
     print(f"bearing peaks {peak}, last 2 ms {final}")
     assert np.all(final < 0.5 * np.max(peak))
+
+
+@needs_seed002
+@pytest.mark.parametrize("velocity", [True, False], ids=["measured_velocity", "difference"])
+def test_discrete_system_is_the_law_inside_the_layer(velocity):
+    """discrete_system() (used by the analysis and the switch interlock) reproduces update()."""
+    from amb_controller.registry import build_controller
+
+    config = load_config("flexible_seed002",
+                         SMC_GRAPH + [f"sensors.velocity={str(velocity).lower()}"])
+    controller = build_controller(config)
+    a, b, c, d = controller.discrete_system(velocity)
+    rng = np.random.default_rng(0)
+    state, worst, peak = None, 0.0, 0.0
+    for _ in range(200):
+        y, v = rng.normal(size=4) * 1e-7, rng.normal(size=4) * 1e-5
+        got = controller.update(y, v if velocity else None).currents
+        signal = np.concatenate([y, v]) if velocity else y
+        if state is None:  # start the LTI form from the law's state after its first sample
+            law = controller.law
+            state = np.concatenate([law.x_hat, law.z, law.last_position])
+            continue
+        want = c @ state + d @ signal
+        state = a @ state + b @ signal
+        worst, peak = max(worst, np.max(np.abs(got - want))), max(peak, np.max(np.abs(got)))
+    assert np.max(np.abs(controller.law.s) / controller.gains.phi) < 1  # inside the layers
+    assert worst <= 1e-12 * peak
+
+
+@needs_seed002
+def test_paper_sample_time_is_refused():
+    """The printed 0.004 s (lambda T = 4, two samples per period at 6963 rpm) cannot work."""
+    from amb_controller.registry import build_controller
+
+    config = load_config("flexible_seed002", SMC_GRAPH + ["sample_time=0.004",
+                                                          "plant.integration_step=0.004"])
+    with pytest.raises(ValueError, match="sampled loop .* not stable"):
+        build_controller(config)
+
+
+@needs_seed002
+@pytest.mark.parametrize("currents", ["linear", "nonlinear"])
+def test_coil_currents_on_the_nonlinear_magnets(currents):
+    """Plant with the magnet law (A.1): the nonlinear currents (A.6) give the commanded force."""
+    from amb_bench.simulation import simulate, summarize
+    from amb_controller.registry import build_controller
+    from amb_plant.magnets import magnet_bearings
+
+    config = load_config("flexible_seed002", SMC_GRAPH + ["bearings.law=nonlinear",
+                                                          f"smc.currents={currents}"])
+    summary = summarize(simulate(config, 0.05, {"x_a": 1e-3}))
+    print(currents, summary["peak_displacement"], summary["peak_current"])
+    assert summary["stable"]
+    controller = build_controller(config)
+    pairs = magnet_bearings(config.section("magnets"))
+    y = np.array([2e-5, -1e-5, 5e-6, 0.0])
+    output = controller.update(y, np.array([1e-2, 0.0, -1e-2, 0.0]))
+    error = np.abs(pairs.force(output.currents, y) - controller.force)
+    print(f"{currents}: force error {error} N of {np.abs(controller.force)} N")
+    if currents == "nonlinear":
+        assert np.all(error <= 1e-9 * np.max(np.abs(controller.force)))
+    else:
+        assert np.max(error) > 1e-6  # the linearization is not exact off centre
