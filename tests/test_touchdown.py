@@ -1,5 +1,7 @@
 """Touchdown bearings: rest without control, stiff-contact stability, no NaN, no effect inside."""
 
+import time
+
 import numpy as np
 import pytest
 
@@ -119,3 +121,52 @@ def test_touchdown_inside_the_clearance_changes_nothing(seed000):
     assert np.abs(plain.bearing_position).max() < CLEARANCE
     assert np.array_equal(plain.state, ringed.state)
     assert np.array_equal(plain.currents, ringed.currents)
+
+
+def test_plant_node_publishes_touchdown_on_amb_state(domain_id):
+    """plant_node with touchdown rings, answered with zero currents: /amb/state reports the
+    contact flag and the event count, and the model's coordinate names."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from amb_interfaces.msg import CoilCurrents, Displacement, PlantState
+    from amb_plant.plant_node import PlantNode
+
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    executor = SingleThreadedExecutor(context=context)
+    plant = PlantNode(context=context, parameter_overrides=[
+        Parameter("overrides", value=["touchdown.clearance=2.5e-4"]),
+        Parameter("impulses", value=["x_a=0.01"])])
+    probe = rclpy.create_node("probe", context=context)
+    states: list[PlantState] = []
+    currents = probe.create_publisher(CoilCurrents, "/amb/currents", 10)
+
+    def answer(msg: Displacement) -> None:
+        currents.publish(CoilCurrents(sample=msg.sample, axes=["x_a", "x_b", "y_a", "y_b"],
+                                      current=[0.0] * 4))
+    probe.create_subscription(Displacement, "/amb/displacement", answer, 10)
+    probe.create_subscription(PlantState, "/amb/state", states.append, 10)
+    for node in (plant, probe):
+        executor.add_node(node)
+    try:
+        deadline = time.monotonic() + 30.0
+        while plant.sim.sample < 400 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.02)
+        for _ in range(20):
+            executor.spin_once(timeout_sec=0.01)
+        assert plant.sim.sample >= 400
+        last = states[-1]
+        assert last.coordinates == ["x", "beta", "y", "minus_alpha"]
+        assert last.touchdown and last.touchdown_events >= 1
+        assert last.touchdown_events == plant.sim.touchdown_events or \
+            last.sample < plant.sim.sample
+        assert not states[0].touchdown and states[0].touchdown_events == 0
+    finally:
+        for node in (plant, probe):
+            executor.remove_node(node)
+            node.destroy_node()
+        executor.shutdown()
+        context.try_shutdown()

@@ -19,7 +19,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from amb_interfaces.msg import CoilCurrents, PlantState
 from amb_plant import ros_io
 from amb_plant.command_source import CommandSource
-from amb_plant.rigid_rotor import BEARING_AXES, COORDINATES, SENSOR_AXES
+from amb_plant.rigid_rotor import BEARING_AXES, SENSOR_AXES
 from amb_plant.simulator import PlantSimulator
 from amb_plant.validation import InputRejected, check_axis_signal
 
@@ -76,6 +76,7 @@ class PlantNode(Node):
         self.clock_every = max(1, round(clock_period / self.config.sample_time))
 
         self.sim = PlantSimulator(self.config)
+        self.coordinates = list(self.sim.model.coordinates)
         for axis, impulse in impulses.items():
             self.sim.apply_impulse(axis, impulse)
         self.apply_scheduled()
@@ -196,8 +197,10 @@ class PlantNode(Node):
         self.pub_displacement.publish(ros_io.displacement_msg(
             k, stamp, SENSOR_AXES, self.sim.sensor_positions(), velocity))
         self.sent_at = time.monotonic()
-        state = PlantState(sample=k, coordinates=list(COORDINATES), q=self.sim.q.tolist(),
-                           dq=self.sim.dq.tolist(), rotor_speed=self.sim.model.speed)
+        sim = self.sim
+        state = PlantState(sample=k, coordinates=self.coordinates, q=sim.q.tolist(),
+                           dq=sim.dq.tolist(), rotor_speed=sim.speed, touchdown=sim.touchdown,
+                           touchdown_events=sim.touchdown_events)
         state.header.stamp = stamp
         self.pub_state.publish(state)
         if k % self.clock_every == 0:
@@ -214,7 +217,7 @@ class PlantNode(Node):
 
     def publish_diagnostics(self) -> None:
         level = ros_io.ERROR if self.lockstep_timeouts or self.command_source.conflict \
-            else ros_io.OK
+            else ros_io.WARN if self.sim.touchdown else ros_io.OK
         source = self.command_source
         self.pub_diag.publish(ros_io.diagnostics_msg(self, level, self.mode, {
             "command_source": source.active or "",
@@ -226,6 +229,9 @@ class PlantNode(Node):
             "sample": self.sim.sample,
             "lockstep_timeouts": self.lockstep_timeouts,
             "late_samples": self.late_samples,
+            "touchdown": self.sim.touchdown,
+            "touchdown_events": self.sim.touchdown_events,
+            "rotor_speed": self.sim.speed,
             "rejected": self.rejections.total,
             **{f"rejected_{k}": v for k, v in self.rejections.counts.items()},
         }))
