@@ -88,6 +88,11 @@ def check_mcap_layout(folder: Path) -> None:
             assert profiles and profiles[0]["reliability"] == "reliable"
             assert channel.metadata["topic_type_hash"].startswith("RIHS01_")
         records = {m.name: m.metadata for m in reader.iter_metadata()}
+        stats = summary.statistics
+        assert stats.message_count == sum(stats.channel_message_counts.values())
+    with open(path, "rb") as stream:  # every chunk CRC checked by the mcap library
+        read = sum(1 for _ in make_reader(stream, validate_crcs=True).iter_messages())
+    assert read == stats.message_count
     assert "rosbag2" in records and "serialized_metadata" in records["rosbag2"]
     run = records["amb_bench"]
     assert yaml.safe_load(run["config"])["model"] == "rigid_rotor"

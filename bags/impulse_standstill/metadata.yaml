@@ -139,7 +139,7 @@ rosbag2_bagfile_information:
       \  eta: 0.5\n  unbalance_bound: null\n  initial_state_bound: []\n  currents:\
       \ linear\n  design_model: reduced\n"
     config_source: rigid_seed000
-    git_revision: 802b4f04e702e14d643b85e94c523b2594b54e0c-dirty
+    git_revision: 48bd9005eed7dccdf21ca40a273de44636756128-dirty
     scenario: impulse_standstill
     command: amb bag scenario impulse_standstill -o bags/impulse_standstill
   ros_distro: jazzy

@@ -155,7 +155,7 @@ rosbag2_bagfile_information:
       \  eta: 0.5\n  unbalance_bound: null\n  initial_state_bound: []\n  currents:\
       \ linear\n  design_model: reduced\n"
     config_source: rigid_seed000
-    git_revision: bb9e367e45c74e4d220fe9d0b76cbd7093426ed0-dirty
+    git_revision: 48bd9005eed7dccdf21ca40a273de44636756128-dirty
     scenario: sensitivity_x_a
     command: amb bag scenario sensitivity_x_a -o bags/sensitivity_x_a
   ros_distro: jazzy

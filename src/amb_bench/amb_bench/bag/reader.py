@@ -1,6 +1,6 @@
 """Reading bags: a bag folder (metadata.yaml + .mcap) or a bare .mcap file.
 
-Every record is read sequentially with CRCs checked (mcap ``StreamReader``), so a truncated,
+Every record is read with CRCs checked (``amb_bench.bag.mcapio.read_file``), so a truncated,
 empty or corrupted file is found when the bag is opened; the error names the file.  Messages
 are decoded with the definitions embedded in the bag only (``mcap_ros2`` dynamic decoders
 built from each schema), never with the installed message packages.
@@ -9,21 +9,22 @@ built from each schema), never with the installed message packages.
 from __future__ import annotations
 
 import os
+import struct
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
 from mcap.exceptions import McapError
-from mcap.records import Channel, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
 from mcap_ros2._dynamic import generate_dynamic
 
+from amb_bench.bag.mcapio import Channel, McapFormatError, Message, Schema, read_file
 from amb_bench.bag.writer import AMB_METADATA, BagError
 
 #: what the mcap and CDR code raise on damaged data
-READ_ERRORS = (McapError, EOFError, ValueError, KeyError, IndexError, OverflowError,
-               UnicodeDecodeError, MemoryError, AssertionError, TypeError)
+READ_ERRORS = (McapError, McapFormatError, EOFError, struct.error, ValueError, KeyError,
+               IndexError, OverflowError, UnicodeDecodeError, MemoryError, AssertionError,
+               TypeError)
 
 
 @dataclass
@@ -123,17 +124,15 @@ def open_bag(path: str | os.PathLike) -> Bag:
     size = file.stat().st_size
     if size == 0:
         raise BagError(f"{file}: empty file (0 bytes), not an MCAP bag")
-    bag = Bag(file, folder, {}, {}, [], {})
     try:
-        with open(file, "rb") as stream:
-            reader = StreamReader(stream, validate_crcs=True, record_size_limit=size)
-            for record in reader.records:
-                collect(bag, record)
+        contents = read_file(file)
     except READ_ERRORS as error:
-        kind = "truncated" if isinstance(error, EOFError) or "EndOfFile" in type(error).__name__ \
+        kind = "truncated" if "truncated" in str(error) or "past the end" in str(error) \
             else "corrupted"
-        raise BagError(f"{file}: {kind} or not an MCAP file ({type(error).__name__}: "
-                       f"{error}); `amb bag recover` rebuilds what is complete") from None
+        raise BagError(f"{file}: {kind} or not an MCAP file ({error}); "
+                       "`amb bag recover` rebuilds what is complete") from None
+    bag = Bag(file, folder, contents.schemas, contents.channels, contents.messages,
+              contents.metadata)
     for m in bag.messages:
         if m.channel_id not in bag.channels:
             raise BagError(f"{file}: message on unknown channel {m.channel_id}")
@@ -141,17 +140,6 @@ def open_bag(path: str | os.PathLike) -> Bag:
         bag.metadata = read_metadata_file(folder / "metadata.yaml")
         check_counts(bag)
     return bag
-
-
-def collect(bag: Bag, record) -> None:
-    if isinstance(record, Message):
-        bag.messages.append(record)
-    elif isinstance(record, Schema):
-        bag.schemas[record.id] = record
-    elif isinstance(record, Channel):
-        bag.channels[record.id] = record
-    elif isinstance(record, Metadata):
-        bag.metadata_records[record.name] = dict(record.metadata)
 
 
 def check_counts(bag: Bag) -> None:

@@ -19,9 +19,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
-from mcap.writer import CompressionType, Writer
 
 from amb_bench.bag import definitions
+from amb_bench.bag.mcapio import McapFileWriter
 from amb_bench.bag.qos import BENCH_PROFILE, dump_profiles
 
 METADATA_VERSION = 9
@@ -44,31 +44,6 @@ class Topic:
     count: int = 0
 
 
-class _FlushingFile:
-    """File object for mcap's Writer that hands each record batch to the OS at once."""
-
-    def __init__(self, path: Path) -> None:
-        self.file = open(path, "xb", buffering=0)  # noqa: SIM115 - closed by close()
-        self.position = 0
-
-    def write(self, data) -> int:
-        view = memoryview(data)
-        while view:
-            written = self.file.write(view)
-            view = view[written:]
-        self.position += len(data)
-        return len(data)
-
-    def tell(self) -> int:
-        return self.position
-
-    def flush(self) -> None:
-        pass
-
-    def close(self) -> None:
-        self.file.close()
-
-
 def bag_file_name(folder: Path) -> str:
     return f"{folder.name}_0.mcap"
 
@@ -84,16 +59,11 @@ class BagWriter:
         self.folder.mkdir(parents=True, exist_ok=True)
         self.path = self.folder / bag_file_name(self.folder)
         self.custom_data = {str(k): str(v) for k, v in (custom_data or {}).items()}
-        self.stream = _FlushingFile(self.path)
-        self.writer = Writer(self.stream, chunk_size=chunk_size,
-                             compression=CompressionType.NONE, enable_crcs=True)
-        self.writer.start(profile="ros2", library="amb_bench")
+        self.writer = McapFileWriter(self.path, chunk_size)
         # first, so that a bag cut by SIGKILL still says how it was made (and again at the end)
         self.writer.add_metadata(AMB_METADATA, self.custom_data)
         self.topics: dict[str, Topic] = {}
         self.schemas: dict[str, int] = {}
-        self.start_time: int | None = None
-        self.end_time = 0
         self.closed = False
 
     def add_topic(self, name: str, type_name: str,
@@ -108,14 +78,13 @@ class BagWriter:
             return self.topics[name]
         if type_name not in self.schemas:
             text = definitions.full_text(type_name) if definition is None else definition
-            self.schemas[type_name] = self.writer.register_schema(
-                name=type_name, encoding="ros2msg", data=text.encode())
+            self.schemas[type_name] = self.writer.add_schema(type_name, "ros2msg",
+                                                             text.encode())
         profiles = [dict(p) for p in offered_qos_profiles]
         digest = definitions.type_hash(type_name) if type_hash is None else type_hash
-        channel = self.writer.register_channel(
-            topic=name, message_encoding="cdr", schema_id=self.schemas[type_name],
-            metadata={"offered_qos_profiles": dump_profiles(profiles),
-                      "topic_type_hash": digest})
+        channel = self.writer.add_channel(
+            name, self.schemas[type_name], "cdr",
+            {"offered_qos_profiles": dump_profiles(profiles), "topic_type_hash": digest})
         self.topics[name] = Topic(name, type_name, profiles, digest, channel)
         return self.topics[name]
 
@@ -123,12 +92,9 @@ class BagWriter:
               publish_time: int | None = None) -> None:
         """One serialized (CDR) message; times in ns (log: received, publish: sent)."""
         entry = self.topics[topic]
-        self.writer.add_message(entry.channel_id, log_time, data,
-                                log_time if publish_time is None else publish_time)
+        self.writer.add_message(entry.channel_id, log_time,
+                                log_time if publish_time is None else publish_time, data)
         entry.count += 1
-        if self.start_time is None or log_time < self.start_time:
-            self.start_time = log_time
-        self.end_time = max(self.end_time, log_time)
 
     @property
     def message_count(self) -> int:
@@ -136,19 +102,19 @@ class BagWriter:
 
     def metadata(self) -> dict:
         """The ``metadata.yaml`` tree (rosbag2 version 9)."""
-        return bag_metadata(self.path.name, list(self.topics.values()), self.start_time or 0,
-                            self.end_time, self.custom_data)
+        return bag_metadata(self.path.name, list(self.topics.values()),
+                            self.writer.start_time or 0, self.writer.end_time, self.custom_data)
 
     def close(self) -> dict:
         """Finish the MCAP file (summary, metadata records) and write metadata.yaml."""
         if self.closed:
             return self.metadata()
         self.closed = True
+        self.writer.flush_chunk()
         info = self.metadata()
         self.writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(
             info["rosbag2_bagfile_information"], sort_keys=False)})
         self.writer.finish()
-        self.stream.close()
         write_metadata_file(self.folder, info)
         return info
 
