@@ -8,6 +8,7 @@ The data are those of ``amb_bench.rotordynamics`` (tested there numerically).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -52,9 +53,9 @@ def campbell_figure(config: BenchConfig, speeds: Sequence[float], support: str =
     for direction, speeds_found in critical.items():
         for speed in speeds_found:
             axes.axvline(speed, color="gray", linewidth=0.8, linestyle=":")
-            axes.annotate(f"{direction[0]} {speed * 60 / 6.283185307179586:.0f} rpm",
-                          (speed, speed), textcoords="offset points", xytext=(4, -12),
-                          fontsize=8)
+            axes.annotate(f"{direction} {speed * 60 / (2 * math.pi):.0f} rpm", (speed, speed),
+                          textcoords="offset points", fontsize=8,
+                          xytext=(-90, 14) if direction == "forward" else (6, -16))
     axes.set_ylim(0, 1.6 * top if top > 0 else None)
     axes.set_xlim(0, top if top > 0 else None)
     axes.set_xlabel("rotor speed Ω [rad/s]")
