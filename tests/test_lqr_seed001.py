@@ -31,7 +31,9 @@ from amb_controller.lqr import (
     select_weights,
     selected_mode_lqr,
 )
-from amb_controller.modal import modal_form, second_order_plant
+from amb_controller.modal import modal_form
+from amb_plant.config import load_config
+from amb_plant.rfe import rfe_state_space
 
 # --- paper data --------------------------------------------------------------------------------
 
@@ -61,12 +63,10 @@ R_MR_39 = np.array([5.96694014639143, -3.75644017996119])
 
 
 def example1_plant(b1: float = 5.0, b2: float = 3.0) -> tuple[np.ndarray, np.ndarray]:
-    """(A, B) of eq. (22) from Table 1 (with b_1 = 5, b_2 = 3 Ns/m, see module docstring)."""
-    m1, m2, k1, k2 = 2.0, 1.0, 15000.0, 10000.0
-    mass = np.diag([m1, m2])
-    stiffness = np.array([[k1, -k1], [-k1, k1 + k2]])
-    damping = np.array([[b1, -b1], [-b1, b1 + b2]])
-    return second_order_plant(mass, damping, stiffness, [1.0, 0.0])
+    """(A, B) of eq. (22) from the RFE config twomass_seed001 (Table 1 with b_1 = 5,
+    b_2 = 3 Ns/m, see module docstring), built by amb_plant.rfe (eqs. 1-9)."""
+    config = load_config("twomass_seed001", [f"rfe.sde.damping=[{b1}, {b2}]"])
+    return rfe_state_space(config)
 
 
 def zeta_wn(eig: complex) -> tuple[float, float]:
