@@ -71,6 +71,9 @@ class PlantNode(Node):
         impulses = parse_impulses(d(self, "impulses", [], "force impulses AXIS=N_s at t = 0"))
         self.impulse_schedule = parse_impulse_schedule(d(
             self, "impulse_schedule", [], "scripted impulses SAMPLE:AXIS=N_s at sample SAMPLE"))
+        self.start_delay = d(self, "start_delay", 0.0,
+                             "wall seconds between a connected graph and the first sample")
+        self.ready_since: float | None = None
         clock_period = d(self, "clock_period", 1e-3,
                          "sim seconds between /clock messages (at least one sample)")
         self.clock_every = max(1, round(clock_period / self.config.sample_time))
@@ -120,12 +123,20 @@ class PlantNode(Node):
                 and self.sub_currents.get_publisher_count() > 0
                 and self.pub_state.get_subscription_count() >= self.min_state_subscribers)
 
+    def graph_ready_for(self, delay: float) -> bool:
+        """The graph has been connected for ``delay`` wall seconds."""
+        if not self.graph_ready():
+            self.ready_since = None
+            return False
+        self.ready_since = self.ready_since or time.monotonic()
+        return time.monotonic() - self.ready_since >= delay
+
     def lockstep_watch(self) -> None:
         """Start once the graph is connected; re-send a sample whose answer is overdue."""
         if self.finished:
             return
         if not self.started:
-            if self.graph_ready():
+            if self.graph_ready_for(self.start_delay):
                 self.started = True
                 self.waiting_since = time.monotonic()
                 self.publish_sample()
