@@ -134,7 +134,7 @@ def bare_loop(steps: int, domain_id: int, timeout: float = 600.0) -> float:
     """
     config = load_config("rigid_seed000")
     params = node_parameters(config, [], steps * config.sample_time, {"x_a": 0.01}, "lockstep")
-    params["plant_node"]["min_state_subscribers"] = 0
+    params["plant_node"].update(min_state_subscribers=0, start_delay=1.0)
     with tempfile.TemporaryDirectory(prefix="amb_bench_") as tmp:
         children = start_processes(params, Path(tmp), domain_id)
         log = Path(tmp) / "plant_node.log"
