@@ -3,7 +3,7 @@
 #   make setup   .venv with requirements.txt (pinned by constraints.txt); stamp-guarded
 #   make build   colcon build --symlink-install of src/ against the venv prefix
 #   make test    setup + build, then pytest tests src and ruff check .
-#   make demo    setup + build, then a short `amb run`
+#   make demo    setup + build, then a short `amb run --record` and `amb assess` of its bag
 #   make bench   setup + build, then each bench/*.py with the workspace sourced
 #   make clean   remove build/ install/ log/ (keeps .venv); make distclean also removes .venv
 #
@@ -43,7 +43,9 @@ COLCON_ARGS := build --symlink-install --base-paths src $(COLCON_BUILD_ARGS) \
 # Benchmarks: every script in bench/ (override: make bench BENCH_SCRIPTS=bench/x.py BENCH_ARGS=...)
 BENCH_SCRIPTS ?= $(sort $(wildcard bench/*.py))
 BENCH_ARGS ?=
-DEMO_CMD ?= amb run rigid_seed000 --duration 0.1 --impulse x_a=0.01
+# The demo records its run (recorder as a fourth process) and ends with its assessment.
+DEMO_BAG ?= $(ROOT)/log/demo_bag
+DEMO_CMD ?= amb run rigid_seed000 --duration 0.1 --impulse x_a=0.01 --record $(DEMO_BAG)
 
 .PHONY: all setup build rebuild test pytest lint demo bench clean distclean constraints help
 
@@ -149,7 +151,9 @@ lint: setup
 
 # ----------------------------------------------------------- demo, bench ----
 demo: build
+	rm -rf "$(DEMO_BAG)"
 	$(WS_ENV) $(DEMO_CMD)
+	$(WS_ENV) amb assess "$(DEMO_BAG)" --plots "$(DEMO_BAG)/plots"
 
 bench: build
 	$(WS_ENV) for script in $(BENCH_SCRIPTS); do echo "== $$script"; python "$$script" $(BENCH_ARGS); done
