@@ -74,7 +74,7 @@ class PlantNode(Node):
         self.start_delay = d(self, "start_delay", 0.0,
                              "wall seconds between a connected graph and the first sample")
         self.ready_since: float | None = None
-        clock_period = d(self, "clock_period", 1e-3,
+        clock_period = d(self, "clock_period", 1e-2,
                          "sim seconds between /clock messages (at least one sample)")
         self.clock_every = max(1, round(clock_period / self.config.sample_time))
 
