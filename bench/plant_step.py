@@ -1,7 +1,8 @@
 """Plant stepping speed: the 40-state flexible rotor with nonlinear magnets at 10 kHz.
 
 Model: ``flexible_seed002`` (seed 002, full Galerkin N = 10: 40 states) with
-``bearings.law: nonlinear`` (magnet law A.1), the unbalance of Table I at 5750 rpm,
+``bearings.law: nonlinear`` (magnet law A.1), a tenth of the unbalance of Table I
+(``--unbalance``) at 5750 rpm,
 and a decentralized PD loop on the true bearing-plane displacements and
 velocities, ``i = -k_p x - k_d dx/dt`` (k_p = 1.5 k_s / k_i, k_d = 0.001 k_p), its
 currents held over each 1e-4 s sample.  The rotor starts 50 um off centre at
@@ -48,15 +49,15 @@ def run_simulator(sim: PlantSimulator, x0: np.ndarray, samples: int, k_p: float,
     sim.state = x0.copy()
     c, cv = sim.c_act, sim.c_act_velocity
     out = np.empty((samples + 1, 4))
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     for k in range(samples):
         x = sim.state
         y = c @ x
         out[k] = y
         sim.step(-k_p * y - k_d * (cv @ x))
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
     out[samples] = c @ sim.state
-    return out, wall
+    return out, wall, cpu
 
 
 def nonlinear_rates(sim: PlantSimulator):
@@ -82,7 +83,7 @@ def run_solve_ivp(sim: PlantSimulator, x0: np.ndarray, samples: int, k_p: float,
     x = x0.copy()
     out = np.empty((samples + 1, 4))
     evaluations = 0
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     for k in range(samples):
         y = c @ x
         out[k] = y
@@ -91,19 +92,22 @@ def run_solve_ivp(sim: PlantSimulator, x0: np.ndarray, samples: int, k_p: float,
                         atol=rtol * 1e-6, args=(currents,))
         x = sol.y[:, -1]
         evaluations += sol.nfev
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
     out[samples] = c @ x
-    return out, wall, evaluations
+    return out, wall, cpu, evaluations
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=0.2, help="simulated seconds")
     parser.add_argument("--rtol", type=float, default=1e-4, help="RK45 relative tolerance")
+    parser.add_argument("--unbalance", type=float, default=0.1,
+                        help="unbalance mass as a fraction of Table I's rho = 0.00588 kg")
     parser.add_argument("--reference-duration", type=float, default=None,
                         help="simulated seconds of the DOP853 reference (default: duration)")
     args = parser.parse_args()
-    config = load_config("flexible_seed002", ["bearings.law=nonlinear"])
+    config = load_config("flexible_seed002", ["bearings.law=nonlinear",
+                                              f"unbalance.mass={0.00588 * args.unbalance}"])
     sim = PlantSimulator(config)
     k_p, k_d = pd_gains(config)
     x0 = initial_state(sim)
@@ -113,9 +117,10 @@ def main() -> None:
           f"at {config.rotor.speed:.1f} rad/s, PD k_p {k_p:.1f} A/m, k_d {k_d:.3f} A s/m, "
           f"{samples} samples of {config.sample_time} s")
 
-    ours, wall_ours = run_simulator(sim, x0, samples, k_p, k_d)
-    ref, wall_ref, _ = run_solve_ivp(sim, x0, ref_samples, k_p, k_d, "DOP853", 1e-11)
-    rk45, wall_rk45, nfev = run_solve_ivp(sim, x0, ref_samples, k_p, k_d, "RK45", args.rtol)
+    ours, wall_ours, cpu_ours = run_simulator(sim, x0, samples, k_p, k_d)
+    ref, wall_ref, _, _ = run_solve_ivp(sim, x0, ref_samples, k_p, k_d, "DOP853", 1e-11)
+    rk45, wall_rk45, cpu_rk45, nfev = run_solve_ivp(sim, x0, ref_samples, k_p, k_d, "RK45",
+                                                    args.rtol)
     scale = np.abs(ref).max()
     n = min(samples, ref_samples) + 1
     err_ours = np.abs(ours[:n] - ref[:n]).max() / scale
@@ -125,10 +130,11 @@ def main() -> None:
     print(f"peak bearing displacement {scale:.3e} m; errors against DOP853 rtol 1e-11 "
           f"({wall_ref:.1f} s wall for {sim_ref:.3f} s)")
     print(f"PlantSimulator (exact ZOH + held remainder): {sim_ours / wall_ours:8.2f} x real time "
-          f"({wall_ours / samples * 1e6:.1f} us per 1e-4 s step), error {err_ours:.2e}")
+          f"({wall_ours / samples * 1e6:.1f} us wall, {cpu_ours / samples * 1e6:.1f} us CPU "
+          f"per 1e-4 s step), error {err_ours:.2e}")
     print(f"solve_ivp RK45 rtol {args.rtol:g}:              {sim_ref / wall_rk45:8.2f} x real "
-          f"time ({wall_rk45 / ref_samples * 1e6:.1f} us per step, {nfev / ref_samples:.1f} "
-          f"evaluations), error {err_rk45:.2e}")
+          f"time ({wall_rk45 / ref_samples * 1e6:.1f} us wall, {cpu_rk45 / ref_samples * 1e6:.1f}"
+          f" us CPU per step, {nfev / ref_samples:.1f} evaluations), error {err_rk45:.2e}")
     print(f"speed-up over RK45: {(sim_ours / wall_ours) / (sim_ref / wall_rk45):.1f}x; "
           f"target >= 5x real time: {'met' if sim_ours / wall_ours >= 5 else 'NOT met'}")
 

@@ -192,4 +192,4 @@ def test_nonlinear_magnets_match_solve_ivp():
         worst = max(worst, np.abs(sim.bearing_positions() - ss.C_actuator @ x).max())
         peak = max(peak, np.abs(ss.C_actuator @ x).max())
     assert peak > 40e-6
-    assert worst < 2e-3 * peak
+    assert worst < 5e-4 * peak  # measured 1.2e-4 (4e-4 with the remainder held at x_k)

@@ -14,12 +14,14 @@ magnets' linearized stiffness (A.3) and, with a bandwidth, the coil currents as
 states -- and the nonlinear remainder held over the step:
 
     x+ = Phi x + Gamma_cmd i_cmd + Gamma_f (F(i, x) - k_s x - k_i i)
-         + Gamma_u f_u(t + h/2) + (Omega(t + h/2) - Omega_ref) Gamma_G x
+         + Gamma_u0 f_u + Gamma_u1 df_u/dt + (Omega(t + h/2) - Omega_ref) Gamma_G x
 
-with ``F`` the magnet law (A.1), ``f_u`` the unbalance force (eq. 4) at the step's
-midpoint and ``Gamma_G = integral_0^h e^{A s} ds A_G`` the change of the gyroscopic
-term with speed (``A(Omega) = A(0) + Omega A_G``; the ZOH is recomputed around the
-present speed when it has moved by more than ``SPEED_STEP``).
+with ``F`` the magnet law (A.1) evaluated at the gaps extrapolated to the step's
+midpoint (``1.5 x_k - 0.5 x_{k-1}``: second order, as Adams-Bashforth 2), ``f_u`` the
+unbalance force (eq. 4) through a first-order hold at the step's midpoint and
+``Gamma_G = integral_0^h e^{A s} ds A_G`` the change of the gyroscopic term with
+speed (``A(Omega) = A(0) + Omega A_G``; the ZOH is recomputed around the present speed
+when it has moved by more than ``SPEED_STEP``).
 """
 
 from __future__ import annotations
@@ -135,10 +137,11 @@ class PlantSimulator:
             self.gap_min = (1.0 - GAP_FRACTION) * m.air_gap
             self.h8 = np.concatenate([np.full(4, m.constant), np.full(4, -m.constant)])
             self.bias8 = np.concatenate([m.bias_top, np.full(4, m.bias_bottom)])
-        forces = (8 if self.nonlinear else 0) + (4 if self.unbalance.active else 0)
+        forces = ((12 + (4 if self.amplifier.dynamic else 0) if self.nonlinear else 0)
+                  + (4 if self.unbalance.active else 0))
         self.held = np.zeros(forces)  # magnet terms H I^2 / gap^2 and unbalance force, held
         self.u = np.zeros(len(BEARING_AXES))
-        self._xa, self._x_view = None, None
+        self._xa, self._x_view, self._previous = None, None, None
         self._discretize(self.profile.speed(0.5 * self.h))
 
     def _discretize(self, speed: float) -> None:
@@ -157,16 +160,15 @@ class PlantSimulator:
         self.offset = np.zeros(n)
         columns = []
         rows = [np.hstack([phi, np.zeros((n, 1))]), np.eye(1, n + 1, n)]
-        if self.nonlinear:  # hold F - k_s x - k_i i: fold -Gamma_f (k_s C + k_i S) into Phi
+        if self.nonlinear:  # hold F - k_s x - k_i i (magnet terms, x and i at the midpoint)
             m = self.magnets
-            linear = m.position_stiffness[:, None] * self.c_act
-            if self.amplifier.dynamic:
-                linear[:, self.ss.A.shape[0]:] += np.diag(m.current_stiffness)
-            else:
+            if not self.amplifier.dynamic:  # i = i_cmd held over the sample: exact
                 self.gamma_cmd = self.gamma_cmd - self.gamma_force * m.current_stiffness
-            rows[0][:, :n] -= self.gamma_force @ linear
             self.offset = -self.gamma_force @ m.weight
-            columns += [self.gamma_force, self.gamma_force]
+            columns += [self.gamma_force, self.gamma_force,
+                        -self.gamma_force * m.position_stiffness]
+            if self.amplifier.dynamic:
+                columns.append(-self.gamma_force * m.current_stiffness)
             c8 = np.vstack([-self.c_act, self.c_act])  # gaps h_0 - x, h_0 + x
             rows.append(np.hstack([c8, np.full((8, 1), m.air_gap)]))
             if self.amplifier.dynamic:
@@ -273,7 +275,10 @@ class PlantSimulator:
         nonlinear, dynamic = self.nonlinear, self.amplifier.dynamic
         touchdown = self.touchdown_bearings is not None
         held = self.held
-        xa = self._xa if x is self._x_view else np.append(x, 1.0)
+        if x is self._x_view:
+            xa, previous = self._xa, self._previous
+        else:  # a new or externally changed state: no history to extrapolate from
+            xa, previous = np.append(x, 1.0), None
         for j in range(self.config.substeps):
             t_mid = t0 + (j + 0.5) * h
             if ramp:
@@ -281,12 +286,17 @@ class PlantSimulator:
                 if abs(speed - self.speed_ref) > SPEED_STEP:
                     self._discretize(speed)
             z = self.kernel @ xa
-            if nonlinear:
-                gaps = z[n + 1:n + 9]
+            if nonlinear:  # gaps (and coil currents) extrapolated to the step's midpoint
+                now = z[n + 1:]
+                magnet = now.copy() if previous is None else 1.5 * now - 0.5 * previous
+                previous = now
+                np.subtract(magnet[4:8], self.magnets.air_gap, out=held[8:12])  # x
+                gaps = magnet[:8]
                 np.maximum(gaps, self.gap_min, out=gaps)
                 gaps *= gaps
                 if dynamic:
-                    coils = z[n + 9:]
+                    coils = magnet[8:]
+                    np.subtract(coils[:4], self.magnets.bias_top, out=held[12:16])  # i
                     np.maximum(coils, 0.0, out=coils)
                     coils *= coils
                     coils *= self.h8
@@ -301,6 +311,7 @@ class PlantSimulator:
             if touchdown:
                 xa[:n] = self._touchdown(xa[:n])
         self._xa, self._x_view = xa, xa[:n]  # the next sample goes on from xa unless reset
+        self._previous = previous
         return self._x_view
 
     def _touchdown(self, x_free: np.ndarray) -> np.ndarray:
