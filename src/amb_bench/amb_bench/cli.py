@@ -184,6 +184,12 @@ def cmd_analyze(args: argparse.Namespace, config) -> int:
         if "stability_border_positions" in result:
             print(f"stability border positions of sensor plane {args.sensor_border}: "
                   f"{result['stability_border_positions']} m")
+        if "critical_speeds" in result:
+            rpm = 60.0 / (2.0 * math.pi)
+            for direction, found in result["critical_speeds"].items():
+                print(f"{direction} whirl critical speeds ({result['support']} bearings): "
+                      + (", ".join(f"{s:.6g} rad/s ({s * rpm:.0f} rpm)" for s in found)
+                         or "none") + f" up to {max(result['speeds']):.6g} rad/s")
     return 0
 
 
@@ -229,6 +235,7 @@ def cmd_run(args: argparse.Namespace, config) -> int:
         print(json.dumps(summary))
     else:
         print_summary(summary)
+    bag_commands.report_recording(args, run.logs)
     return 0
 
 
