@@ -146,12 +146,11 @@ def current_step(currents: np.ndarray, k: int) -> float:
 
 @pytest.mark.parametrize("target", sorted(set(CONTROLLERS) - {"pd"}))
 def test_bumpless_transfer_keeps_the_current_step_below_the_bound(target):
-    """PD -> target at sample 150 of an impulse response at 1000 rad/s, and back at 400.
-
-    Compared with a naive switch (fresh controller, no transfer term): printed.
-    """
-    config = load_config("rigid_seed000", SPEED)
-    bound = config.section("switching")["max_current_step"]
+    """PD -> target at sample 150 of an impulse response at 1000 rad/s, and back at 400,
+    with a bound of 1 mA on the step; a naive switch (fresh controller, no transfer term)
+    steps by more."""
+    bound = 1e-3
+    config = load_config("rigid_seed000", [*SPEED, f"switching.max_current_step={bound}"])
     naive_config = load_config("rigid_seed000", [*SPEED, "switching.transfer_time=0",
                                                  "switching.max_current_step=100"])
 
@@ -160,31 +159,40 @@ def test_bumpless_transfer_keeps_the_current_step_below_the_bound(target):
                                                                f"controller.type={target}"]))
         host.active = fresh  # what a switch without transfer does
 
-    events = {150: lambda h: h.switch(target), 400: lambda h: h.switch("pd")}
+    reports = []
+    events = {150: lambda h: reports.append(h.switch(target)),
+              400: lambda h: reports.append(h.switch("pd"))}
     host = ControllerHost(config)
     currents = closed_loop(host, config, 700, plant := moving_plant(config), events)
-    naive_host = ControllerHost(naive_config)
-    naive_currents = closed_loop(naive_host, naive_config, 300, moving_plant(config),
-                                 {150: naive})
+    naive_currents = closed_loop(ControllerHost(naive_config), naive_config, 300,
+                                 moving_plant(config), {150: naive})
     assert host.switches == 2
     steps = [current_step(currents, k) for k in (150, 400)]
-    typical = max(current_step(currents, k) for k in range(140, 150))
-    print(f"pd -> {target} -> pd: current step at the switches {steps} A (bound {bound} A, "
-          f"steps before the switch up to {typical:.3g} A); naive switch step "
-          f"{current_step(naive_currents, 150):.3g} A")
-    assert max(steps) < bound
-    assert max(steps) < current_step(naive_currents, 150)
+    natural = max(current_step(currents, k) for k in range(140, 150))
+    naive_step = current_step(naive_currents, 150)
+    print(f"pd -> {target} -> pd: predicted steps {[r.mismatch for r in reports]} A, "
+          f"realized {steps} A (bound {bound} A, sample-to-sample change before the switch up "
+          f"to {natural:.3g} A); naive switch step {naive_step:.3g} A")
+    assert all(step <= bound + natural for step in steps)
+    assert naive_step > bound + natural
+    assert np.max(np.abs(host.offset)) < 1e-12  # the transfer term has faded out
     assert np.max(np.abs(plant.bearing_positions())) < 1e-5
 
 
 def test_lqr_integrators_absorb_the_current_mismatch():
-    """With integral action the least-squares integrator state continues the last current."""
-    config = load_config("rigid_seed000", [*SPEED, "controller.integral=true"])
-    host = ControllerHost(config)
-    closed_loop(host, config, 150, moving_plant(config))
-    report = host.switch("lqr")
-    print(f"pd -> lqr with integral action: predicted mismatch {report.mismatch:.3g} A")
-    assert report.ok and report.mismatch < 1e-9
+    """With integral action the least-squares integrator state continues the last current:
+    no transfer term is needed and the realized step is a fraction of the one without."""
+    steps = {}
+    for integral in (True, False):
+        config = load_config("rigid_seed000", [*SPEED, f"controller.integral={integral}"])
+        host = ControllerHost(config)
+        reports = []
+        currents = closed_loop(host, config, 152, moving_plant(config),
+                               {150: lambda h: reports.append(h.switch("lqr"))})
+        steps[integral] = (reports[0].mismatch, current_step(currents, 150))
+    print(f"pd -> lqr (predicted, realized) step with integral action {steps[True]} A, "
+          f"without {steps[False]} A")
+    assert steps[True][0] < 1e-9 and steps[True][1] < 0.05 * steps[False][1]
 
 
 def test_step_bound_refuses_without_transfer_term():

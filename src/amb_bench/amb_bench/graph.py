@@ -101,7 +101,9 @@ class RunCollector(Node):
         self.sensor[msg.sample] = np.array(msg.position)
 
     def on_currents(self, msg: CoilCurrents) -> None:
-        self.currents[msg.sample] = np.array(msg.current)
+        # the first answer is the one a lockstep plant applies (a watchdog's safe output
+        # repeats the last answered sample)
+        self.currents.setdefault(msg.sample, np.array(msg.current))
 
     def complete(self, last_sample: int, need_currents: bool = True) -> bool:
         topics = (self.states, self.sensor, self.currents) if need_currents \
@@ -191,7 +193,7 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
     if record is not None:
         if not processes:
             raise GraphError("--record needs the node processes (not --in-process)")
-        params["recorder_node"] = recorder_parameters(config.source, overrides, record,
+        params["recorder_node"] = recorder_parameters(config, overrides, record,
                                                       last_sample)
         params["plant_node"]["min_state_subscribers"] = 2  # collector and recorder
     context = Context()

@@ -115,6 +115,7 @@ class ControllerNode(Node):
             self.recover(msg.sample)
         while self.schedule and self.schedule[0][0] <= msg.sample:
             self.scheduled_switch(*self.schedule.pop(0))
+            self.watchdog.excuse(time.monotonic())
         if self.excitation is not None:  # the controller sees y - d, i.e. the error d - y
             d = self.excitation.value(msg.sample)
             position = position - d
@@ -174,6 +175,7 @@ class ControllerNode(Node):
             self.switched(f"sample {sample}: {report.message}")
         else:
             self.requests_refused["scheduled"] = self.requests_refused.get("scheduled", 0) + 1
+            self.watchdog.excuse(time.monotonic())
             self.get_logger().error(f"scheduled switch at sample {sample}: {report.message}")
 
     def on_select(self, request: SelectController.Request,
@@ -200,6 +202,7 @@ class ControllerNode(Node):
         return response
 
     def refuse(self, response, kind: str, message: str):
+        self.watchdog.excuse(time.monotonic())
         self.requests_refused[kind] = self.requests_refused.get(kind, 0) + 1
         self.get_logger().warn(f"switch {message}", throttle_duration_sec=1.0)
         response.ok, response.message = False, message
@@ -219,6 +222,7 @@ class ControllerNode(Node):
         return SetParametersResult(successful=True)
 
     def switched(self, message: str) -> None:
+        self.watchdog.excuse(time.monotonic())
         self.get_logger().info(f"{message}; {self.describe()}")
         self.status.active_controller = self.host.name
         self.pub_status.publish(self.status)

@@ -14,10 +14,12 @@ active controller; ``ControllerHost.switch`` builds the candidate from a copy of
 2. bumpless transfer (``initialize``): sets the candidate's internal state from the last
    measurement and the last current as if it had been running (estimator at the measured
    state, integrators chosen by least squares so that its output continues the last current,
-   derivative filter at the measured velocity); what remains of the current mismatch d is
-   added to its output and decays as d exp(-t / ``switching.transfer_time``).  With
-   ``transfer_time`` 0 a predicted mismatch above ``switching.max_current_step`` refuses the
-   switch;
+   derivative filter at the measured velocity).  The remaining current mismatch d (its
+   output on the last measurement minus the last current) is allowed as a step up to
+   ``switching.max_current_step`` per axis; the excess e = d - clip(d, -bound, bound) is
+   taken back by a transfer term -e exp(-t / ``switching.transfer_time``) added to its
+   output, so that the step at the switch stays within the bound while the new law is not
+   disturbed by more than needed.  With ``transfer_time`` 0 an excess refuses the switch;
 3. hand-over: the candidate becomes active between two samples (the host is locked while a
    sample is computed), the active controller is never touched by a refused request.
 """
@@ -140,9 +142,9 @@ def _initialize_lqr(lqr: LQRController, position: np.ndarray, velocity: np.ndarr
                     current: np.ndarray) -> None:
     """State estimate x^ = C_y^+ y (least squares; unmeasured velocities 0), prediction
     xbar = A_d x^ + B_d u_last for the next sample, and integrators z minimising
-    |K_x x^+ + K_z z + u_last| with x^+ = xbar + M (y - C_y xbar) the estimate the next
-    sample gives for an unchanged measurement, so that the output -K_x x^+ - K_z z
-    continues u_last (exactly when K_z is invertible)."""
+    |K_x x^+ + K_z z + u_last| with x^+ = xbar + M (y+ - C_y xbar) the estimate the next
+    sample gives for the extrapolated measurement y+ (positions + T velocities), so that the
+    output -K_x x^+ - K_z z continues u_last (exactly when K_z is invertible)."""
     y = np.concatenate([position, velocity]) \
         if lqr.measured_velocity and velocity is not None else np.asarray(position, float)
     c_y = lqr.cy if y.size == lqr.cy.shape[0] else lqr.cy[: y.size]
@@ -150,7 +152,9 @@ def _initialize_lqr(lqr: LQRController, position: np.ndarray, velocity: np.ndarr
     lqr.reset()
     lqr._predicted = lqr.ad @ estimate + lqr.bd @ current
     if lqr.kz.shape[1] and y.size == lqr.cy.shape[0]:
-        following = lqr._predicted + lqr.estimator_gain @ (y - lqr.cy @ lqr._predicted)
+        y_next = y.copy()  # the next measurement, extrapolated as in ControllerHost
+        y_next[: y.size // 2] += lqr.sample_time * y[y.size // 2:]
+        following = lqr._predicted + lqr.estimator_gain @ (y_next - lqr.cy @ lqr._predicted)
         lqr._integral = np.linalg.lstsq(lqr.kz, -(current + lqr.kx @ following),
                                         rcond=None)[0]
 
@@ -162,7 +166,8 @@ class SwitchReport:
     ok: bool
     message: str
     interlock: Interlock | None = None
-    mismatch: float = 0.0  # [A] predicted |current step| before the transfer term
+    mismatch: float = 0.0  # [A] predicted max |current step| without the transfer term
+    transferred: float = 0.0  # [A] max |excess| over the bound taken back by the transfer term
 
 
 class ControllerHost:
@@ -236,29 +241,39 @@ class ControllerHost:
                 f"{', unstable' if check.spectral_radius >= 1 else ''})")
         with self._lock:  # between two samples
             mismatch = self._prepare(candidate)
-            if self.decay == 0.0 and np.max(np.abs(mismatch)) > self.settings.max_current_step:
+            bound = self.settings.max_current_step
+            excess = mismatch - np.clip(mismatch, -bound, bound)
+            if self.decay == 0.0 and np.any(excess != 0.0):
                 raise SwitchRefused(
                     f"current step {np.max(np.abs(mismatch)):.4g} A at the switch exceeds "
                     f"switching.max_current_step {self.settings.max_current_step:g} A "
                     "(switching.transfer_time 0: no transfer term)")
             previous = self.active.name
             self.active, self.active_config = candidate, config
-            self.offset = -mismatch if self.decay else np.zeros_like(mismatch)
+            self.offset = -excess
             self.switches += 1
-        step = float(np.max(np.abs(mismatch)))
+        step, transferred = float(np.max(np.abs(mismatch))), float(np.max(np.abs(excess)))
+        taken = f", {transferred:.3g} A above the bound taken back by the transfer term" \
+            if transferred else ""
         return SwitchReport(
             True, f"switched {previous} -> {name}: sampled loop max |z| = "
                   f"{check.spectral_radius:.6f} (margin {check.margin:.3g}) at "
-                  f"{self.speed:g} rad/s; predicted current mismatch {step:.3g} A"
-                  f"{' handed over by the transfer term' if self.decay else ''}",
-            check, step)
+                  f"{self.speed:g} rad/s; predicted current step {step:.3g} A{taken}",
+            check, step, transferred)
 
     def _prepare(self, candidate: Controller) -> np.ndarray:
-        """Initialize the candidate; its predicted output minus the last current [A]."""
+        """Initialize the candidate; its predicted output minus the last current [A].
+
+        The prediction runs a copy on the next measurement extrapolated from the last one,
+        x + T dx/dt when velocities are measured, else the last one.
+        """
         if self.last_position is None:
             candidate.reset()
             return np.zeros_like(self.last_current)
         initialize(candidate, self.last_position, self.last_velocity, self.last_current)
         probe = copy.deepcopy(candidate)  # the prediction must not advance the candidate
-        predicted = probe.update(self.last_position, self.last_velocity).currents
+        position = self.last_position  # next measurement, extrapolated by the velocity
+        if self.last_velocity is not None:
+            position = position + self.config.sample_time * self.last_velocity
+        predicted = probe.update(position, self.last_velocity).currents
         return predicted - self.last_current

@@ -44,6 +44,11 @@ class Watchdog:
         self.recoveries += 1
         return True
 
+    def excuse(self, now: float) -> None:
+        """The node itself was busy until ``now`` (a switch): that time does not count."""
+        if self.last_valid is not None and not self.tripped:
+            self.last_valid = max(self.last_valid, now)
+
     def check(self, now: float) -> bool:
         """True when the watchdog trips at ``now`` (once per outage)."""
         if self.tripped or self.last_valid is None or now - self.last_valid <= self.timeout:

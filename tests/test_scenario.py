@@ -1,0 +1,201 @@
+"""Scripted scenarios: parsing, switches while the rotor spins, exact replay, killed controller."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from amb_bench.scenario import ScenarioError, controller_changes, scenario_from_tree
+from amb_controller.registry import CONTROLLERS
+from amb_plant.config import load_config
+
+SPINNING = ["rotor.speed=1000", "unbalance.mass=0.01", "unbalance.eccentricity=0.001"]
+
+
+def test_scenario_events_become_sample_indexed_node_parameters(seed000):
+    scenario = scenario_from_tree({"duration": 0.5, "events": [
+        {"at": 0.4, "impulse": {"x_a": 0.01, "y_b": -0.002}},
+        {"at": 0.2, "switch": "lqr", "parameters": {"q_position": 2.0e11, "integral": True}},
+        {"at": 0.30004, "switch": "pd"}]}, seed000)
+    assert [(s.sample, s.controller) for s in scenario.switches] == [(2000, "lqr"), (3000, "pd")]
+    assert scenario.switches[0].parameters == {"q_position": "200000000000.0",
+                                               "integral": "true"}
+    params = scenario.node_parameters()
+    assert params["plant_node"]["impulse_schedule"] == ["4000:x_a=0.01", "4000:y_b=-0.002"]
+    assert len(params["controller_node"]["switch_schedule"]) == 2
+
+
+@pytest.mark.parametrize("tree, words", [
+    ([], "top level"),
+    ({"events": [], "speed": 3}, "unknown keys"),
+    ({"duration": -1}, "duration: must be > 0"),
+    ({"events": [{"switch": "pd"}]}, "events[0]: must be a mapping with 'at'"),
+    ({"events": [{"at": -0.1, "switch": "pd"}]}, "events[0].at: must be >= 0"),
+    ({"events": [{"at": float("nan"), "switch": "pd"}]}, "events[0].at: must be a finite"),
+    ({"events": [{"at": "soon", "switch": "pd"}]}, "events[0].at: must be a number"),
+    ({"duration": 0.1, "events": [{"at": 0.2, "switch": "pd"}]}, "after duration"),
+    ({"events": [{"at": 0.1, "switch": "pd", "impulse": {"x_a": 1}}]}, "exactly one"),
+    ({"events": [{"at": 0.1, "impulse": {"z": 1}}]}, "events[0].impulse.z: not a bearing axis"),
+    ({"events": [{"at": 0.1, "impulse": {"x_a": "big"}}]}, "events[0].impulse.x_a"),
+    ({"events": [{"at": 0.1, "switch": 3}]}, "events[0].switch"),
+    ({"events": [{"at": 0.1, "switch": "pd", "parameters": [1]}]}, "events[0].parameters"),
+    ({"events": [{"at": 0.1, "switch": "pd"}, {"at": 0.1, "switch": "lqr"}]}, "same sample"),
+])
+def test_bad_scenarios_name_the_entry(seed000, tree, words):
+    with pytest.raises(ScenarioError) as error:
+        scenario_from_tree(tree, seed000)
+    assert words in str(error.value)
+
+
+def steady_unbalance_peak(controller: str) -> float:
+    """Peak bearing displacement [m] of the unbalance response, last 30 ms of 0.15 s."""
+    from amb_bench.simulation import simulate
+
+    config = load_config("rigid_seed000", [*SPINNING, f"controller.type={controller}"])
+    return float(np.max(np.abs(simulate(config, 0.15).bearing_position[-300:])))
+
+
+def current_steps(currents: np.ndarray, k: int) -> float:
+    return float(np.max(np.abs(currents[k] - currents[k - 1])))
+
+
+def test_switches_while_spinning_stay_levitated_and_replay_exactly(domain_id, tmp_path):
+    """PD -> LQR -> SMC (when registered) -> refused PD (k_p = 0.9 k_s/k_i) -> PD, 1000 rad/s,
+    unbalance 0.01 kg at 1 mm, an impulse between: three processes, then replayed in one
+    executor: identical trajectories."""
+    from amb_bench.graph import run_graph
+    from amb_bench.scenario import load_scenario
+
+    config = load_config("rigid_seed000", SPINNING)
+    weak = 0.9 * config.bearings.k_s / config.bearings.k_i
+    targets = ["lqr", *(["smc"] if "smc" in CONTROLLERS else []), "pd"]
+    events = [{"at": 0.05 * (i + 1), "switch": name} for i, name in enumerate(targets[:-1])]
+    at = 0.05 * len(targets)
+    events += [{"at": at, "switch": "pd", "parameters": {"k_p": weak}},
+               {"at": at + 0.02, "switch": "pd"},
+               {"at": at + 0.05, "impulse": {"x_a": 0.005}}]
+    duration = at + 0.1
+    path = tmp_path / "scenario.yaml"
+    path.write_text(yaml.safe_dump({"duration": duration, "events": events}))
+    scenario = load_scenario(path, config)
+    runs = [run_graph(config, SPINNING, duration, processes=processes, domain_id=domain_id,
+                      timeout=120, extra_parameters=scenario.node_parameters())
+            for processes in (True, False)]
+    assert np.array_equal(runs[0].trajectory.state, runs[1].trajectory.state)
+    assert np.array_equal(runs[0].trajectory.currents, runs[1].trajectory.currents)
+    traj = runs[0].trajectory
+    changes = controller_changes(runs[0].controller_status)
+    print(f"controllers: {changes}; {len(traj.time)} samples in {runs[0].wall_time:.1f} s "
+          "(processes), replay in one executor identical")
+    assert [c["controller"] for c in changes] == ["pd", *targets]
+    assert "refused: interlock" in runs[0].logs["controller_node"]
+
+    bound = config.section("switching")["max_current_step"]
+    position = np.abs(traj.bearing_position)
+    steady = {name: steady_unbalance_peak(name) for name in {"pd", *targets}}
+    print(f"steady unbalance peaks (library simulation) {steady} m; current-step bound "
+          f"{bound} A")
+    switch_samples = [s.sample for s in scenario.switches if s.parameters == {}]
+    previous = "pd"
+    for k, name in zip(switch_samples, targets, strict=True):
+        window = float(np.max(position[k:k + 300]))
+        # the new law starts from the old one's steady motion: its lightly damped modes take
+        # up the velocity difference (pd: ~210 rad/s against 1000 rad/s of unbalance)
+        limit = 5.0 * max(steady[previous], steady[name], float(np.max(position[k - 100:k])))
+        step = current_steps(traj.currents, k)
+        before = max(current_steps(traj.currents, j) for j in range(k - 50, k))
+        print(f"  {previous} -> {name} at sample {k}: peak {window:.3e} m (bound {limit:.3e} m: "
+              f"5x the larger steady peak or the motion before), current step {step:.3e} A "
+              f"(steps before up to {before:.3e} A)")
+        assert window < limit and step < bound
+        previous = name
+    refused = scenario.switches[-2].sample  # the refused switch changed nothing
+    assert np.max(position[refused:refused + 100]) < 2.0 * max(steady.values())
+    kick = scenario.impulses[0].sample
+    print(f"impulse 0.005 N s on x_a at sample {kick}: peak {np.max(position[kick:]):.3e} m, "
+          f"last 10 ms {np.max(position[-100:]):.3e} m")
+    assert np.max(position[-100:]) < 1.2 * steady["pd"]  # back on pd's unbalance orbit
+    assert np.all(np.isfinite(traj.state)) and np.max(position) < 1e-4
+
+
+def test_killed_controller_is_reported_and_a_restarted_one_takes_over(domain_id):
+    """Lockstep: SIGKILL the controller; the plant reports the lockstep timeout; a new
+    controller process continues the run, which completes levitated."""
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.context import Context
+    from rclpy.experimental import EventsExecutor
+
+    from amb_bench.graph import (
+        RunCollector,
+        executable,
+        graph_environment,
+        node_parameters,
+        start_processes,
+        stop_processes,
+    )
+
+    config = load_config("rigid_seed000", SPINNING)
+    duration = 0.1
+    last = round(duration / config.sample_time)
+    params = node_parameters(config, SPINNING, duration, {"x_a": 0.005}, "lockstep")
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    executor = EventsExecutor(context=context)
+    collector = RunCollector(context=context)
+    plant_diag: list[dict] = []
+
+    def on_diag(array):
+        for s in array.status:
+            if s.name == "/plant_node":
+                plant_diag.append({kv.key: kv.value for kv in s.values})
+
+    collector.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 100)
+    executor.add_node(collector)
+    folder = Path(tempfile.mkdtemp(prefix="amb_kill_"))
+    children = {}
+    try:
+        children = start_processes(params, folder, domain_id)
+
+        def spin_until(condition, timeout):
+            deadline = time.monotonic() + timeout
+            while not condition() and time.monotonic() < deadline:
+                collector.connect()
+                executor.spin_once(timeout_sec=0.05)
+            return condition()
+
+        assert spin_until(lambda: len(collector.states) > 200, 60)
+        children["controller_node"].send_signal(signal.SIGKILL)
+        children["controller_node"].wait()
+        killed_at = max(collector.states)
+        assert spin_until(lambda: any(int(d["lockstep_timeouts"]) > 0 for d in plant_diag), 10)
+        stalled = max(collector.states)
+        log = open(folder / "controller_node_2.log", "w")  # noqa: SIM115
+        children["controller_node"] = subprocess.Popen(
+            [executable("amb_controller", "controller_node"), "--ros-args", "--params-file",
+             str(folder / "params.yaml")], env=graph_environment(domain_id), stdout=log,
+            stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        log.close()
+        assert spin_until(lambda: collector.complete(last), 60)
+        trajectory = collector.trajectory(config, last)
+    finally:
+        logs = stop_processes(children, folder)
+        executor.remove_node(collector)
+        collector.destroy_node()
+        executor.shutdown()
+        context.try_shutdown()
+    plant_log = logs["plant_node"]
+    timeouts = max(int(d["lockstep_timeouts"]) for d in plant_diag)
+    print(f"controller killed near sample {killed_at}, plant stalled at {stalled} and reported "
+          f"{timeouts} lockstep timeouts; restarted controller completed {last} samples, peak "
+          f"{np.max(np.abs(trajectory.bearing_position)):.3e} m")
+    assert "lockstep timeout" in plant_log and stalled <= killed_at + 2
+    assert np.all(np.isfinite(trajectory.state))
+    assert np.max(np.abs(trajectory.bearing_position[-200:])) < 1e-4
