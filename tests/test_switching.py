@@ -186,9 +186,9 @@ def test_lqr_integrators_absorb_the_current_mismatch():
     for integral in (True, False):
         config = load_config("rigid_seed000", [*SPEED, f"controller.integral={integral}"])
         host = ControllerHost(config)
-        reports = []
+        reports: list = []
         currents = closed_loop(host, config, 152, moving_plant(config),
-                               {150: lambda h: reports.append(h.switch("lqr"))})
+                               {150: lambda h, out=reports: out.append(h.switch("lqr"))})
         steps[integral] = (reports[0].mismatch, current_step(currents, 150))
     print(f"pd -> lqr (predicted, realized) step with integral action {steps[True]} A, "
           f"without {steps[False]} A")
