@@ -75,6 +75,14 @@ def add_run_options(run_parser) -> None:
                             help="record the run into a bag (recorder as a fourth process)")
 
 
+def report_recording(args: argparse.Namespace, logs: dict[str, str]) -> None:
+    """After ``amb run --record``: the recorder's message counts (stderr)."""
+    if getattr(args, "record", None):
+        lines = [line for line in logs.get("recorder_node", "").splitlines()
+                 if line.startswith("recorder_node:")]
+        print(lines[-1] if lines else f"amb run: recorded into {args.record}", file=sys.stderr)
+
+
 def run(args: argparse.Namespace) -> int:
     try:
         return {"record": cmd_record, "bag": cmd_bag, "replay": cmd_replay,

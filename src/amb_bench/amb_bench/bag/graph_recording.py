@@ -12,14 +12,20 @@ import subprocess
 from collections.abc import Sequence
 
 from amb_bench.bag.recorder_node import DEFAULT_TOPICS
+from amb_plant.config import BenchConfig
 
 RECORDER = ("amb_bench", "recorder_node")
 
 
-def recorder_parameters(config_source: str, overrides: Sequence[str], output: str,
+def recorder_parameters(config: BenchConfig, overrides: Sequence[str], output: str,
                         last_sample: int, topics: Sequence[str] | None = None) -> dict:
-    params = {"config": config_source, "output": str(output),
-              "topics": list(topics or DEFAULT_TOPICS), "until_sample": int(last_sample)}
+    """Recorder node parameters; the sample topics are those the graph publishes each sample."""
+    sample_topics = ["/amb/displacement", "/amb/currents", "/amb/state"]
+    if config.controller.input == "collocated":
+        sample_topics.append("/amb/displacement_collocated")
+    params = {"config": config.source, "output": str(output),
+              "topics": list(topics or DEFAULT_TOPICS), "until_sample": int(last_sample),
+              "sample_topics": sample_topics}
     if overrides:
         params["overrides"] = list(overrides)
     return params

@@ -9,8 +9,9 @@ message info), both in ns of the system clock, as rosbag2 records them.
 Parameters: ``output`` (bag folder, must not exist or be empty), ``topics`` (names;
 types of the bench topics are known, others are discovered), ``config`` / ``overrides``
 (stored in the bag with the git revision), ``chunk_size`` [bytes], ``gate_topic`` (default
-``/amb/state``: subscribed last, once every other recorded topic has a publisher, so that a
-plant that waits for its /amb/state readers starts only when the recorder is ready),
+``/amb/state``: subscribed last, once every other ``sample_topics`` topic has a publisher,
+so that a plant that waits for its /amb/state readers starts only when the recorder is
+ready),
 ``until_sample`` with ``sample_topics`` (stop by itself once each of these topics has
 delivered that sample index; -1: run until SIGINT), ``discovery_timeout`` [s].  SIGINT (or
 reaching ``until_sample``) closes the bag: summary, metadata.yaml; the message counts per
@@ -30,7 +31,7 @@ from rclpy.serialization import deserialize_message
 
 from amb_bench.bag import qos as bag_qos
 from amb_bench.bag.runinfo import run_info
-from amb_bench.bag.scenarios import TOPIC_TYPES
+from amb_bench.bag.topics import TOPIC_TYPES
 from amb_bench.bag.writer import DEFAULT_CHUNK_SIZE, BagError, BagWriter
 from amb_plant import ros_io
 
@@ -70,7 +71,8 @@ class RecorderNode(Node):
                               "stop after this sample index on every sample topic (-1: never)")
         self.sample_topics = list(d(self, "sample_topics", [
             ros_io.TOPIC_DISPLACEMENT, ros_io.TOPIC_CURRENTS, ros_io.TOPIC_STATE],
-            "topics whose sample index until_sample watches"))
+            "topics with every sample: the gate waits for their publishers, until_sample "
+            "watches them"))
         self.discovery_timeout = d(self, "discovery_timeout", 10.0,
                                    "wall seconds to wait for the type of an unknown topic")
         self.writer = BagWriter(self.output, run_info(config, recorder="recorder_node"),
@@ -103,9 +105,10 @@ class RecorderNode(Node):
                 continue
             self.subscribe(topic, type_name)
         if self.gate_topic in self.wanted and self.gate_topic not in self.subscriptions_by_topic:
-            others = [s for t, s in self.subscriptions_by_topic.items()]
-            ready = all(s.get_publisher_count() > 0 for s in others) and \
-                len(others) == len(self.wanted) - 1
+            required = [t for t in self.sample_topics if t in self.wanted and t != self.gate_topic]
+            ready = all(t in self.subscriptions_by_topic and
+                        self.subscriptions_by_topic[t].get_publisher_count() > 0
+                        for t in required)
             if ready or time.monotonic() - self.started > self.discovery_timeout:
                 self.gate_since = self.gate_since or time.monotonic()
                 if time.monotonic() - self.gate_since > 0.5 or not ready:  # as the collector

@@ -20,7 +20,8 @@ import numpy as np
 
 from amb_bench.bag.reader import Bag
 from amb_bench.bag.runinfo import config_of, run_info
-from amb_bench.bag.scenarios import STATUS_EVERY, TOPIC_TYPES, Encoder, header
+from amb_bench.bag.scenarios import STATUS_EVERY, Encoder, header
+from amb_bench.bag.topics import TOPIC_TYPES
 from amb_bench.bag.writer import BagWriter
 from amb_controller.registry import build_controller
 from amb_observer.recollocation import build_recollocation

@@ -22,6 +22,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from amb_bench.bag import definitions
 from amb_bench.bag.runinfo import run_info
+from amb_bench.bag.topics import TOPIC_TYPES
 from amb_bench.bag.writer import BagWriter
 from amb_controller.excitation import Excitation, build_excitation
 from amb_controller.registry import build_controller
@@ -30,14 +31,6 @@ from amb_plant.config import BenchConfig, load_config
 from amb_plant.rigid_rotor import BEARING_AXES, COORDINATES, SENSOR_AXES
 from amb_plant.simulator import PlantSimulator
 
-TOPIC_TYPES = {
-    "/amb/displacement": "amb_interfaces/msg/Displacement",
-    "/amb/displacement_collocated": "amb_interfaces/msg/Displacement",
-    "/amb/excitation": "amb_interfaces/msg/Displacement",
-    "/amb/currents": "amb_interfaces/msg/CoilCurrents",
-    "/amb/state": "amb_interfaces/msg/PlantState",
-    "/amb/controller_status": "amb_interfaces/msg/ControllerStatus",
-}
 STATUS_EVERY = 100
 
 
