@@ -199,3 +199,84 @@ def test_killed_controller_is_reported_and_a_restarted_one_takes_over(domain_id)
     assert "lockstep timeout" in plant_log and stalled <= killed_at + 2
     assert np.all(np.isfinite(trajectory.state))
     assert np.max(np.abs(trajectory.bearing_position[-200:])) < 1e-4
+
+
+def test_killed_controller_in_realtime_lands_on_touchdown_and_restart_relevitates(domain_id):
+    """Realtime at 200 Hz (the soft bearings of test_graph's realtime test) with touchdown
+    bearings at 0.2 mm: the plant holds the last currents of a killed controller, the rotor
+    lands on the touchdown bearings without NaN, a restarted controller lifts it again."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.experimental import EventsExecutor
+
+    from amb_bench.graph import (
+        RunCollector,
+        executable,
+        graph_environment,
+        node_parameters,
+        start_processes,
+        stop_processes,
+    )
+
+    overrides = ["sample_time=5e-3", "plant.integration_step=1e-4", "bearings.k_s=2e3",
+                 "controller.k_d=1.0", "touchdown.clearance=2e-4"]
+    config = load_config("rigid_seed000", overrides)
+    duration = 8.0
+    last = round(duration / config.sample_time)
+    params = node_parameters(config, overrides, duration, {"x_a": 0.01}, "realtime")
+    params["plant_node"]["min_state_subscribers"] = 2  # the collector and the touchdown reader
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    executor = EventsExecutor(context=context)
+    collector = RunCollector(context=context)
+    touchdown: dict[int, bool] = {}
+    from amb_interfaces.msg import PlantState
+
+    collector.create_subscription(PlantState, "/amb/state",
+                                  lambda m: touchdown.setdefault(m.sample, m.touchdown), 1000)
+    executor.add_node(collector)
+    folder = Path(tempfile.mkdtemp(prefix="amb_kill_rt_"))
+    children = {}
+
+    def spin_until(condition, timeout):
+        deadline = time.monotonic() + timeout
+        while not condition() and time.monotonic() < deadline:
+            collector.connect()
+            executor.spin_once(timeout_sec=0.02)
+        return condition()
+
+    try:
+        children = start_processes(params, folder, domain_id)
+        assert spin_until(lambda: len(collector.states) > 200, 60)  # 1 s levitated
+        children["controller_node"].send_signal(signal.SIGKILL)
+        children["controller_node"].wait()
+        killed = max(collector.states)
+        assert spin_until(lambda: any(v for k, v in touchdown.items() if k > killed), 10)
+        landed = min(k for k, v in touchdown.items() if k > killed and v)
+        spin_until(lambda: False, 1.0)
+        log = open(folder / "controller_node_2.log", "w")  # noqa: SIM115
+        children["controller_node"] = subprocess.Popen(
+            [executable("amb_controller", "controller_node"), "--ros-args", "--params-file",
+             str(folder / "params.yaml")], env=graph_environment(domain_id), stdout=log,
+            stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        log.close()
+        assert spin_until(lambda: collector.complete(last, need_currents=False), 60)
+        trajectory = collector.trajectory(config, last, hold_missing_currents=True)
+    finally:
+        stop_processes(children, folder)
+        executor.remove_node(collector)
+        collector.destroy_node()
+        executor.shutdown()
+        context.try_shutdown()
+    x = np.abs(trajectory.bearing_position)
+    clearance = 2e-4
+    on_ring = [k for k in range(landed, last + 1) if touchdown.get(k)]
+    lifted = max(on_ring) + 1
+    print(f"killed at sample {killed}, touchdown from sample {landed} "
+          f"({(landed - killed) * 5e-3:.2f} s later), max displacement "
+          f"{np.max(x):.3e} m (clearance {clearance} m), lifted at sample {lifted}; last 0.5 s "
+          f"peak {np.max(x[-100:]):.3e} m")
+    assert np.all(np.isfinite(trajectory.state))
+    assert np.max(x) < 2 * clearance  # the ring holds it (contact stiffness 1e8 N/m)
+    assert lifted < last - 100 and not any(touchdown.get(k) for k in range(lifted, last + 1))
+    assert np.max(x[-100:]) < 0.5 * clearance
