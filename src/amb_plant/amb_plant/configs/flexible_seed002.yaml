@@ -59,6 +59,12 @@ magnets:                    # Table I and Appendix A.1-A.2
 unbalance:
   mass: 0.00588             # rho [kg]
   eccentricity: 0.031       # e [m]
+touchdown:                  # backup bearings at the bearing planes (amb_plant.touchdown); assumed,
+  clearance: 2.54e-4        # radial clearance [m]: half the air gap h_0 (not in seed 002)
+  stiffness: 1.0e8          # contact stiffness [N/m]
+  damping: 2.0e3            # contact damping [N s/m]
+  friction: 0.1             # Coulomb friction coefficient
+# bearings.law: nonlinear   # magnet law (A.1) instead of F = k_i i + k_s x (default linear)
 controller:
   type: pd
   input: collocated
