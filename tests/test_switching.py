@@ -295,3 +295,36 @@ def test_service_and_parameter_switch_strictly(node_graph):
         executor.spin_once(timeout_sec=0.05)
     assert answers and all(math.isfinite(v) for v in answers[0].current)
     assert answers[0].header.frame_id == node.source
+
+
+def test_amb_switch_on_a_running_graph(domain_id):
+    """``amb run`` prints its domain id; ``amb switch`` there: lqr ok, unstable pd refused."""
+    import json
+    import subprocess
+
+    overrides = ["--set", "sample_time=1e-3", "--set", "plant.integration_step=1e-4"]
+    run = subprocess.Popen(["amb", "run", "rigid_seed000", *overrides, "--duration", "10",
+                            "--domain-id", str(domain_id), "--in-process", "--json"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        switch = ["amb", "switch", "--domain-id", str(domain_id), "--timeout", "30"]
+        ok = subprocess.run([*switch, "lqr"], capture_output=True, text=True, timeout=60)
+        refused = subprocess.run([*switch, "pd", "--set", "k_p=10000"], capture_output=True,
+                                 text=True, timeout=60)
+        malformed = subprocess.run([*switch, "pd", "--set", "k_p"], capture_output=True,
+                                   text=True, timeout=60)
+        out, err = run.communicate(timeout=120)
+    finally:
+        if run.poll() is None:
+            run.kill()
+            run.wait()
+    print(ok.stdout, refused.stdout, malformed.stderr, sep="\n")
+    assert f"ROS_DOMAIN_ID {domain_id}" in err
+    assert ok.returncode == 0 and "ok: true" in ok.stdout and "pd -> lqr" in ok.stdout
+    assert refused.returncode == 1 and "ok: false" in refused.stdout
+    assert "unstable" in refused.stdout and "lqr stays active" in refused.stdout
+    assert malformed.returncode == 2 and "KEY=VALUE" in malformed.stderr
+    summary = json.loads(out)
+    print(f"run: controllers {summary['controllers']}, stable {summary['stable']}")
+    assert [c["controller"] for c in summary["controllers"]] == ["pd", "lqr"]
+    assert summary["stable"]
