@@ -368,3 +368,18 @@ def test_coil_currents_on_the_nonlinear_magnets(currents):
         assert np.all(error <= 1e-9 * np.max(np.abs(controller.force)))
     else:
         assert np.max(error) > 1e-6  # the linearization is not exact off centre
+
+
+@needs_seed002
+@pytest.mark.parametrize("currents", ["linear", "nonlinear"])
+def test_bumpless_initialize_continues_the_last_current(currents):
+    from amb_controller.registry import build_controller
+
+    config = load_config("flexible_seed002", SMC_GRAPH + [f"smc.currents={currents}"])
+    controller = build_controller(config)
+    y, v = np.array([3e-6, -2e-6, 1e-6, 0.0]), np.array([1e-3, 0.0, -2e-3, 5e-4])
+    last = np.array([0.05, -0.02, 0.01, 0.0])
+    controller.initialize(y, v, last)
+    got = controller.update(y + config.sample_time * v, v).currents
+    print(f"{currents}: handed over {last} A, first smc output {got} A")
+    np.testing.assert_allclose(got, last, atol=1e-12)

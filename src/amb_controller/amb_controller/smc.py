@@ -614,6 +614,29 @@ class SlidingModeController:
         currents = np.clip(raw, -self.current_limit, self.current_limit)
         return ControlOutput(currents, bool(np.any(currents != raw)))
 
+    def initialize(self, position: np.ndarray, velocity: np.ndarray | None,
+                   current: np.ndarray) -> None:
+        """Bumpless transfer: X^ = 0 and the integral Z chosen so that the next sample, with
+        the measurement extrapolated to y + T v, gives ``current`` again (exactly while the
+        required K_G sat(S / phi) = -P* Y - P_bar C* B F lies inside the layers, else the
+        nearest saturated value).  F is the force ``current`` makes at y + T v."""
+        t = self.sample_time
+        y = np.asarray(position, dtype=float)
+        v = np.zeros(self.n_axes) if velocity is None else np.asarray(velocity, dtype=float)
+        y_next = y + t * v
+        if self.magnets is None:
+            force = self.k_i * np.asarray(current, dtype=float) + self.k_s * y_next  # (A.3)
+        else:
+            force = self.magnets.force(np.asarray(current, dtype=float), y_next)  # (A.1)
+        d, g = self.design, self.gains
+        y_full = np.concatenate([y_next, v])
+        wanted = -d.P_star @ y_full - d.PCB @ force
+        s = g.phi * np.clip(wanted / g.K_v, -1.0, 1.0)
+        z_next = (s - d.P @ y_full) / np.diag(d.Lambda_I)
+        self.law.reset()
+        self.law.z = z_next - 0.5 * t * (y_next + y)
+        self.law.last_position = y
+
     def discrete_system(self, measured_velocity: bool) -> tuple[np.ndarray, ...]:
         """Inside the boundary layers, from y to currents: the law's LTI form with (A.3)."""
         a, b, c, d = self.law.linear_system(measured_velocity)
