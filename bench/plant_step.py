@@ -23,14 +23,20 @@ Target: at least 5x real time and faster than solve_ivp.
 
 from __future__ import annotations
 
-import argparse
-import time
+import os
 
-import numpy as np
-from scipy.integrate import solve_ivp
+# The plant's matrices (49 x 41 at most) are far too small for BLAS threads: with two
+# OpenBLAS threads on two cores a step costs twice the CPU and more wall time.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from amb_plant.config import load_config
-from amb_plant.simulator import PlantSimulator
+import argparse  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+from scipy.integrate import solve_ivp  # noqa: E402
+
+from amb_plant.config import load_config  # noqa: E402
+from amb_plant.simulator import PlantSimulator  # noqa: E402
 
 
 def pd_gains(config) -> tuple[float, float]:
@@ -47,16 +53,15 @@ def initial_state(sim: PlantSimulator) -> np.ndarray:
 
 def run_simulator(sim: PlantSimulator, x0: np.ndarray, samples: int, k_p: float, k_d: float):
     sim.state = x0.copy()
-    c, cv = sim.c_act, sim.c_act_velocity
+    outputs = np.vstack([sim.c_act, -(k_p * sim.c_act + k_d * sim.c_act_velocity)])
     out = np.empty((samples + 1, 4))
     start, cpu = time.perf_counter(), time.process_time()
     for k in range(samples):
-        x = sim.state
-        y = c @ x
-        out[k] = y
-        sim.step(-k_p * y - k_d * (cv @ x))
+        z = outputs @ sim.state  # bearing displacements and the PD currents
+        out[k] = z[:4]
+        sim.step(z[4:])
     wall, cpu = time.perf_counter() - start, time.process_time() - cpu
-    out[samples] = c @ sim.state
+    out[samples] = sim.c_act @ sim.state
     return out, wall, cpu
 
 

@@ -99,6 +99,14 @@ class Unbalance:
         """Force over a step centred at ``t_mid`` as mean + slope (s - h/2): the midpoint
         force times sinc(Omega h / 2) (the exact mean of a vector rotating at constant
         speed) and the midpoint rate [N, N, N/s, N/s]."""
+        if profile.constant:  # the common case in few operations
+            omega = profile.initial
+            half = 0.5 * omega * step
+            phi = omega * t_mid + self.phase
+            c, s = math.cos(phi), math.sin(phi)
+            mean = self.mass * self.eccentricity * omega * omega
+            mean, rate = mean * (math.sin(half) / half if half != 0 else 1.0), mean * omega
+            return mean * c, mean * s, -rate * s, rate * c
         half = 0.5 * profile.speed(t_mid) * step
         scale = math.sin(half) / half if half != 0 else 1.0
         f_x, f_y = self.force(profile, t_mid)

@@ -86,6 +86,9 @@ class PlantSimulator:
         self.physics = (self.nonlinear or not self.amplifier.ideal or self.unbalance.active
                         or not self.profile.constant)
         n = self.ss.A.shape[0] + (len(BEARING_AXES) if self.amplifier.dynamic else 0)
+        self.substeps = config.substeps
+        self._flags = (not self.profile.constant, self.unbalance.active, self.nonlinear,
+                       self.amplifier.dynamic)
         self.state = np.zeros(n)
         self.sample = 0
         self.touchdown = False
@@ -102,6 +105,7 @@ class PlantSimulator:
             if self.touchdown_bearings is not None:
                 self.gamma_force = discretize(self.ss.A, self.ss.B_force, self.h)[1]
         if self.touchdown_bearings is not None:
+            self._clearance_squared = self.touchdown_bearings.clearance**2
             self.g_y = self.c_act @ self.gamma_force
             self.g_v = self.c_act_velocity @ self.gamma_force
 
@@ -137,9 +141,9 @@ class PlantSimulator:
             self.gap_min = (1.0 - GAP_FRACTION) * m.air_gap
             self.h8 = np.concatenate([np.full(4, m.constant), np.full(4, -m.constant)])
             self.bias8 = np.concatenate([m.bias_top, np.full(4, m.bias_bottom)])
-        forces = ((12 + (4 if self.amplifier.dynamic else 0) if self.nonlinear else 0)
-                  + (4 if self.unbalance.active else 0))
-        self.held = np.zeros(forces)  # magnet terms H I^2 / gap^2 and unbalance force, held
+        magnet_rows = 16 if self.amplifier.dynamic else 8  # gaps (+ coil currents) at midpoint
+        self.held = np.zeros((8 + magnet_rows if self.nonlinear else 0)
+                             + (4 if self.unbalance.active else 0))
         self.u = np.zeros(len(BEARING_AXES))
         self._xa, self._x_view, self._previous = None, None, None
         self._discretize(self.profile.speed(0.5 * self.h))
@@ -147,9 +151,16 @@ class PlantSimulator:
     def _discretize(self, speed: float) -> None:
         """The step matrices at the reference speed.
 
-        ``z = M [x; 1]`` gives ``[Phi' x + Gamma_cmd i_cmd + offset; 1]`` and, for the
-        magnets, the gaps ``h_0 -+ x`` and (with a bandwidth) the coil currents; then
-        ``[x+; 1] = z[:n + 1] + G held`` with the held magnet terms and unbalance force.
+        Kernel input ``xa = [x; 1; i_cmd]``.  ``z = K xa`` holds ``[Phi x + Gamma_cmd i_cmd
+        + offset; 1; i_cmd]`` (the next ``xa`` without the held terms), then for the
+        magnets ``1.5 g(x)`` and ``0.5 g(x)`` with ``g`` the gaps ``h_0 -+ C x`` (and
+        with a bandwidth the coil currents ``I_b2 + i, I_0 - i``), so that
+        ``g_mid = 1.5 g(x_k) - 0.5 g(x_{k-1})`` is one subtraction, and for an ideal
+        amplifier the coil currents ``I_b2 + i_cmd, I_0 - i_cmd``.  Then
+        ``xa+ = z[:n + 5] + G held`` with ``held = [H I^2 / g^2 (8), g_mid (8 or 16),
+        unbalance mean and rate (4)]``: ``G`` holds Gamma_f for the magnet terms,
+        ``-Gamma_f k_s`` on the ``h_0 + C x`` gaps and ``-Gamma_f k_i`` on the coil
+        currents I_b2 + i (their constants go into ``offset``).
         """
         a, b_cmd, b_force = self._linear_part(speed)
         n = len(self.state)
@@ -157,48 +168,40 @@ class PlantSimulator:
         self.gamma_cmd = psi @ b_cmd
         self.gamma_force = psi @ b_force
         self.gamma_gyro = psi @ self.a_gyro
-        self.offset = np.zeros(n)
+        offset, gamma_cmd = np.zeros(n), self.gamma_cmd
         columns = []
-        rows = [np.hstack([phi, np.zeros((n, 1))]), np.eye(1, n + 1, n)]
+        rows = []
         if self.nonlinear:  # hold F - k_s x - k_i i (magnet terms, x and i at the midpoint)
             m = self.magnets
+            g_f = self.gamma_force
             if not self.amplifier.dynamic:  # i = i_cmd held over the sample: exact
-                self.gamma_cmd = self.gamma_cmd - self.gamma_force * m.current_stiffness
-            self.offset = -self.gamma_force @ m.weight
-            columns += [self.gamma_force, self.gamma_force,
-                        -self.gamma_force * m.position_stiffness]
-            if self.amplifier.dynamic:
-                columns.append(-self.gamma_force * m.current_stiffness)
-            c8 = np.vstack([-self.c_act, self.c_act])  # gaps h_0 - x, h_0 + x
-            rows.append(np.hstack([c8, np.full((8, 1), m.air_gap)]))
+                gamma_cmd = gamma_cmd - g_f * m.current_stiffness
+            offset = -g_f @ m.weight + g_f @ (m.position_stiffness * m.air_gap)
+            gaps = np.hstack([np.vstack([-self.c_act, self.c_act]),
+                              np.full((8, 1), m.air_gap), np.zeros((8, 4))])
+            columns += [g_f, g_f, np.zeros((n, 4)), -g_f * m.position_stiffness]
+            magnet = [gaps]
             if self.amplifier.dynamic:
                 sel = np.zeros((4, n))
                 sel[:, self.ss.A.shape[0]:] = np.eye(4)
-                rows.append(np.hstack([np.vstack([sel, -sel]), self.bias8[:, None]]))
+                magnet.append(np.hstack([np.vstack([sel, -sel]), self.bias8[:, None],
+                                         np.zeros((8, 4))]))
+                columns += [-g_f * m.current_stiffness, np.zeros((n, 4))]
+                offset = offset + g_f @ (m.current_stiffness * m.bias_top)
+            magnet = np.vstack(magnet)
+            rows += [1.5 * magnet, 0.5 * magnet]
+            if not self.amplifier.dynamic:
+                rows.append(np.hstack([np.zeros((8, n)), self.bias8[:, None],
+                                       np.vstack([np.eye(4), -np.eye(4)])]))
         if self.unbalance.active:
             columns += first_order_hold(a, self._pad_rows(self.ss.B_unbalance), self.h)
-        self.kernel = np.vstack(rows)
-        self.kernel_held = np.vstack([np.hstack(columns), np.zeros((1, len(self.held)))]) \
+        top = np.zeros((n + 5, n + 5))
+        top[:n, :n], top[:n, n], top[:n, n + 1:] = phi, offset, gamma_cmd
+        top[n:, n:] = np.eye(5)
+        self.kernel = np.vstack([top, *rows])
+        self.kernel_held = np.vstack([np.hstack(columns), np.zeros((5, len(self.held)))]) \
             if columns else None
-        self.command_column, self.command_offset = self.gamma_cmd, self.offset
-        if self.nonlinear and not self.amplifier.dynamic:  # coil currents bias8 +- u
-            self.command_column = np.vstack([self.gamma_cmd, np.eye(4), -np.eye(4)])
-            self.command_offset = np.concatenate([self.offset, self.bias8])
         self.speed_ref = speed
-        self._set_command(self.u)
-
-    def _set_command(self, u: np.ndarray) -> None:
-        """Held commanded currents of a sample: the constant column of the kernel."""
-        self.u = u
-        n = len(self.state)
-        column = self.command_column @ u + self.command_offset
-        self.kernel[:n, n] = column[:n]
-        if self.nonlinear and not self.amplifier.dynamic:  # coil currents held (A.4-A.5)
-            coils = column[n:]
-            np.maximum(coils, 0.0, out=coils)
-            coils *= coils
-            coils *= self.h8
-            self.w8 = coils
 
     def _pad_rows(self, b: np.ndarray) -> np.ndarray:
         return np.vstack([b, np.zeros((len(self.state) - b.shape[0], b.shape[1]))])
@@ -259,53 +262,49 @@ class PlantSimulator:
         if self.physics:
             x = self._physics_sample(x, self.amplifier.command(u))
         elif self.touchdown_bearings is None:
-            for _ in range(self.config.substeps):
+            for _ in range(self.substeps):
                 x = self.phi @ x + self.gamma @ u
         else:
-            for _ in range(self.config.substeps):
+            for _ in range(self.substeps):
                 x = self._touchdown(self.phi @ x + self.gamma @ u)
         self.state = x
         self.sample += 1
         self.sensors.next_sample()
 
     def _physics_sample(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        self._set_command(u)
         n, h, t0 = len(self.state), self.h, self.time
-        ramp, unbalance = not self.profile.constant, self.unbalance.active
-        nonlinear, dynamic = self.nonlinear, self.amplifier.dynamic
+        ramp, unbalance, nonlinear, dynamic = self._flags
         touchdown = self.touchdown_bearings is not None
         held = self.held
         if x is self._x_view:
             xa, previous = self._xa, self._previous
         else:  # a new or externally changed state: no history to extrapolate from
-            xa, previous = np.append(x, 1.0), None
-        for j in range(self.config.substeps):
+            xa, previous = np.concatenate([x, [1.0], u]), None
+        xa[n + 1:] = u
+        self.u = u
+        rows = 16 if dynamic else 8  # magnet rows of the kernel, twice (1.5 g, 0.5 g)
+        top = n + 5
+        for j in range(self.substeps):
             t_mid = t0 + (j + 0.5) * h
             if ramp:
                 speed = self.profile.speed(t_mid)
                 if abs(speed - self.speed_ref) > SPEED_STEP:
                     self._discretize(speed)
             z = self.kernel @ xa
-            if nonlinear:  # gaps (and coil currents) extrapolated to the step's midpoint
-                now = z[n + 1:]
-                magnet = now.copy() if previous is None else 1.5 * now - 0.5 * previous
-                previous = now
-                np.subtract(magnet[4:8], self.magnets.air_gap, out=held[8:12])  # x
-                gaps = magnet[:8]
-                np.maximum(gaps, self.gap_min, out=gaps)
+            if nonlinear:
+                mid = held[8:8 + rows]
+                np.subtract(z[top:top + rows], z[top + rows:top + 2 * rows] if previous is None
+                            else previous, out=mid)
+                previous = z[top + rows:top + 2 * rows]
+                gaps = np.maximum(mid[:8], self.gap_min)
                 gaps *= gaps
-                if dynamic:
-                    coils = magnet[8:]
-                    np.subtract(coils[:4], self.magnets.bias_top, out=held[12:16])  # i
-                    np.maximum(coils, 0.0, out=coils)
-                    coils *= coils
-                    coils *= self.h8
-                    np.divide(coils, gaps, out=held[:8])
-                else:
-                    np.divide(self.w8, gaps, out=held[:8])
+                coils = np.maximum(mid[8:] if dynamic else z[top + 2 * rows:], 0.0)
+                coils *= coils
+                coils *= self.h8
+                np.divide(coils, gaps, out=held[:8])
             if unbalance:
                 held[-4:] = self.unbalance.step_terms(self.profile, t_mid, h)
-            xa = z[:n + 1] if self.kernel_held is None else z[:n + 1] + self.kernel_held @ held
+            xa = z[:top] if self.kernel_held is None else z[:top] + self.kernel_held @ held
             if ramp:
                 xa[:n] += (speed - self.speed_ref) * (self.gamma_gyro @ xa[:n])
             if touchdown:
@@ -318,8 +317,10 @@ class PlantSimulator:
         """Add the implicit contact force of this step (amb_plant.touchdown), count events."""
         bearings = self.touchdown_bearings
         y_free = self.c_act @ x_free
-        if not self.touchdown and max(bearings.radii(y_free)) <= bearings.clearance:
-            return x_free
+        if not self.touchdown:
+            x_a, x_b, y_a, y_b = y_free.tolist()
+            if max(x_a * x_a + y_a * y_a, x_b * x_b + y_b * y_b) <= self._clearance_squared:
+                return x_free
         force, contact, self._normal = bearings.contact_forces(
             y_free, self.c_act_velocity @ x_free, self.g_y, self.g_v,
             self.profile.speed(self.time), self._normal)
