@@ -193,3 +193,21 @@ def test_nonlinear_magnets_match_solve_ivp():
         peak = max(peak, np.abs(ss.C_actuator @ x).max())
     assert peak > 40e-6
     assert worst < 5e-4 * peak  # measured 1.2e-4 (4e-4 with the remainder held at x_k)
+
+
+@pytest.mark.parametrize("override, message", [
+    ("bearings.law=magnetic", "bearings.law: must be one of ['linear', 'nonlinear']"),
+    ("amplifier.bandwidth=0", "amplifier.bandwidth: must be > 0"),
+    ("amplifier.current_limit=-1", "amplifier.current_limit: must be > 0"),
+    ("sensors.noise=-1e-6", "sensors.noise: must be >= 0"),
+    ("sensors.quantization=.nan", "sensors.quantization: must be finite"),
+    ("sensors.seed=1.5", "sensors.seed: must be an integer"),
+    ("unbalance.mass=-1", "unbalance.mass: must be >= 0"),
+    ("touchdown.clearance=0", "touchdown.clearance: must be > 0"),
+    ("touchdown.friction=-0.1", "touchdown.friction: must be >= 0"),
+    ("bearings.law=nonlinear", "magnets.air_gap: missing (bearings.law nonlinear needs it)"),
+])
+def test_plant_physics_config_errors_name_the_key(override, message):
+    with pytest.raises(ConfigError) as error:
+        load_config("rigid_seed000", [override])
+    assert str(error.value).startswith(message)
