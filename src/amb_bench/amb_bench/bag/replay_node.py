@@ -3,8 +3,11 @@
 Every recorded topic gets a publisher with the bench QoS and the recorded CDR bytes are
 published as they are (no deserialization).  ``--rate F``: message i is sent at
 t0 + (log_i - log_0) / F wall time (F = 1: the recorded timing).  ``--lockstep``: as fast as
-the consumers take them: after each message the player waits until every matched reliable
-subscription has acknowledged it (``Publisher.wait_for_all_acked``).
+the consumers take them: after every ``window`` messages (default 500, half the bench QoS
+depth of 1000) the player waits until every matched reliable subscription has acknowledged
+all of them (``Publisher.wait_for_all_acked``), so a reader never has more than one window
+in flight.  (Acknowledging after each message would cost a DDS heartbeat period each.)
+Every play ends with that wait, so nothing is dropped when the player stops.
 """
 
 from __future__ import annotations
@@ -42,25 +45,30 @@ class BagPlayer(Node):
         return False
 
     def play(self, rate: float | None = None, lockstep: bool = False,
-             ack_timeout: float = 5.0) -> int:
+             ack_timeout: float = 10.0, window: int = 500) -> int:
         """Publish every message of the selected topics in log-time order; returns the count."""
         messages = sorted((m for m in self.bag.messages if m.channel_id in
                            self.publishers_by_channel), key=lambda m: m.log_time)
         if not messages:
             return 0
         start_wall, start_log = time.monotonic(), messages[0].log_time
-        for m in messages:
+        for i, m in enumerate(messages):
             if rate is not None:
                 delay = start_wall + (m.log_time - start_log) * 1e-9 / rate - time.monotonic()
                 if delay > 0:
                     time.sleep(delay)
-            publisher = self.publishers_by_channel[m.channel_id]
-            publisher.publish(bytes(m.data))
-            if lockstep and not publisher.wait_for_all_acked(
-                    rclpy.duration.Duration(seconds=ack_timeout)):
-                raise TimeoutError(f"replay: {self.bag.channels[m.channel_id].topic} not "
-                                   f"acknowledged within {ack_timeout} s")
+            self.publishers_by_channel[m.channel_id].publish(bytes(m.data))
+            if lockstep and (i + 1) % window == 0:
+                self.wait_acked(ack_timeout)
+        self.wait_acked(ack_timeout)
         return len(messages)
+
+    def wait_acked(self, timeout: float) -> None:
+        for channel_id, publisher in self.publishers_by_channel.items():
+            if publisher.get_subscription_count() and not publisher.wait_for_all_acked(
+                    rclpy.duration.Duration(seconds=timeout)):
+                raise TimeoutError(f"replay: {self.bag.channels[channel_id].topic} not "
+                                   f"acknowledged within {timeout} s")
 
 
 def main(args: list[str] | None = None) -> None:
