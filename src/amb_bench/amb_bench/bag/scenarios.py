@@ -83,6 +83,7 @@ class Scenario:
     duration: float = 0.05
     impulses: dict[str, float] = field(default_factory=dict)
     description: str = ""
+    switches: dict[int, str] = field(default_factory=dict)  # sample -> controller type
 
     def load(self) -> BenchConfig:
         return load_config(self.config, self.overrides)
@@ -93,6 +94,15 @@ SCENARIOS = {
     "impulse_standstill": Scenario(
         "impulse_standstill", "rigid_seed000", [], 0.05, {"x_a": 0.01},
         "rigid rotor at standstill, PD, force impulse 0.01 N s at x_a at t = 0"),
+    "unbalance_speed": Scenario(
+        "unbalance_speed", "rigid_seed000",
+        ["rotor.speed=1000", "unbalance.mass=0.001", "unbalance.eccentricity=0.05"], 0.1, {},
+        "rigid rotor at 1000 rad/s, PD, unbalance 1 g at 50 mm (5e-5 kg m), from rest"),
+    "controller_switch": Scenario(
+        "controller_switch", "rigid_seed000", [], 0.05, {"x_a": 0.01},
+        "impulse 0.01 N s at x_a, PD, switched to LQR before sample 200 (t = 0.02 s) "
+        "through amb_controller.switching.ControllerHost (interlock, bumpless transfer)",
+        {200: "lqr"}),
     "sensitivity_x_a": Scenario(
         "sensitivity_x_a", "rigid_seed000",
         ["excitation.type=chirp", "excitation.axis=x_a", "excitation.period=0.02",
@@ -103,7 +113,7 @@ SCENARIOS = {
 
 def run_to_bag(config: BenchConfig, folder: str | os.PathLike, duration: float,
                impulses: Mapping[str, float] | None = None, chunk_size: int | None = None,
-               **info: str) -> dict:
+               switches: Mapping[int, str] | None = None, **info: str) -> dict:
     """Simulate and record; returns the bag's metadata tree."""
     n = round(duration / config.sample_time)
     collocated = config.controller.input == "collocated"
@@ -122,7 +132,7 @@ def run_to_bag(config: BenchConfig, folder: str | os.PathLike, duration: float,
     def publish(topic: str, msg: dict, ns: int) -> None:
         writer.write(topic, encode(TOPIC_TYPES[topic], msg), ns, ns)
 
-    for k, ns, parts in simulate_samples(config, n, impulses or {}, excitation):
+    for k, ns, parts in simulate_samples(config, n, impulses or {}, excitation, switches):
         h = header(ns)
         publish("/amb/displacement", {"header": h, "sample": k, "axes": list(SENSOR_AXES),
                                       "position": parts["position"].tolist(),
@@ -143,7 +153,7 @@ def run_to_bag(config: BenchConfig, folder: str | os.PathLike, duration: float,
                                "touchdown_events": 0}, ns)
         if k % STATUS_EVERY == 0 or parts["saturated"]:
             publish("/amb/controller_status", {
-                "header": h, "sample": k, "active_controller": config.controller.type,
+                "header": h, "sample": k, "active_controller": parts["controller"],
                 "input_topic": "/amb/displacement_collocated" if collocated
                 else "/amb/displacement",
                 "saturated": parts["saturated"], "processed": k + 1, "rejected": 0,
@@ -152,14 +162,23 @@ def run_to_bag(config: BenchConfig, folder: str | os.PathLike, duration: float,
 
 
 def simulate_samples(config: BenchConfig, n: int, impulses: Mapping[str, float],
-                     excitation: Excitation | None):
-    """Yield (k, stamp ns, signals) for samples 0..n of the closed loop."""
+                     excitation: Excitation | None, switches: Mapping[int, str] | None = None):
+    """Yield (k, stamp ns, signals) for samples 0..n of the closed loop.
+
+    ``switches`` (sample -> controller type): the controller runs in a ``ControllerHost``
+    that switches before that sample, as controller_node's ``switch_schedule`` does.
+    """
     plant = PlantSimulator(config)
     for axis, impulse in impulses.items():
         plant.apply_impulse(axis, impulse)
     recollocation = build_recollocation(config) \
         if config.controller.input == "collocated" else None
-    controller = build_controller(config)
+    if switches:
+        from amb_controller.switching import ControllerHost
+
+        controller = ControllerHost(config)
+    else:
+        controller = build_controller(config)
     dt_ns = round(config.sample_time * 1e9)
     currents = np.zeros(len(BEARING_AXES))
     for k in range(n + 1):
@@ -169,6 +188,11 @@ def simulate_samples(config: BenchConfig, n: int, impulses: Mapping[str, float],
             seen, seen_velocity = recollocation.apply(position, velocity, currents)
         else:
             seen, seen_velocity = position, velocity
+        if switches and k in switches:
+            report = controller.switch(switches[k])
+            if not report.ok:
+                raise ValueError(f"scenario switch to {switches[k]} at sample {k} refused: "
+                                 f"{report.message}")
         d = excitation.value(k) if excitation is not None else np.zeros(len(seen))
         output = controller.update(seen - d, seen_velocity)
         currents = output.currents
@@ -177,6 +201,7 @@ def simulate_samples(config: BenchConfig, n: int, impulses: Mapping[str, float],
             "input": np.asarray(seen), "input_velocity": [] if seen_velocity is None
             else np.asarray(seen_velocity).tolist(),
             "excitation": d, "currents": currents, "saturated": bool(output.saturated),
+            "controller": controller.name,
             "q": plant.q, "dq": plant.dq}
         if k < n:
             plant.step(currents)
@@ -185,4 +210,5 @@ def simulate_samples(config: BenchConfig, n: int, impulses: Mapping[str, float],
 def record_scenario(name: str, folder: str | os.PathLike) -> dict:
     scenario = SCENARIOS[name]
     return run_to_bag(scenario.load(), folder, scenario.duration, scenario.impulses,
-                      scenario=name, command=f"amb bag scenario {name} -o {folder}")
+                      switches=scenario.switches, scenario=name,
+                      command=f"amb bag scenario {name} -o {folder}")
