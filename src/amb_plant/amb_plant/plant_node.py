@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import time
 
+from builtin_interfaces.msg import Time
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -208,12 +209,8 @@ class PlantNode(Node):
         self.pub_displacement.publish(ros_io.displacement_msg(
             k, stamp, SENSOR_AXES, self.sim.sensor_positions(), velocity))
         self.sent_at = time.monotonic()
-        sim = self.sim
-        state = PlantState(sample=k, coordinates=self.coordinates, q=sim.q.tolist(),
-                           dq=sim.dq.tolist(), rotor_speed=sim.speed, touchdown=sim.touchdown,
-                           touchdown_events=sim.touchdown_events)
-        state.header.stamp = stamp
-        self.pub_state.publish(state)
+        if self.pub_state.get_subscription_count() > 0:  # nobody to tell: skip building it
+            self.publish_state(stamp)
         if k % self.clock_every == 0:
             self.pub_clock.publish(ClockMsg(clock=stamp))
         if k == 0:
@@ -225,6 +222,14 @@ class PlantNode(Node):
                 f"run complete at sample {k} (t = {k * self.dt_ns / 1e9} s) after {wall:.3f} s "
                 f"wall ({k / wall if wall > 0 else float('inf'):.0f} samples/s), "
                 f"{self.late_samples} late samples, {self.lockstep_timeouts} lockstep timeouts")
+
+    def publish_state(self, stamp: Time) -> None:
+        sim = self.sim
+        state = PlantState(sample=sim.sample, coordinates=self.coordinates, q=sim.q.tolist(),
+                           dq=sim.dq.tolist(), rotor_speed=sim.speed, touchdown=sim.touchdown,
+                           touchdown_events=sim.touchdown_events)
+        state.header.stamp = stamp
+        self.pub_state.publish(state)
 
     def publish_diagnostics(self) -> None:
         level = ros_io.ERROR if self.lockstep_timeouts or self.command_source.conflict \

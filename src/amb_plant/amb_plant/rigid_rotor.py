@@ -11,6 +11,7 @@ Outputs: displacements at the sensor axes ``[x_c, x_d, y_c, y_d]`` [m].
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy.linalg import expm
@@ -47,7 +48,7 @@ class StateSpace:
     C_actuator: np.ndarray  # (4, 8) displacements at the bearing planes (B_C^T of eq. 61)
     B_unbalance: np.ndarray | None = None  # (n, 2) force [N] in x, y at the unbalanced disk
 
-    @property
+    @cached_property  # the plant reads it every sample
     def C_sensor_velocity(self) -> np.ndarray:
         """(4, 8) velocities at the sensor planes."""
         n = self.A.shape[0] // 2

@@ -8,6 +8,7 @@ duplicate or absurd sample index).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -24,18 +25,26 @@ class InputRejected(ValueError):
 
 
 def check_vector(values: Sequence[float] | np.ndarray, length: int, what: str) -> np.ndarray:
-    """Return ``values`` as a float array of ``length`` finite numbers, or raise."""
-    array = np.asarray(values, dtype=float)
-    if array.shape != (length,):
-        raise InputRejected("length", f"{what}: expected {length} values, got {array.size}")
-    if not np.all(np.isfinite(array)):
-        raise InputRejected("nan", f"{what}: contains NaN or inf: {array.tolist()}")
-    return array
+    """Return ``values`` as a float array of ``length`` finite numbers, or raise.
+
+    Plain Python for the few values of a message (a fraction of numpy's per-call cost).
+    """
+    if isinstance(values, np.ndarray) and values.ndim != 1:
+        raise InputRejected("length", f"{what}: expected {length} values, got {values.size}")
+    try:
+        finite = len(values) == length and all(map(math.isfinite, values))
+    except TypeError:  # not numbers
+        raise InputRejected("nan", f"{what}: not a sequence of numbers: {values!r}") from None
+    if len(values) != length:
+        raise InputRejected("length", f"{what}: expected {length} values, got {len(values)}")
+    if not finite:
+        raise InputRejected("nan", f"{what}: contains NaN or inf: {list(values)}")
+    return np.array(values, dtype=float)
 
 
 def check_axes(axes: Sequence[str], expected: Sequence[str], what: str) -> None:
     """The axis names must equal the expected ones, in order."""
-    if list(axes) != list(expected):
+    if tuple(axes) != tuple(expected):
         if len(axes) != len(expected):
             raise InputRejected("length", f"{what}: expected {len(expected)} axes "
                                           f"{list(expected)}, got {list(axes)}")
