@@ -134,3 +134,25 @@ def test_dds_recording_has_every_sample_and_equals_the_collector(dds_bag):
     assert counts["/amb/displacement"] >= samples and counts["/amb/currents"] >= samples
     recorded = np.array([states[k] for k in range(samples)])
     assert np.array_equal(recorded, run.trajectory.state)  # the same doubles the collector got
+
+
+def test_type_hash_equals_the_one_rmw_reports(domain_id):
+    """rosbag2 stores the endpoint's type hash; the recorder's table gives the same."""
+    import rclpy
+    from rclpy.context import Context
+
+    from amb_bench.bag.definitions import type_hash
+    from amb_bench.bag.recorder_node import message_class
+    from amb_bench.bag.topics import TOPIC_TYPES
+
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    try:
+        node = rclpy.create_node("hash_probe", context=context)
+        for i, type_name in enumerate(sorted(set(TOPIC_TYPES.values()))):
+            node.create_publisher(message_class(type_name), f"/hash_probe_{i}", 10)
+            info = node.get_publishers_info_by_topic(f"/hash_probe_{i}")
+            assert str(info[0].topic_type_hash) == type_hash(type_name)
+        node.destroy_node()
+    finally:
+        context.try_shutdown()

@@ -117,8 +117,11 @@ class RecorderNode(Node):
 
     def subscribe(self, topic: str, type_name: str) -> None:
         qos = ros_io.BENCH_QOS
-        offered = [profile_of(p.qos_profile) for p in self.get_publishers_info_by_topic(topic)]
-        self.writer.add_topic(topic, type_name, offered or [profile_of(qos)])
+        publishers = self.get_publishers_info_by_topic(topic)
+        offered = [profile_of(p.qos_profile) for p in publishers]
+        digest = str(publishers[0].topic_type_hash) if publishers else None  # as rosbag2
+        self.writer.add_topic(topic, type_name, offered or [profile_of(qos)],
+                              type_hash=digest if digest and digest.startswith("RIHS") else None)
         self.types[topic] = type_name
         cls = message_class(type_name)
         watch = self.until_sample >= 0 and topic in self.sample_topics
