@@ -5,10 +5,12 @@ A bag is a folder with ``<name>_0.mcap`` and ``metadata.yaml`` (version 9,
 message type, named ``pkg/msg/Type``, encoding ``ros2msg``, text from
 :func:`definitions.full_text`; one channel per topic, message encoding ``cdr``, metadata
 ``offered_qos_profiles`` (YAML) and ``topic_type_hash``; messages with log time (receive
-time) and publish time; chunks of ``chunk_size`` bytes, uncompressed, each written and
-flushed to the file when complete (so a killed recorder leaves every finished chunk); at
-the end the summary, a ``rosbag2`` metadata record (``serialized_metadata``) and an
-``amb_bench`` metadata record with the config and git revision of the run.
+time) and publish time; chunks of ``chunk_size`` bytes, uncompressed, each handed to the
+OS in one write when complete (``mcapio.McapFileWriter``; a killed recorder leaves every
+finished chunk).  An ``amb_bench`` metadata record with the config and git revision of the
+run comes first; at the end a ``rosbag2`` metadata record (``serialized_metadata``), the
+summary and the footer.  Unlike rosbag2's default (``noChunkCRC``) the chunks carry CRCs,
+so a flipped bit is found on reading.
 """
 
 from __future__ import annotations
