@@ -95,3 +95,13 @@ def test_lockstep_replay_over_dds_delivers_every_message(pd_bag, tmp_path):
         received = [repr(m) for m in again.iter_topic(topic)]
         assert len(sent) > 0
         assert received == sent + sent  # both plays, every message, in order
+
+
+def test_static_observer_through_reproduces_the_recorded_collocated_signals(pd_bag, tmp_path):
+    original = open_bag(pd_bag)
+    replay_through(original, "observer=static", tmp_path / "static")
+    replayed = open_bag(tmp_path / "static")
+    want = np.array([m.position for m in original.iter_topic("/amb/displacement_collocated")])
+    got = np.array([m.position for m in replayed.iter_topic("/amb/displacement_collocated")])
+    assert got.shape == want.shape == (501, 4)
+    assert np.max(np.abs(got - want)) <= 1e-12 * np.max(np.abs(want))
