@@ -72,8 +72,9 @@ class BagPlayer(Node):
 
 
 def main(args: list[str] | None = None) -> None:
+    """``replay_node BAG [--rate F | --lockstep] ...``: the same as ``amb replay``."""
     import sys
 
-    from amb_bench.bag.commands import main as commands_main
+    from amb_bench.cli import main as amb_main
 
-    raise SystemExit(commands_main(["replay", *(args or sys.argv[1:])]))
+    raise SystemExit(amb_main(["replay", *(sys.argv[1:] if args is None else args)]))
