@@ -91,3 +91,21 @@ def test_zone_limits_are_iso_14839_3_defaults():
     assert [zone(v, [3.0, 4.0, 5.0]) for v in (2.99, 3.0, 3.99, 4.5, 5.0, 9.0)] == \
         ["A", "B", "B", "C", "D", "D"]
     assert np.allclose(20 * np.log10([3.0, 4.0, 5.0]), [9.54, 12.04, 13.98], atol=0.01)
+
+
+def test_excitation_in_the_node_graph_gives_the_same_estimate(tmp_path, domain_id):
+    """controller_node adds the excitation; amb run --record; amb assess from the bag."""
+    from amb_bench.graph import run_graph
+
+    overrides = ["excitation.type=swept_sine", "excitation.axis=x_b", "excitation.period=0.02",
+                 "excitation.repeats=3", "excitation.f_start=50", "excitation.f_stop=2500"]
+    config = load_config("rigid_seed000", overrides)
+    run_graph(config, overrides, 0.06, {}, domain_id=domain_id, record=str(tmp_path / "bag"))
+    bag = open_bag(tmp_path / "bag")
+    assert bag.counts["/amb/excitation"] >= 601
+    entry = assess(bag, keep_curves=True)["sensitivity"]["axes"]["x_b"]
+    curve = entry["curve"]
+    want = sensitivity_by_hand(config, curve["f"])[:, 1, 1]
+    error = np.abs(curve["estimate"] - want) / np.abs(want)
+    print(f"graph x_b: {len(want)} lines, max deviation {100 * error.max():.3f} %")
+    assert len(want) >= 20 and error.max() < TOLERANCE
