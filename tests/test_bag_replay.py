@@ -72,10 +72,13 @@ def test_lockstep_replay_over_dds_delivers_every_message(pd_bag, tmp_path):
         executor.add_node(player)
         assert player.wait_for_subscribers(executor, 30.0)
         time.sleep(0.5)  # the recorder's readers match its writers' side a little later
-        start = time.monotonic()
-        count = player.play(lockstep=True)
+        start = time.monotonic()  # lockstep from the command line (short writer heartbeat)
+        done = subprocess.run(["amb", "replay", str(pd_bag), "--lockstep"],
+                              env=graph_environment(domain), capture_output=True, text=True,
+                              timeout=120)
         lockstep_wall = time.monotonic() - start
-        assert count == len(original.messages)
+        assert done.returncode == 0, done.stderr
+        assert f"published {len(original.messages)} messages" in done.stdout
         start = time.monotonic()
         player.play(rate=0.5, lockstep=False)  # recorded timing slowed to half speed
         paced_wall = time.monotonic() - start

@@ -154,8 +154,10 @@ def cmd_replay(args: argparse.Namespace) -> int:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    from amb_bench.bag.replay_node import BagPlayer
+    from amb_bench.bag.replay_node import BagPlayer, fast_heartbeat_profile
 
+    if args.lockstep:
+        fast_heartbeat_profile()
     rclpy.init()
     try:
         player = BagPlayer(bag, args.topics)

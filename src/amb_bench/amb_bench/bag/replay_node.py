@@ -6,8 +6,10 @@ t0 + (log_i - log_0) / F wall time (F = 1: the recorded timing).  ``--lockstep``
 the consumers take them: after every ``window`` messages (default 500, half the bench QoS
 depth of 1000) the player waits until every matched reliable subscription has acknowledged
 all of them (``Publisher.wait_for_all_acked``), so a reader never has more than one window
-in flight.  (Acknowledging after each message would cost a DDS heartbeat period each.)
-Every play ends with that wait, so nothing is dropped when the player stops.
+in flight.  Readers acknowledge on the writer's heartbeats, so ``amb replay --lockstep``
+gives its writers a 5 ms heartbeat period (a Fast DDS default profile, unless the user set
+one) instead of Fast DDS's 3 s.  Every play ends with that wait, so nothing is dropped when
+the player stops.
 """
 
 from __future__ import annotations
@@ -20,6 +22,37 @@ from rclpy.node import Node
 from amb_bench.bag.reader import Bag
 from amb_bench.bag.recorder_node import message_class
 from amb_plant import ros_io
+
+HEARTBEAT_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <data_writer profile_name="amb_replay_writer" is_default_profile="true">
+    <times>
+      <heartbeatPeriod><sec>0</sec><nanosec>{ns}</nanosec></heartbeatPeriod>
+    </times>
+  </data_writer>
+</profiles>
+"""
+
+
+def fast_heartbeat_profile(period: float = 0.005) -> str | None:
+    """Before rclpy.init: a Fast DDS default writer profile with a short heartbeat period.
+
+    The readers acknowledge on heartbeats (default every 3 s), so the lockstep barrier would
+    wait that long each window.  Left alone if the user has a profiles file of their own.
+    Returns the file written, or None.
+    """
+    import os
+    import tempfile
+
+    keys = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
+    if any(os.environ.get(k) for k in keys):
+        return None
+    handle, path = tempfile.mkstemp(prefix="amb_replay_", suffix=".xml")
+    with os.fdopen(handle, "w") as f:
+        f.write(HEARTBEAT_PROFILE.format(ns=round(period * 1e9)))
+    for key in keys:
+        os.environ[key] = path
+    return path
 
 
 class BagPlayer(Node):
