@@ -30,7 +30,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from amb_plant.amplifier import Amplifier
-from amb_plant.config import BenchConfig
+from amb_plant.config import BenchConfig, ConfigError
 from amb_plant.disturbance import SpeedProfile, Unbalance
 from amb_plant.magnets import GAP_FRACTION, magnet_bearings
 from amb_plant.models import plant_model
@@ -82,7 +82,8 @@ class PlantSimulator:
         self.nonlinear = config.section("bearings").get("law", "linear") == "nonlinear"
         self.magnets = magnet_bearings(config.section("magnets")) if self.nonlinear else None
         if self.unbalance.active and self.ss.B_unbalance is None:
-            raise InputRejected("axes", f"model {config.model}: no unbalanced disk (B_unbalance)")
+            raise ConfigError(f"unbalance.mass: model {config.model} has no unbalanced disk "
+                              f"(no B_unbalance)")
         self.physics = (self.nonlinear or not self.amplifier.ideal or self.unbalance.active
                         or not self.profile.constant)
         n = self.ss.A.shape[0] + (len(BEARING_AXES) if self.amplifier.dynamic else 0)
