@@ -69,10 +69,16 @@ class BagPlayer(Node):
                 self.publishers_by_channel[cid] = self.create_publisher(
                     cls, channel.topic, ros_io.BENCH_QOS)
 
-    def wait_for_subscribers(self, executor, timeout: float) -> bool:
+    def wait_for_subscribers(self, executor, timeout: float, settle: float = 0.5) -> bool:
+        """Wait until every topic has a reader, then ``settle`` s more: the readers match
+        the writers a little after the writers match them, and a volatile reliable reader
+        drops what comes before."""
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             if all(p.get_subscription_count() > 0 for p in self.publishers_by_channel.values()):
+                settled = time.monotonic() + settle
+                while time.monotonic() < settled:
+                    executor.spin_once(timeout_sec=0.05)
                 return True
             executor.spin_once(timeout_sec=0.05)
         return False
