@@ -18,7 +18,7 @@ relative to the largest displacement.  Speed: simulated seconds per wall second
 of the stepping (the PD law and bookkeeping are included for all three).
 Target: at least 5x real time and faster than solve_ivp.
 
-    python bench/plant_step.py [--duration 0.2] [--rtol 1e-4]
+    python bench/plant_step.py [--duration 0.2] [--rtol 1e-2]
 """
 
 from __future__ import annotations
@@ -105,7 +105,8 @@ def run_solve_ivp(sim: PlantSimulator, x0: np.ndarray, samples: int, k_p: float,
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=0.2, help="simulated seconds")
-    parser.add_argument("--rtol", type=float, default=1e-4, help="RK45 relative tolerance")
+    parser.add_argument("--rtol", type=float, default=1e-2,
+                        help="RK45 relative tolerance (1e-2: about our error)")
     parser.add_argument("--unbalance", type=float, default=0.1,
                         help="unbalance mass as a fraction of Table I's rho = 0.00588 kg")
     parser.add_argument("--reference-duration", type=float, default=None,
@@ -141,7 +142,8 @@ def main() -> None:
           f"time ({wall_rk45 / ref_samples * 1e6:.1f} us wall, {cpu_rk45 / ref_samples * 1e6:.1f}"
           f" us CPU per step, {nfev / ref_samples:.1f} evaluations), error {err_rk45:.2e}")
     print(f"speed-up over RK45: {(sim_ours / wall_ours) / (sim_ref / wall_rk45):.1f}x; "
-          f"target >= 5x real time: {'met' if sim_ours / wall_ours >= 5 else 'NOT met'}")
+          f"target >= 5x real time: {'met' if sim_ours / wall_ours >= 5 else 'NOT met'} "
+          f"(by CPU time {sim_ours / cpu_ours:.2f}x; wall below CPU means other load)")
 
 
 if __name__ == "__main__":

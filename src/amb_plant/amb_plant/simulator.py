@@ -26,6 +26,8 @@ when it has moved by more than ``SPEED_STEP``).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.linalg import expm
 
@@ -180,7 +182,8 @@ class PlantSimulator:
             offset = -g_f @ m.weight + g_f @ (m.position_stiffness * m.air_gap)
             gaps = np.hstack([np.vstack([-self.c_act, self.c_act]),
                               np.full((8, 1), m.air_gap), np.zeros((8, 4))])
-            columns += [g_f, g_f, np.zeros((n, 4)), -g_f * m.position_stiffness]
+            columns += [g_f * m.constant, -g_f * m.constant, np.zeros((n, 4)),
+                        -g_f * m.position_stiffness]  # magnet terms (I / g)^2 times +-H
             magnet = [gaps]
             if self.amplifier.dynamic:
                 sel = np.zeros((4, n))
@@ -256,8 +259,11 @@ class PlantSimulator:
     # --- stepping -----------------------------------------------------------------------
     def step(self, currents: np.ndarray) -> None:
         """Advance one control sample holding the currents [x_a, x_b, y_a, y_b] [A]."""
-        u = check_vector(currents, len(BEARING_AXES), "currents")
-        if max(map(abs, u.tolist())) > MAX_CURRENT:
+        u = np.asarray(currents, dtype=float)
+        values = u.tolist() if u.shape == (len(BEARING_AXES),) else None
+        if values is None or not all(map(math.isfinite, values)):
+            u = check_vector(currents, len(BEARING_AXES), "currents")  # raises, naming why
+        if max(map(abs, values)) > MAX_CURRENT:
             u = np.clip(u, -MAX_CURRENT, MAX_CURRENT)
         x = self.state
         if self.physics:
@@ -277,6 +283,7 @@ class PlantSimulator:
         ramp, unbalance, nonlinear, dynamic = self._flags
         touchdown = self.touchdown_bearings is not None
         held = self.held
+        bipolar_safe = nonlinear and max(map(abs, u.tolist())) <= self.magnets.bias_bottom
         if x is self._x_view:
             xa, previous = self._xa, self._previous
         else:  # a new or externally changed state: no history to extrapolate from
@@ -298,11 +305,12 @@ class PlantSimulator:
                             else previous, out=mid)
                 previous = z[top + rows:top + 2 * rows]
                 gaps = np.maximum(mid[:8], self.gap_min)
-                gaps *= gaps
-                coils = np.maximum(mid[8:] if dynamic else z[top + 2 * rows:], 0.0)
-                coils *= coils
-                coils *= self.h8
-                np.divide(coils, gaps, out=held[:8])
+                coils = mid[8:] if dynamic else z[top + 2 * rows:]
+                if dynamic or not bipolar_safe:  # unipolar coils: no negative current
+                    coils = np.maximum(coils, 0.0)
+                ratio = held[:8]
+                np.divide(coils, gaps, out=ratio)
+                ratio *= ratio  # (I / g)^2, H and sign in the kernel
             if unbalance:
                 held[-4:] = self.unbalance.step_terms(self.profile, t_mid, h)
             xa = z[:top] if self.kernel_held is None else z[:top] + self.kernel_held @ held
