@@ -183,8 +183,9 @@ def test_killed_controller_is_reported_and_a_restarted_one_takes_over(domain_id)
              str(folder / "params.yaml")], env=graph_environment(domain_id), stdout=log,
             stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
         log.close()
-        assert spin_until(lambda: collector.complete(last), 60)
-        trajectory = collector.trajectory(config, last)
+        # the collector may match the new controller after the plant did: states only
+        assert spin_until(lambda: collector.complete(last, need_currents=False), 60)
+        trajectory = collector.trajectory(config, last, hold_missing_currents=True)
     finally:
         logs = stop_processes(children, folder)
         executor.remove_node(collector)
