@@ -66,7 +66,7 @@ def explicit_contact_run(sim: PlantSimulator, samples: int) -> float:
     x = sim.state.copy()
     largest = 0.0
     for _ in range(samples):
-        y, v = sim.c_act @ x, sim.c_act_velocity @ x
+        y, v = sim.c_ring @ x, sim.c_ring_velocity @ x
         force = np.zeros(4)
         for ix, iy in PLANES:
             r = np.hypot(y[ix], y[iy])
@@ -75,8 +75,8 @@ def explicit_contact_run(sim: PlantSimulator, samples: int) -> float:
                 normal = max(td.stiffness * (r - td.clearance) + td.damping * (n @ v[[ix, iy]]),
                              0.0)
                 force[[ix, iy]] = -normal * n
-        x = sim.phi @ x + sim.gamma_force @ force
-        largest = max(largest, float(radii(sim.c_act @ x).max()))
+        x = sim.phi @ x + sim.gamma_ring @ force
+        largest = max(largest, float(radii(sim.c_ring @ x).max()))
         if not np.isfinite(largest) or largest > 1.0:
             break
     return largest
@@ -170,3 +170,22 @@ def test_plant_node_publishes_touchdown_on_amb_state(domain_id):
             node.destroy_node()
         executor.shutdown()
         context.try_shutdown()
+
+
+def test_rings_at_configured_planes():
+    """touchdown.positions: rings outside the bearings of the rigid rotor; it rests on them."""
+    config = load_config("rigid_seed000", ["touchdown.clearance=2.5e-4",
+                                           "touchdown.positions=[-0.7, 0.45]"])
+    sim = PlantSimulator(config)
+    run_uncontrolled(sim, 6000)
+    rings = radii(sim.c_ring @ sim.state)
+    assert np.all(rings > CLEARANCE) and np.all(rings < 1.03 * CLEARANCE)
+    assert np.abs(sim.c_ring_velocity @ sim.state).max() < 1e-3  # [m/s] settling on them
+    assert sim.touchdown and sim.touchdown_events >= 2
+
+
+def test_ring_positions_off_the_shaft_name_the_key():
+    from amb_plant.config import ConfigError
+
+    with pytest.raises(ConfigError, match=r"^touchdown\.positions: bearings\.positions: must"):
+        PlantSimulator(load_config("flexible_seed002", ["touchdown.positions=[0.02, 0.9]"]))

@@ -203,6 +203,7 @@ SCHEMA: dict[str, Field] = {
     "speed_ramp.rate": Field("float", required=False, default=0.0),
     "speed_ramp.target": Field("float", required=False),
     "touchdown.clearance": Field("float", required=False, check=_positive),
+    "touchdown.positions": Field("floats", required=False, length=2, check=_distinct),
     "touchdown.stiffness": Field("float", required=False, default=1.0e8, check=_positive),
     "touchdown.damping": Field("float", required=False, default=2.0e3, check=_non_negative),
     "touchdown.friction": Field("float", required=False, default=0.1, check=_non_negative),

@@ -32,7 +32,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from amb_plant.amplifier import Amplifier
-from amb_plant.config import BenchConfig, ConfigError
+from amb_plant.config import BenchConfig, ConfigError, replace_keys
 from amb_plant.disturbance import SpeedProfile, Unbalance
 from amb_plant.magnets import GAP_FRACTION, magnet_bearings
 from amb_plant.models import plant_model
@@ -101,16 +101,43 @@ class PlantSimulator:
         self._normal = [0.0, 0.0]  # normal contact forces of the last step [N]
         self.c_act = self._pad(self.ss.C_actuator)
         self.c_act_velocity = self._pad(self._velocity_rows(self.ss.C_actuator))
+        if self.touchdown_bearings is not None:
+            ring_output, self.ring_force = self._touchdown_planes()
+            self.c_ring = self._pad(ring_output)
+            self.c_ring_velocity = self._pad(self._velocity_rows(ring_output))
+            self._clearance_squared = self.touchdown_bearings.clearance**2
         if self.physics:
             self._build_physics()
         else:
             self.phi, self.gamma = discretize(self.ss.A, self.ss.B, self.h)
             if self.touchdown_bearings is not None:
-                self.gamma_force = discretize(self.ss.A, self.ss.B_force, self.h)[1]
-        if self.touchdown_bearings is not None:
-            self._clearance_squared = self.touchdown_bearings.clearance**2
-            self.g_y = self.c_act @ self.gamma_force
-            self.g_v = self.c_act_velocity @ self.gamma_force
+                self._set_ring_step(discretize(self.ss.A, self.ring_force, self.h)[1])
+
+    def _touchdown_planes(self) -> tuple[np.ndarray, np.ndarray]:
+        """(C, B_f) of the touchdown planes: the bearing axes, or ``touchdown.positions``
+        taken from the same model built with its bearings there (allowed only when that
+        leaves the structure -- A without k_s -- unchanged, i.e. the same coordinates)."""
+        positions = self.touchdown_bearings.positions
+        if positions is None:
+            return self.ss.C_actuator, self.ss.B_force
+        try:
+            moved = replace_keys(self.config, {"bearings.positions": list(positions),
+                                               "bearings.k_s": 0.0})
+        except ConfigError as error:
+            raise ConfigError(f"touchdown.positions: {error}") from None
+        base = plant_model(replace_keys(self.config, {"bearings.k_s": 0.0})).state_space().A
+        rings = plant_model(moved).state_space()
+        if rings.A.shape != base.shape or not np.allclose(
+                rings.A, base, rtol=1e-9, atol=1e-12 * np.abs(base).max()):
+            raise ConfigError(f"touchdown.positions: model {self.config.model} builds its "
+                              f"coordinates from the bearing planes; rings only at the bearings")
+        return rings.C_actuator, rings.B_force
+
+    def _set_ring_step(self, gamma_ring: np.ndarray) -> None:
+        """Held contact force -> state over one step, and its effect on the ring planes."""
+        self.gamma_ring = gamma_ring
+        self.g_y = self.c_ring @ gamma_ring
+        self.g_v = self.c_ring_velocity @ gamma_ring
 
     # --- matrices -----------------------------------------------------------------------
     def _velocity_rows(self, c: np.ndarray) -> np.ndarray:
@@ -170,6 +197,8 @@ class PlantSimulator:
         phi, psi = zoh_integrals(a, self.h)
         self.gamma_cmd = psi @ b_cmd
         self.gamma_force = psi @ b_force
+        if self.touchdown_bearings is not None:
+            self._set_ring_step(psi @ self._pad_rows(self.ring_force))
         self.gamma_gyro = psi @ self.a_gyro
         offset, gamma_cmd = np.zeros(n), self.gamma_cmd
         columns = []
@@ -325,17 +354,17 @@ class PlantSimulator:
     def _touchdown(self, x_free: np.ndarray) -> np.ndarray:
         """Add the implicit contact force of this step (amb_plant.touchdown), count events."""
         bearings = self.touchdown_bearings
-        y_free = self.c_act @ x_free
+        y_free = self.c_ring @ x_free
         if not self.touchdown:
             x_a, x_b, y_a, y_b = y_free.tolist()
             if max(x_a * x_a + y_a * y_a, x_b * x_b + y_b * y_b) <= self._clearance_squared:
                 return x_free
         force, contact, self._normal = bearings.contact_forces(
-            y_free, self.c_act_velocity @ x_free, self.g_y, self.g_v,
+            y_free, self.c_ring_velocity @ x_free, self.g_y, self.g_v,
             self.profile.speed(self.time), self._normal)
         self.touchdown_events += sum(1 for now, was in zip(contact, self._contact, strict=True)
                                      if now and not was)
         self._contact = contact
         self.touchdown = any(contact)
         self.contact_force = force
-        return x_free + self.gamma_force @ force if self.touchdown else x_free
+        return x_free + self.gamma_ring @ force if self.touchdown else x_free

@@ -1,8 +1,9 @@
-"""Touchdown (backup) bearings at the bearing planes (no rclpy).
+"""Touchdown (backup) bearings at the bearing planes or two given planes (no rclpy).
 
-Each bearing plane has a ring of radial clearance ``c`` around the rotor.  When the
-radial displacement ``r = |(x, y)|`` exceeds ``c``, the ring pushes back with a stiff
-spring-damper along the normal ``n = (x, y) / r`` and drags with Coulomb friction
+Each of the two planes (``touchdown.positions``, default the bearing planes; axes in
+the order ``x_a, x_b, y_a, y_b``) has a ring of radial clearance ``c`` around the
+rotor.  When the radial displacement ``r = |(x, y)|`` exceeds ``c``, the ring pushes
+back with a stiff spring-damper along the normal ``n = (x, y) / r`` and drags with Coulomb friction
 along the tangent ``t``:
 
     N = k (r - c) + d dr/dt  (>= 0),   F = -N n - mu N s(v_rel) t,
@@ -46,13 +47,17 @@ class TouchdownBearings:
     friction: float = 0.1
     journal_radius: float = 0.0
     slip_velocity: float = 1.0e-3
+    positions: tuple[float, float] | None = None  # axial z of the two rings (None: bearings)
 
     @classmethod
     def from_section(cls, touchdown: Mapping[str, Any]) -> TouchdownBearings | None:
         """None when ``touchdown.clearance`` is not set (no touchdown bearings)."""
         if touchdown.get("clearance") is None:
             return None
-        return cls(**{k: v for k, v in touchdown.items() if v is not None})
+        values = {k: v for k, v in touchdown.items() if v is not None}
+        if "positions" in values:
+            values["positions"] = tuple(values["positions"])
+        return cls(**values)
 
     def radii(self, y: np.ndarray) -> list[float]:
         """Radial displacement per plane [m] from ``[x_a, x_b, y_a, y_b]``."""
