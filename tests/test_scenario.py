@@ -222,7 +222,7 @@ def test_killed_controller_in_realtime_lands_on_touchdown_and_restart_relevitate
     overrides = ["sample_time=5e-3", "plant.integration_step=1e-4", "bearings.k_s=2e3",
                  "controller.k_d=1.0", "touchdown.clearance=2e-4"]
     config = load_config("rigid_seed000", overrides)
-    duration = 8.0
+    duration = 12.0  # restarting a controller process takes 2-5 s wall on 2 loaded cores
     last = round(duration / config.sample_time)
     params = node_parameters(config, overrides, duration, {"x_a": 0.01}, "realtime")
     params["plant_node"]["min_state_subscribers"] = 2  # the collector and the touchdown reader
@@ -279,5 +279,5 @@ def test_killed_controller_in_realtime_lands_on_touchdown_and_restart_relevitate
           f"peak {np.max(x[-100:]):.3e} m")
     assert np.all(np.isfinite(trajectory.state))
     assert np.max(x) < 2 * clearance  # the ring holds it (contact stiffness 1e8 N/m)
-    assert lifted < last - 100 and not any(touchdown.get(k) for k in range(lifted, last + 1))
+    assert lifted < last - 400 and not any(touchdown.get(k) for k in range(lifted, last + 1))
     assert np.max(x[-100:]) < 0.5 * clearance
