@@ -47,7 +47,7 @@ def test_interlock_eigenvalues_equal_python_control(controller):
     reference = python_control_poles(config)
     radius = float(np.max(np.abs(reference)))
     print(f"{controller}: max |z| interlock {check.spectral_radius:.12f}, python-control "
-          f"{radius:.12f}, margin {check.margin:.4g}, decay {check.decay_rate:.1f} 1/s")
+          f"{radius:.12f}, margin (decay rate) {check.margin:.1f} 1/s")
     assert len(check.eigenvalues) == len(reference)
     assert abs(check.spectral_radius - radius) < 1e-9
     assert np.allclose(np.sort_complex(check.eigenvalues), np.sort_complex(reference),
@@ -97,13 +97,25 @@ def test_destabilizing_gains_are_refused_and_change_nothing():
 
 
 def test_stability_margin_threshold():
-    """margin 1 - max|z|: pd at 1000 rad/s has 0.0118, lqr 0.0861 (python-control above)."""
-    config = load_config("rigid_seed000", [*SPEED, "switching.min_stability_margin=0.05"])
+    """Margin = slowest decay rate -ln(max|z|)/T: pd at 1000 rad/s 119 1/s, lqr 900 1/s."""
+    config = load_config("rigid_seed000", [*SPEED, "switching.min_stability_margin=500"])
     host = ControllerHost(config)
     refused = host.switch("pd", {"k_p": "30000"})
-    assert not refused.ok and "switching.min_stability_margin 0.05" in refused.message
+    assert not refused.ok and "switching.min_stability_margin 500 1/s" in refused.message
     accepted = host.switch("lqr")
-    assert accepted.ok and accepted.interlock.margin > 0.05 and host.name == "lqr"
+    assert accepted.ok and accepted.interlock.margin > 500 and host.name == "lqr"
+    rho = accepted.interlock.spectral_radius
+    assert accepted.interlock.margin == pytest.approx(-math.log(rho) / config.sample_time)
+
+
+def test_flexible_rotor_smc_passes_the_default_margin():
+    """flexible_seed002: smc's slowest mode keeps the open-loop flexible decay (README, issue 6)
+    and passes the default 5 1/s; pd is the start controller."""
+    config = load_config("flexible_seed002")
+    host = ControllerHost(config)
+    report = host.switch("smc")
+    print(report.message)
+    assert report.ok and 5.0 < report.interlock.margin < 20.0
 
 
 BAD_REQUESTS = {

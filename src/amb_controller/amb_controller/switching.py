@@ -10,7 +10,8 @@ active controller; ``ControllerHost.switch`` builds the candidate from a copy of
    ``lqr.bench_measurement``) with the candidate as a discrete LTI system
    (``discrete_system``: its estimator, filters and integrators included) and refuses when
    the spectral radius rho = max |z| of the closed loop (``lqr.closed_loop_eigenvalues``)
-   leaves a stability margin 1 - rho below ``switching.min_stability_margin``;
+   leaves a stability margin, the slowest decay rate sigma = -ln(rho) / T [1/s] (the
+   continuous equivalent of z = exp(s T)), below ``switching.min_stability_margin``;
 2. bumpless transfer (``initialize``): sets the candidate's internal state from the last
    measurement and the last current as if it had been running (estimator at the measured
    state, integrators chosen by least squares so that its output continues the last current,
@@ -57,7 +58,7 @@ class SwitchSettings:
     """The ``switching.*`` keys."""
 
     max_current_step: float  # [A] bound on the current step at the switch
-    min_stability_margin: float  # 1 - max |z| of the candidate's sampled closed loop
+    min_stability_margin: float  # [1/s] least decay rate -ln(max |z|) / T of the loop
     transfer_time: float  # [s] decay time of the remaining current mismatch (0: none)
 
     @classmethod
@@ -76,7 +77,8 @@ class Interlock:
 
     @property
     def margin(self) -> float:
-        return 1.0 - self.spectral_radius
+        """The stability margin: the decay rate [1/s] (negative when unstable)."""
+        return self.decay_rate
 
     @property
     def decay_rate(self) -> float:
@@ -236,8 +238,8 @@ class ControllerHost:
         if check.margin < wanted:
             raise SwitchRefused(
                 f"interlock: {name} closes the sampled loop at {self.speed:g} rad/s with "
-                f"max |z| = {check.spectral_radius:.6f} (margin {check.margin:.3g} < "
-                f"switching.min_stability_margin {wanted:g}"
+                f"max |z| = {check.spectral_radius:.6f} (decay rate {check.margin:.4g} 1/s < "
+                f"switching.min_stability_margin {wanted:g} 1/s"
                 f"{', unstable' if check.spectral_radius >= 1 else ''})")
         with self._lock:  # between two samples
             mismatch = self._prepare(candidate)
@@ -257,7 +259,7 @@ class ControllerHost:
             if transferred else ""
         return SwitchReport(
             True, f"switched {previous} -> {name}: sampled loop max |z| = "
-                  f"{check.spectral_radius:.6f} (margin {check.margin:.3g}) at "
+                  f"{check.spectral_radius:.6f} (decay rate {check.margin:.4g} 1/s) at "
                   f"{self.speed:g} rad/s; predicted current step {step:.3g} A{taken}",
             check, step, transferred)
 

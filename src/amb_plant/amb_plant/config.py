@@ -214,8 +214,8 @@ SCHEMA: dict[str, Field] = {
     # --- runtime switching, watchdog, excitation: issue 7 / 8 ----------------------------
     # issue 7: runtime controller switch (amb_controller.switching), watchdog, command source
     "switching.max_current_step": Field("float", required=False, default=0.5, check=_positive),
-    "switching.min_stability_margin": Field("float", required=False, default=1.0e-3,
-                                            check=_unit_margin),
+    "switching.min_stability_margin": Field("float", required=False, default=5.0,
+                                            check=_non_negative),
     "switching.transfer_time": Field("float", required=False, default=2.0e-3,
                                      check=_non_negative),
     "watchdog.periods": Field("int", required=False, default=50, check=_positive),
