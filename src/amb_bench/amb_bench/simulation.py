@@ -72,19 +72,19 @@ def simulate(config: BenchConfig, duration: float,
     )
 
 
-def summarize(traj: Trajectory) -> dict:
-    """Run summary: peaks per axis (keyed by axis name) and whether the response decays.
+def summarize(traj: Trajectory, clearance: float | None = None) -> dict:
+    """Run summary: peaks per axis (keyed by axis name) and whether the rotor stays levitated.
 
-    ``stable`` is true when every value is finite and the peak displacement over
-    the last quarter of the run is below half the peak over the whole run.
+    ``stable`` is true when every value is finite, the response is decaying (peak over the
+    last quarter of the run below half the overall peak) or bounded (last quarter's peak
+    within 5 % of the third quarter's, e.g. a steady unbalance response), and, with a
+    touchdown ``clearance`` [m], the bearing planes never reach it (radial displacement).
     """
     displacement = np.hstack([traj.bearing_position, traj.sensor_position])
     axes = BEARING_AXES + SENSOR_AXES
     finite = bool(np.all(np.isfinite(displacement)) and np.all(np.isfinite(traj.currents)))
     peak = np.max(np.abs(displacement), axis=0) if finite else np.full(len(axes), np.inf)
-    tail = displacement[-max(1, len(displacement) // 4):]
-    overall, last = float(np.max(peak)), float(np.max(np.abs(tail))) if finite else np.inf
-    stable = finite and (overall == 0.0 or last < 0.5 * overall)
+    stable = finite and _settled(np.abs(displacement)) and not _touches(traj, clearance)
     return {
         "stable": stable,
         "samples": int(len(traj.time)),
@@ -94,3 +94,21 @@ def summarize(traj: Trajectory) -> dict:
                                  strict=True)),
         "saturated_samples": int(np.count_nonzero(traj.saturated)),
     }
+
+
+def _settled(magnitude: np.ndarray) -> bool:
+    """Decaying or bounded: quarter peaks of |displacement| over the run."""
+    quarter = max(1, len(magnitude) // 4)
+    overall = float(np.max(magnitude))
+    last = float(np.max(magnitude[-quarter:]))
+    third = float(np.max(magnitude[-2 * quarter:-quarter])) if len(magnitude) >= 2 * quarter \
+        else overall
+    return overall == 0.0 or last < 0.5 * overall or last <= 1.05 * third
+
+
+def _touches(traj: Trajectory, clearance: float | None) -> bool:
+    """A bearing plane reaches the touchdown clearance (radial x, y displacement)."""
+    if clearance is None:
+        return False
+    x, y = traj.bearing_position[:, :2], traj.bearing_position[:, 2:]
+    return bool(np.any(np.hypot(x, y) >= clearance))

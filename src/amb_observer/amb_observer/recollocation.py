@@ -4,7 +4,9 @@
 P = T_b T_m^-1; ``observer`` runs the reduced-order observer of eqs. (73)-(76) on the
 sensor-plane positions and the currents, giving bearing-plane positions z = P_r
 [y; x_o2] (eq. 67) and velocities from the estimated state; ``auto`` takes static
-when P_r has the zero blocks of eq. (85) (every displacement measured), else observer.
+when P_r has the zero blocks of eq. (85) (every displacement measured), else observer;
+sensors already at the bearing planes (C_sensor = C_actuator, e.g. seed 002) need nothing
+but P = I.
 """
 
 from __future__ import annotations
@@ -69,6 +71,8 @@ def build_recollocation(config: BenchConfig) -> StaticMapping | ObserverRecolloc
     mode, result = config.recollocation.mode, None
     if mode == "auto":
         ss = plant_model(config).state_space()
+        if np.allclose(ss.C_sensor, ss.C_actuator):
+            return StaticMapping(config)  # collocated already: P = I, nothing to estimate
         result = recollocation(ss.A, ss.B, ss.C_sensor, ss.C_actuator)
         mode = "observer" if result.observer_needed else "static"
     return ObserverRecollocation(config, result) if mode == "observer" else StaticMapping(config)

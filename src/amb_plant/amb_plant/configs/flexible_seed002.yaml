@@ -57,8 +57,10 @@ magnets:                    # Table I and Appendix A.1-A.2
   supported_mass: 1.27      # m_t [kg]
   lever_arms: [0.102, 0.102]  # l_1, l_2 [m]
 unbalance:
-  mass: 0.00588             # rho [kg]
-  eccentricity: 0.031       # e [m]
+  mass: 0.00588             # rho [kg] (Table I)
+  eccentricity: 3.045e-3    # e [m]: rho e Omega^2 = 9.52 N at 6963 rpm, the unbalance bound of
+                            # the paper's verification and steady-state results; Table I prints
+                            # e = 0.031 m, which gives 96.9 N there (likely 0.0031 misprinted)
 touchdown:                  # backup bearings at the bearing planes (amb_plant.touchdown); assumed,
   clearance: 2.54e-4        # radial clearance [m]: half the air gap h_0 (not in seed 002)
   stiffness: 1.0e8          # contact stiffness [N/m]
