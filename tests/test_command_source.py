@@ -144,3 +144,43 @@ def test_rogue_publisher_does_not_change_the_trajectory(domain_id):
           f"library simulation {error:.3e}")
     assert len(sent) > 200 and ignored > 200
     assert error <= 1e-9 * np.max(np.abs(library.state))
+
+
+def test_recollocation_rejects_malformed_currents(domain_id):
+    """The other /amb/currents reader (the observer's input u, observer mode) rejects and
+    counts too."""
+    import math
+
+    from amb_observer.recollocation_node import RecollocationNode
+
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    executor = SingleThreadedExecutor(context=context)
+    from rclpy.parameter import Parameter
+
+    node = RecollocationNode(context=context, parameter_overrides=[Parameter(
+        "overrides", Parameter.Type.STRING_ARRAY, ["recollocation.mode=observer"])])
+    probe = rclpy.create_node("probe", context=context)
+    try:
+        for n in (node, probe):
+            executor.add_node(n)
+        pub = probe.create_publisher(CoilCurrents, "/amb/currents", 10)
+        assert spin_until(executor, lambda: pub.get_subscription_count() > 0)
+        bad = {"nan": dict(axes=BEARING, current=[math.nan, 0.0, 0.0, 0.0]),
+               "inf": dict(axes=BEARING, current=[0.0, -math.inf, 0.0, 0.0]),
+               "short": dict(axes=BEARING[:3], current=[0.0] * 3),
+               "long values": dict(axes=BEARING, current=[0.0] * 5),
+               "unknown axis": dict(axes=["x_a", "x_b", "y_a", "z"], current=[0.0] * 4)}
+        for fields in bad.values():
+            pub.publish(CoilCurrents(sample=1, **fields))
+        assert spin_until(executor, lambda: node.rejections.total == len(bad))
+        print(f"recollocation /amb/currents: tried {len(bad)} kinds, counted "
+              f"{dict(node.rejections.counts)}")
+        assert dict(node.rejections.counts) == {"nan": 2, "length": 2, "axes": 1}
+        assert np.array_equal(node.currents, np.zeros(4))
+    finally:
+        for n in (node, probe):
+            executor.remove_node(n)
+            n.destroy_node()
+        executor.shutdown()
+        context.try_shutdown()
