@@ -95,7 +95,7 @@ def check_mcap_layout(folder: Path) -> None:
     assert read == stats.message_count
     assert "rosbag2" in records and "serialized_metadata" in records["rosbag2"]
     run = records["amb_bench"]
-    assert yaml.safe_load(run["config"])["model"] == "rigid_rotor"
+    assert yaml.safe_load(run["config"])["model"] in ("rigid_rotor", "flexible_beam")
     assert len(run["git_revision"].split("-")[0]) == 40
     custom = yaml.safe_load((folder / "metadata.yaml").read_text())[
         "rosbag2_bagfile_information"]["custom_data"]

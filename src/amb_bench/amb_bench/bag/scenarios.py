@@ -108,6 +108,10 @@ SCENARIOS = {
         ["excitation.type=chirp", "excitation.axis=x_a", "excitation.period=0.02",
          "excitation.repeats=3"], 0.06, {},
         "rigid rotor at standstill, PD, periodic chirp 20..2000 Hz of 2 um on x_a"),
+    "flexible_unbalance": Scenario(
+        "flexible_unbalance", "flexible_seed002", [], 0.05, {"x_a": 1e-3},
+        "flexible rotor of seed 002 at 5750 rpm (40 states), PD, its unbalance "
+        "(6.5 N), force impulse 1e-3 N s at x_a at t = 0"),
 }
 
 

@@ -1,0 +1,148 @@
+rosbag2_bagfile_information:
+  version: 9
+  storage_identifier: mcap
+  duration:
+    nanoseconds: 50000000
+  starting_time:
+    nanoseconds_since_epoch: 0
+  message_count: 2010
+  topics_with_message_count:
+  - topic_metadata:
+      name: /amb/displacement
+      type: amb_interfaces/msg/Displacement
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: keep_last
+        depth: 1000
+        reliability: reliable
+        durability: volatile
+        deadline: &id001
+          sec: 9223372036
+          nsec: 854775807
+        lifespan: &id002
+          sec: 9223372036
+          nsec: 854775807
+        liveliness: automatic
+        liveliness_lease_duration: &id003
+          sec: 9223372036
+          nsec: 854775807
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_681aeac8233cc7c25658ba9f6cdf9985542e76f003d5d3c5ee493d93de9c9ffe
+    message_count: 501
+  - topic_metadata:
+      name: /amb/displacement_collocated
+      type: amb_interfaces/msg/Displacement
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: keep_last
+        depth: 1000
+        reliability: reliable
+        durability: volatile
+        deadline: *id001
+        lifespan: *id002
+        liveliness: automatic
+        liveliness_lease_duration: *id003
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_681aeac8233cc7c25658ba9f6cdf9985542e76f003d5d3c5ee493d93de9c9ffe
+    message_count: 501
+  - topic_metadata:
+      name: /amb/currents
+      type: amb_interfaces/msg/CoilCurrents
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: keep_last
+        depth: 1000
+        reliability: reliable
+        durability: volatile
+        deadline: *id001
+        lifespan: *id002
+        liveliness: automatic
+        liveliness_lease_duration: *id003
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_30fccf71373dc07ba4ede0b61b8117297ed1549d5efb49f997a2a621f9051241
+    message_count: 501
+  - topic_metadata:
+      name: /amb/state
+      type: amb_interfaces/msg/PlantState
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: keep_last
+        depth: 1000
+        reliability: reliable
+        durability: volatile
+        deadline: *id001
+        lifespan: *id002
+        liveliness: automatic
+        liveliness_lease_duration: *id003
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_8a8b8726e20ae2c03c50033bf6d7abeacfaae7a8681f640e2ed235dc52143c54
+    message_count: 501
+  - topic_metadata:
+      name: /amb/controller_status
+      type: amb_interfaces/msg/ControllerStatus
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: keep_last
+        depth: 1000
+        reliability: reliable
+        durability: volatile
+        deadline: *id001
+        lifespan: *id002
+        liveliness: automatic
+        liveliness_lease_duration: *id003
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_57e0e90c29cfd98ebc8699029a7820165e5e71bf01074b48ac60fe7b1a916666
+    message_count: 6
+  compression_format: ''
+  compression_mode: ''
+  relative_file_paths:
+  - flexible_unbalance_0.mcap
+  files:
+  - path: flexible_unbalance_0.mcap
+    starting_time:
+      nanoseconds_since_epoch: 0
+    duration:
+      nanoseconds: 50000000
+    message_count: 2010
+  custom_data:
+    config: "model: flexible_beam\nrotor:\n  mass: null\n  inertia_transverse: null\n\
+      \  inertia_polar: null\n  speed: 602.1386\nbearings:\n  positions:\n  - 0.104\n\
+      \  - 0.333\n  k_s: 160805.6\n  k_i: 77.04621\n  current_limit: 2.0\n  law: linear\n\
+      sensors:\n  positions:\n  - 0.104\n  - 0.333\n  velocity: true\n  gain: 1.0\n\
+      \  noise: 0.0\n  velocity_noise: 0.0\n  quantization: 0.0\n  seed: 0\ncontroller:\n\
+      \  type: pd\n  input: collocated\n  k_p: 3130.6977981136256\n  k_d: 3.1306977981136255\n\
+      \  derivative_filter: 0.0002\n  q_position: 100000000000.0\n  q_velocity: 0.0\n\
+      \  r: 1.0\n  integral: false\n  q_integral: 1000000000000000.0\n  estimator:\
+      \ kalman\n  process_noise: 1.0\n  position_noise: 1.0e-07\n  velocity_noise:\
+      \ 0.0001\n  estimator_poles: null\n  design_speed: null\nrecollocation:\n  mode:\
+      \ auto\n  observer_poles: null\nsample_time: 0.0001\nplant:\n  integration_step:\
+      \ 0.0001\nbeam:\n  length: 0.4572\n  mass_per_length: 0.558\n  EI: 83.64\n \
+      \ damping_cd: 3.0e-05\n  galerkin_terms: 10\n  reduction: none\n  retained_modes:\
+      \ 3\ndisks:\n  positions:\n  - 0.2286\n  - 0.104\n  - 0.3532\n  masses:\n  -\
+      \ 0.618\n  - 0.1984412\n  - 0.1984412\n  inertia_transverse:\n  - 0.00022059\n\
+      \  - 4.2836e-05\n  - 4.2836e-05\n  inertia_polar:\n  - 0.00044117\n  - 8.5671e-05\n\
+      \  - 8.5671e-05\n  unbalanced: 0\nrfe:\n  masses: null\n  given: null\n  sde:\n\
+      \    first: null\n    second: null\n    stiffness: null\n    damping: null\n\
+      \  inputs: null\nmatrices:\n  M: null\n  C: null\n  G: null\n  K: null\n  B:\
+      \ null\n  C_sensor: null\n  C_actuator: null\n  B_unbalance: null\nmagnets:\n\
+      \  air_gap: 0.000508\n  pole_area: 0.000146\n  turns: 160.0\n  angle: 45.0\n\
+      \  mu_0: 1.258e-06\n  bias_current: 1.0\n  supported_mass: 1.27\n  lever_arms:\n\
+      \  - 0.102\n  - 0.102\n  gravity: 9.81\namplifier:\n  current_limit: null\n\
+      \  bandwidth: null\nunbalance:\n  mass: 0.00588\n  eccentricity: 0.003045\n\
+      \  phase: 0.0\nspeed_ramp:\n  rate: 0.0\n  target: null\ntouchdown:\n  clearance:\
+      \ 0.000254\n  positions: null\n  stiffness: 100000000.0\n  damping: 2000.0\n\
+      \  friction: 0.1\n  journal_radius: 0.0\n  slip_velocity: 0.001\nswitching:\n\
+      \  max_current_step: 0.5\n  min_stability_margin: 5.0\n  transfer_time: 0.002\n\
+      watchdog:\n  periods: 50\n  min_timeout: 0.25\n  safe_current:\n  - 0.0\n  -\
+      \ 0.0\n  - 0.0\n  - 0.0\ncommand_source:\n  release_after: 1.0\nexcitation:\n\
+      \  type: none\n  axis: all\n  amplitude: 2.0e-06\n  f_start: 20.0\n  f_stop:\
+      \ 2000.0\n  period: 0.05\n  repeats: 4\n  start: 0.0\n  seed: 0\nassessment:\n\
+      \  clearance: null\n  zones:\n  - 0.3\n  - 0.4\n  - 0.5\n  sensitivity_zones:\n\
+      \  - 3.0\n  - 4.0\n  - 5.0\n  settling_band: 0.02\nsmc:\n  lambda: 1000.0\n\
+      \  eta: 0.5\n  unbalance_bound: null\n  initial_state_bound: []\n  currents:\
+      \ linear\n  design_model: reduced\n"
+    config_source: flexible_seed002
+    git_revision: 5c25be3b0cf7c8b97777d22fce5397b3b84282b1-dirty
+    scenario: flexible_unbalance
+    command: amb bag scenario flexible_unbalance -o bags/flexible_unbalance
+  ros_distro: jazzy
