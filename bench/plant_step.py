@@ -1,7 +1,7 @@
 """Plant stepping speed: the 40-state flexible rotor with nonlinear magnets at 10 kHz.
 
 Model: ``flexible_seed002`` (seed 002, full Galerkin N = 10: 40 states) with
-``bearings.law: nonlinear`` (magnet law A.1), a tenth of the unbalance of Table I
+``bearings.law: nonlinear`` (magnet law A.1), a tenth of the config's unbalance mass
 (``--unbalance``) at 5750 rpm,
 and a decentralized PD loop on the true bearing-plane displacements and
 velocities, ``i = -k_p x - k_d dx/dt`` (k_p = 1.5 k_s / k_i, k_d = 0.001 k_p), its
@@ -18,7 +18,7 @@ relative to the largest displacement.  Speed: simulated seconds per wall second
 of the stepping (the PD law and bookkeeping are included for all three).
 Target: at least 5x real time and faster than solve_ivp.
 
-    python bench/plant_step.py [--duration 0.2] [--rtol 1e-2]
+    python bench/plant_step.py [--duration 0.2] [--rtol 5e-2]
 """
 
 from __future__ import annotations
@@ -105,15 +105,16 @@ def run_solve_ivp(sim: PlantSimulator, x0: np.ndarray, samples: int, k_p: float,
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=0.2, help="simulated seconds")
-    parser.add_argument("--rtol", type=float, default=1e-2,
-                        help="RK45 relative tolerance (1e-2: about our error)")
+    parser.add_argument("--rtol", type=float, default=5e-2,
+                        help="RK45 relative tolerance (5e-2: about our error)")
     parser.add_argument("--unbalance", type=float, default=0.1,
-                        help="unbalance mass as a fraction of Table I's rho = 0.00588 kg")
+                        help="unbalance mass as a fraction of the config's unbalance.mass")
     parser.add_argument("--reference-duration", type=float, default=None,
                         help="simulated seconds of the DOP853 reference (default: duration)")
     args = parser.parse_args()
+    base = load_config("flexible_seed002").section("unbalance")["mass"]
     config = load_config("flexible_seed002", ["bearings.law=nonlinear",
-                                              f"unbalance.mass={0.00588 * args.unbalance}"])
+                                              f"unbalance.mass={base * args.unbalance}"])
     sim = PlantSimulator(config)
     k_p, k_d = pd_gains(config)
     x0 = initial_state(sim)
