@@ -192,6 +192,7 @@ class ControllerHost:
         self.refused = 0
         self.last_message = ""
         self._lock = threading.Lock()
+        self._transferring = False  # a transfer term is being added
 
     @property
     def name(self) -> str:
@@ -201,12 +202,16 @@ class ControllerHost:
         """One sample with the active controller plus the decaying transfer term."""
         with self._lock:
             output = self.active.update(position, velocity)
+            self.last_position = np.array(position, dtype=float)
+            self.last_velocity = None if velocity is None else np.array(velocity, dtype=float)
+            if not self._transferring:
+                self.last_current = output.currents
+                return output
             limit = self.config.bearings.current_limit
             raw = output.currents + self.offset
             currents = np.clip(raw, -limit, limit)
             self.offset = self.offset * self.decay
-            self.last_position = np.array(position, dtype=float)
-            self.last_velocity = None if velocity is None else np.array(velocity, dtype=float)
+            self._transferring = bool(np.max(np.abs(self.offset)) > 1e-12)
             self.last_current = currents
             return ControlOutput(currents, output.saturated or bool(np.any(currents != raw)))
 
@@ -215,6 +220,7 @@ class ControllerHost:
         with self._lock:
             self.last_current = np.array(current, dtype=float)
             self.offset = np.zeros_like(self.offset)
+            self._transferring = False
             if self.last_position is not None:
                 initialize(self.active, self.last_position, self.last_velocity,
                            self.last_current)
@@ -253,6 +259,7 @@ class ControllerHost:
             previous = self.active.name
             self.active, self.active_config = candidate, config
             self.offset = -excess
+            self._transferring = bool(np.any(excess != 0.0))
             self.switches += 1
         step, transferred = float(np.max(np.abs(mismatch))), float(np.max(np.abs(excess)))
         taken = f", {transferred:.3g} A above the bound taken back by the transfer term" \
