@@ -281,3 +281,38 @@ def test_killed_controller_in_realtime_lands_on_touchdown_and_restart_relevitate
     assert np.max(x) < 2 * clearance  # the ring holds it (contact stiffness 1e8 N/m)
     assert lifted < last - 400 and not any(touchdown.get(k) for k in range(lifted, last + 1))
     assert np.max(x[-100:]) < 0.5 * clearance
+
+
+@pytest.mark.parametrize("item", ['{"sample": 5}', "not json", '{"sample": -1, "controller": '
+                                  '"pd"}', '[1, 2]', '{"sample": "x", "controller": "pd"}'])
+def test_bad_switch_schedule_entries_name_the_parameter(item):
+    from amb_controller.controller_node import parse_switch_schedule
+
+    with pytest.raises(ValueError) as error:
+        parse_switch_schedule([item])
+    assert "switch_schedule" in str(error.value)
+
+
+@pytest.mark.parametrize("item", ["x:x_a=1", "10:z=1", "10:x_a=nan", "10x_a=1", "-1:x_a=1",
+                                  "10:x_a=inf", "10:x_a"])
+def test_bad_impulse_schedule_entries_name_the_parameter(item):
+    from amb_plant.plant_node import parse_impulse_schedule
+
+    with pytest.raises(ValueError) as error:
+        parse_impulse_schedule([item])
+    assert "impulse_schedule" in str(error.value)
+
+
+def test_schedules_round_trip(seed000):
+    from amb_controller.controller_node import parse_switch_schedule
+    from amb_plant.plant_node import parse_impulse_schedule
+
+    scenario = scenario_from_tree({"events": [
+        {"at": 0.01, "switch": "lqr", "parameters": {"r": 2}},
+        {"at": 0.02, "impulse": {"x_a": 0.01}}, {"at": 0.02, "impulse": {"x_a": 0.005}}]},
+        seed000)
+    params = scenario.node_parameters()
+    assert parse_switch_schedule(params["controller_node"]["switch_schedule"]) == \
+        [(100, "lqr", {"r": "2"})]
+    assert parse_impulse_schedule(params["plant_node"]["impulse_schedule"]) == \
+        {200: {"x_a": pytest.approx(0.015)}}
