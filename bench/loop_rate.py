@@ -2,12 +2,11 @@
 
 Prints steps/s of the three bench node processes (plant -> recollocation -> controller ->
 plant, three hops a step; rate as the plant measures it, nothing else in the graph) and of
-``amb run`` (the same three plus the runner's collector of every sample), round trips/s of a ping-pong between two
-processes (two hops), and loops/s of a lean ring of three relay processes (three hops,
-no work), all with the same message (Displacement, 4 axes with positions and
-velocities) and the same executor as the nodes (rclpy's EventsExecutor), measured in the
-same run, and their ratios.  Target: loop / ping-pong
->= 0.6.
+``amb run`` (the same three plus the runner's collector of every sample), round trips/s of
+a ping-pong between two processes (two hops), and loops/s of a lean ring of three relay
+processes (three hops, no work), all with the same message (Displacement, 4 axes with
+positions and velocities) and the same executor as the nodes (rclpy's EventsExecutor),
+measured in the same run, and their ratios.  Target: loop / ping-pong >= 0.6.
 
     python bench/loop_rate.py [--steps 3000] [--round-trips 3000]
 """

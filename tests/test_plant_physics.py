@@ -15,16 +15,18 @@ from amb_plant.simulator import PlantSimulator
 
 
 def test_default_configs_take_the_exact_linear_path(seed000):
+    """Inside the touchdown clearance the rings change nothing: the exact ZOH step, bit for bit."""
     sim = PlantSimulator(seed000)
-    assert not sim.physics and sim.touchdown_bearings is None
+    assert not sim.physics and sim.touchdown_bearings.clearance == 2.5e-4
     phi, gamma = discretize(sim.ss.A, sim.ss.B, seed000.integration_step)
     x = np.zeros(8)
     sim.apply_impulse("x_a", 1e-3)
     x = x + sim.ss.B_force[:, 0] * 1e-3
     u = np.array([0.3, -0.1, 0.2, 0.05])
-    for _ in range(50):
+    for _ in range(20):
         sim.step(u)
         x = phi @ x + gamma @ u
+        assert np.abs(sim.bearing_positions()).max() < 0.5 * 2.5e-4  # inside the clearance
     assert np.array_equal(sim.state, x)
     assert np.array_equal(sim.sensor_positions(), sim.ss.C_sensor @ x)
     assert not sim.touchdown and sim.touchdown_events == 0
@@ -32,7 +34,8 @@ def test_default_configs_take_the_exact_linear_path(seed000):
 
 def test_amplifier_first_order_lag_is_exact_and_limited(seed000):
     """Coil current i(t) = i_cmd (1 - exp(-t / tau)), tau = 1 / (2 pi f_c); limit 2 A."""
-    config = load_config("rigid_seed000", ["amplifier.bandwidth=500", "amplifier.current_limit=2"])
+    config = load_config("rigid_seed000", ["amplifier.bandwidth=500", "amplifier.current_limit=2",
+                                           "touchdown.clearance=null"])  # free open-loop drift
     sim = PlantSimulator(config)
     assert len(sim.state) == 12
     tau = 1.0 / (2 * math.pi * 500)

@@ -225,7 +225,7 @@ def cmd_run(args: argparse.Namespace, config) -> int:
     except KeyboardInterrupt:
         print("amb run: interrupted; nodes stopped", file=sys.stderr)
         return 130
-    summary = summarize(run.trajectory, config.section("touchdown").get("clearance"))
+    summary = summarize(run.trajectory)
     summary.update(config=config.source, mode=args.mode, domain_id=run.domain_id,
                    wall_time=run.wall_time,
                    steps_per_second=(summary["samples"] - 1) / run.wall_time

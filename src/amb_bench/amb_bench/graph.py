@@ -60,6 +60,7 @@ class RunCollector(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("amb_run_collector", **kwargs)
         self.states: dict[int, np.ndarray] = {}
+        self.touchdown: dict[int, bool] = {}
         self.sensor: dict[int, np.ndarray] = {}
         self.currents: dict[int, np.ndarray] = {}
         self.first_wall: float | None = None
@@ -96,6 +97,7 @@ class RunCollector(Node):
         self.first_wall = self.first_wall or now
         self.last_wall = now
         self.states[msg.sample] = np.concatenate([msg.q, msg.dq])
+        self.touchdown[msg.sample] = msg.touchdown
 
     def on_sensor(self, msg: Displacement) -> None:
         self.sensor[msg.sample] = np.array(msg.position)
@@ -131,6 +133,7 @@ class RunCollector(Node):
             bearing_position=np.array([c_actuator @ x for x in state]),
             currents=np.array([self.currents[k] for k in samples]),
             saturated=np.zeros(last_sample + 1, bool),
+            touchdown=np.array([self.touchdown[k] for k in samples]),
         )
 
 

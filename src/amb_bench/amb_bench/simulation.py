@@ -29,6 +29,7 @@ class Trajectory:
     bearing_position: np.ndarray  # (N+1, 4) [m] truth at x_a, x_b, y_a, y_b
     currents: np.ndarray  # (N+1, 4) [A]
     saturated: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    touchdown: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))  # ring touched
 
 
 def controller_input(position: np.ndarray, velocity: np.ndarray | None, currents: np.ndarray,
@@ -49,7 +50,8 @@ def simulate(config: BenchConfig, duration: float,
         else None
     controller = build_controller(config)
     n = round(duration / config.sample_time)
-    rows: dict[str, list] = {k: [] for k in ("state", "sensor", "bearing", "currents", "sat")}
+    rows: dict[str, list] = {k: [] for k in ("state", "sensor", "bearing", "currents", "sat",
+                                             "touchdown")}
     for k in range(n + 1):
         position = plant.sensor_positions()
         velocity = plant.sensor_velocities() if config.sensors.velocity else None
@@ -60,6 +62,7 @@ def simulate(config: BenchConfig, duration: float,
         rows["bearing"].append(plant.bearing_positions())
         rows["currents"].append(output.currents)
         rows["sat"].append(output.saturated)
+        rows["touchdown"].append(plant.touchdown)
         if k < n:
             plant.step(output.currents)
     return Trajectory(
@@ -69,22 +72,24 @@ def simulate(config: BenchConfig, duration: float,
         bearing_position=np.array(rows["bearing"]),
         currents=np.array(rows["currents"]),
         saturated=np.array(rows["sat"]),
+        touchdown=np.array(rows["touchdown"]),
     )
 
 
-def summarize(traj: Trajectory, clearance: float | None = None) -> dict:
+def summarize(traj: Trajectory) -> dict:
     """Run summary: peaks per axis (keyed by axis name) and whether the rotor stays levitated.
 
     ``stable`` is true when every value is finite, the response is decaying (peak over the
     last quarter of the run below half the overall peak) or bounded (last quarter's peak
-    within 5 % of the third quarter's, e.g. a steady unbalance response), and, with a
-    touchdown ``clearance`` [m], the bearing planes never reach it (radial displacement).
+    within 5 % of the third quarter's, e.g. a steady unbalance response), and the rotor
+    never touches a touchdown ring.
     """
     displacement = np.hstack([traj.bearing_position, traj.sensor_position])
     axes = BEARING_AXES + SENSOR_AXES
     finite = bool(np.all(np.isfinite(displacement)) and np.all(np.isfinite(traj.currents)))
     peak = np.max(np.abs(displacement), axis=0) if finite else np.full(len(axes), np.inf)
-    stable = finite and _settled(np.abs(displacement)) and not _touches(traj, clearance)
+    touched = int(np.count_nonzero(traj.touchdown))
+    stable = finite and _settled(np.abs(displacement)) and touched == 0
     return {
         "stable": stable,
         "samples": int(len(traj.time)),
@@ -93,6 +98,7 @@ def summarize(traj: Trajectory, clearance: float | None = None) -> dict:
         "peak_current": dict(zip(BEARING_AXES, map(float, np.max(np.abs(traj.currents), axis=0)),
                                  strict=True)),
         "saturated_samples": int(np.count_nonzero(traj.saturated)),
+        "touchdown_samples": touched,
     }
 
 
@@ -104,11 +110,3 @@ def _settled(magnitude: np.ndarray) -> bool:
     third = float(np.max(magnitude[-2 * quarter:-quarter])) if len(magnitude) >= 2 * quarter \
         else overall
     return overall == 0.0 or last < 0.5 * overall or last <= 1.05 * third
-
-
-def _touches(traj: Trajectory, clearance: float | None) -> bool:
-    """A bearing plane reaches the touchdown clearance (radial x, y displacement)."""
-    if clearance is None:
-        return False
-    x, y = traj.bearing_position[:, :2], traj.bearing_position[:, 2:]
-    return bool(np.any(np.hypot(x, y) >= clearance))

@@ -14,6 +14,11 @@ bearings:
 sensors:
   positions: [-0.6314, 0.2706]  # axial z of sensor planes c, d [m]
   velocity: true            # sensors also deliver velocities [m/s]
+touchdown:                  # backup bearings at the bearing planes (not in seed 000: assumed)
+  clearance: 2.5e-4         # radial clearance [m]
+  stiffness: 1.0e8          # contact stiffness [N/m]
+  damping: 2.0e3            # contact damping [N s/m]
+  friction: 0.1             # Coulomb friction coefficient
 controller:
   type: pd
   input: collocated         # collocated (after recollocation) | raw (sensor planes)
