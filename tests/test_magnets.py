@@ -114,3 +114,48 @@ def test_unequal_axes_and_missing_keys():
 def test_config_errors_name_the_key(override, key):
     with pytest.raises(ConfigError, match=rf"^{key.replace('.', r'[.]')}: "):
         load_config("flexible_seed002", ["bearings.law=nonlinear", override])
+
+
+@pytest.mark.parametrize("angle", [-45.0, 225.0, 0.0, 90.0, 135.0])
+def test_magnet_angle_outside_0_90_deg_is_refused(angle):
+    """theta outside (0, 90) deg flips the weight share of an axis (sin or cos < 0); with
+    m_t = 10 kg that made I_b2 of A.2 NaN. Now the config and the library name the key."""
+    with pytest.raises(ConfigError, match=r"^magnets\.angle: must be in \(0, 90\)"):
+        load_config("flexible_seed002", ["bearings.law=nonlinear", f"magnets.angle={angle}",
+                                         "magnets.supported_mass=10"])
+    with pytest.raises(ConfigError, match=r"^magnets\.angle: must be in \(0, 90\)"):
+        magnet_bearings({**TABLE_I, "angle": angle, "supported_mass": 10.0})
+
+
+def test_infeasible_bias_names_the_key_instead_of_nan():
+    """(A.2) I_b2 = h_0 / sqrt(H) sqrt(H I_0^2 / h_0^2 + w) is real only for H I_0^2 / h_0^2
+    + w > 0. A weight pulling towards the top magnet (w < 0, here a negative g as a library
+    input the config would refuse) crosses zero at g* = -H I_0^2 / (h_0^2 m_t / 2 sin 45 deg)."""
+    h = 1.258e-6 * 1.46e-4 * 160**2
+    g_zero = -h * 1.0**2 / H_0**2 / (0.5 * 1.27 * math.sin(math.pi / 4))  # -40.58 m/s^2
+    assert g_zero == pytest.approx(-40.5777, rel=1e-5)
+    near = magnet_bearings({**TABLE_I, "gravity": 0.999 * g_zero})
+    assert np.all(np.isfinite(near.bias_top))  # just feasible: I_b2 = sqrt(0.001) I_0
+    assert near.bias_top == pytest.approx(np.full(4, math.sqrt(1e-3)), rel=1e-6)
+    with pytest.raises(ConfigError, match=r"^magnets\.bias_current: no real top bias current "
+                                          r"I_b2 \(eq\. A\.2\) on axis x_a"):
+        magnet_bearings({**TABLE_I, "gravity": 1.001 * g_zero})
+    with pytest.raises(ConfigError, match=r"^magnets\.gravity: must be >= 0"):
+        load_config("flexible_seed002", ["bearings.law=nonlinear", f"magnets.gravity={g_zero}"])
+
+
+def test_heavy_rotor_at_an_allowed_angle_stays_finite():
+    """m_t = 10 kg at theta = 10 deg: the bias currents carry it, the plant steps finitely."""
+    from amb_plant.simulator import PlantSimulator
+
+    config = load_config("flexible_seed002", ["bearings.law=nonlinear", "magnets.angle=10",
+                                              "magnets.supported_mass=10"])
+    pairs = magnet_bearings(config.section("magnets"))
+    weight = 0.5 * 10 * 9.81 * np.array([math.sin(math.radians(10))] * 2
+                                        + [math.cos(math.radians(10))] * 2)
+    np.testing.assert_allclose(pairs.bias_top, np.sqrt(1.0 + weight * H_0**2 / pairs.constant),
+                               rtol=1e-12)
+    sim = PlantSimulator(config)
+    for _ in range(50):
+        sim.step(np.zeros(4))
+    assert np.all(np.isfinite(sim.state))

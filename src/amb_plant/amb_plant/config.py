@@ -89,6 +89,10 @@ def _increasing_positive(values: list[float]) -> str | None:
     return f"must be positive and increasing, got {values}"
 
 
+def _open_angle(value: float) -> str | None:
+    return None if 0 < value < 90 else f"must be in (0, 90) deg, got {value}"
+
+
 def _unit_margin(value: float) -> str | None:
     return None if 0 <= value < 1 else f"must be in [0, 1), got {value}"
 
@@ -181,7 +185,7 @@ SCHEMA: dict[str, Field] = {
     "magnets.air_gap": Field("float", required=False, check=_positive),
     "magnets.pole_area": Field("float", required=False, check=_positive),
     "magnets.turns": Field("float", required=False, check=_positive),
-    "magnets.angle": Field("float", required=False, default=45.0),
+    "magnets.angle": Field("float", required=False, default=45.0, check=_open_angle),
     "magnets.mu_0": Field("float", required=False, default=1.258e-6, check=_positive),
     "magnets.bias_current": Field("float", required=False, check=_positive),
     "magnets.supported_mass": Field("float", required=False, check=_non_negative),
@@ -547,8 +551,18 @@ def _check_plant_physics(values: Mapping[str, Any]) -> None:
         for key in ("air_gap", "pole_area", "turns", "bias_current", "supported_mass"):
             if values[f"magnets.{key}"] is None:
                 raise ConfigError(f"magnets.{key}: missing (bearings.law nonlinear needs it)")
-    if values["speed_ramp.rate"] != 0 and values["speed_ramp.target"] is None:
+        from amb_plant.magnets import magnet_bearings  # imports this module
+
+        magnet_bearings({key.split(".", 1)[1]: value for key, value in values.items()
+                         if key.startswith("magnets.")})  # (A.2) bias feasible: no NaN I_b2
+    rate, target, speed = (values["speed_ramp.rate"], values["speed_ramp.target"],
+                           values["rotor.speed"])
+    if rate != 0 and target is None:
         raise ConfigError("speed_ramp.target: missing (speed_ramp.rate is not 0)")
+    if rate != 0 and (target - speed) * rate < 0:
+        raise ConfigError(f"speed_ramp.rate: {rate} rad/s^2 points away from speed_ramp.target "
+                          f"{target} rad/s (rotor.speed {speed} rad/s); the sign must be that "
+                          f"of target - speed")
     clearance, gap = values["touchdown.clearance"], values["magnets.air_gap"]
     if clearance is not None and gap is not None and clearance >= 0.95 * gap:
         raise ConfigError(f"touchdown.clearance: must be < 0.95 magnets.air_gap = "

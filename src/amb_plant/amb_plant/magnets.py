@@ -18,7 +18,9 @@ Weight share: bearing a carries ``l_2 / (l_1 + l_2)`` of ``m_t g``, bearing b
 ``l_1 / (l_1 + l_2)`` (A.1-A.2, ``l_1``, ``l_2`` the distances of the bearings from
 the mass centre).  The axes make the angle theta with the vertical: the x axes
 carry ``sin(theta)`` of it as printed in (A.1); the y axes, perpendicular to x, carry
-``cos(theta)`` (the same at the paper's 45 deg).
+``cos(theta)`` (the same at the paper's 45 deg).  theta must lie in (0, 90) deg, and
+(A.2) needs ``H I_0^2 / h_0^2 + w > 0`` on every axis (else I_b2 is not real): both
+raise ConfigError naming the key, so no NaN bias reaches the plant.
 
 The force law is kept finite for any input: coil currents are unipolar (clipped
 at 0) and the displacement is clipped at ``GAP_FRACTION h_0`` (touchdown bearings
@@ -35,9 +37,11 @@ from typing import Any
 import numpy as np
 
 from amb_plant.config import ConfigError
+from amb_plant.rigid_rotor import BEARING_AXES
 
 GAP_FRACTION = 0.95  # displacement clip as a fraction of h_0 (keeps the force finite)
 MAGNET_KEYS = ("air_gap", "pole_area", "turns", "angle", "bias_current", "supported_mass")
+ANGLE_RANGE = (0.0, 90.0)  # theta [deg], open interval
 
 
 @dataclass(frozen=True)
@@ -99,10 +103,22 @@ def magnet_bearings(magnets: Mapping[str, Any]) -> MagnetBearings:
     l_1, l_2 = arms
     plane_weight = magnets["supported_mass"] * magnets.get("gravity", 9.81) * np.array(
         [l_2 / (l_1 + l_2), l_1 / (l_1 + l_2)])
+    low, high = ANGLE_RANGE
+    if not low < magnets["angle"] < high:
+        raise ConfigError(f"magnets.angle: must be in ({low:g}, {high:g}) deg (theta of the "
+                          f"magnet axes from the vertical), got {magnets['angle']}")
     theta = math.radians(magnets["angle"])
     weight = np.concatenate([plane_weight * math.sin(theta), plane_weight * math.cos(theta)])
     i_0 = magnets["bias_current"]
-    bias_top = h_0 / math.sqrt(constant) * np.sqrt(constant * i_0**2 / h_0**2 + weight)  # A.2
+    radicand = constant * i_0**2 / h_0**2 + weight  # (A.2): must be > 0 for a real I_b2
+    if not np.all(radicand > 0):
+        axis = int(np.flatnonzero(~(radicand > 0))[0])  # the first infeasible axis
+        raise ConfigError(
+            f"magnets.bias_current: no real top bias current I_b2 (eq. A.2) on axis "
+            f"{BEARING_AXES[axis]}: H I_0^2 / h_0^2 + w = {radicand[axis]:.6g} N <= 0 "
+            f"(weight share w = {weight[axis]:.6g} N); check magnets.supported_mass, angle, "
+            f"gravity")
+    bias_top = h_0 / math.sqrt(constant) * np.sqrt(radicand)  # A.2
     return MagnetBearings(air_gap=h_0, constant=constant, bias_bottom=i_0,
                           bias_top=bias_top, weight=weight)
 
