@@ -58,3 +58,99 @@ def test_amb_record_until_sigint_keeps_every_message(tmp_path):
     publish = [m.publish_time for m in bag.messages]
     log = [m.log_time for m in bag.messages]
     assert all(p <= r for p, r in zip(publish, log, strict=True))  # sent before received
+
+
+def test_best_effort_publisher_is_recorded_with_its_offered_qos(tmp_path):
+    """rosbag2's adapt_request_to_offers: a best-effort offer gets a best-effort request (a
+    reliable one would be incompatible: 0 messages); the bag stores the offer as discovered."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.duration import Duration
+    from rclpy.qos import DurabilityPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
+
+    from amb_plant import ros_io
+
+    domain = random.randint(101, 200)
+    folder = tmp_path / "best_effort"
+    recorder = subprocess.Popen(["amb", "record", "/amb/displacement", "-o", str(folder)],
+                                env=graph_environment(domain), stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True)
+    offer = QoSProfile(depth=7, reliability=ReliabilityPolicy.BEST_EFFORT,
+                       durability=DurabilityPolicy.VOLATILE,
+                       deadline=Duration(seconds=2, nanoseconds=500_000_000),
+                       lifespan=Duration(seconds=30),
+                       liveliness=LivelinessPolicy.AUTOMATIC,
+                       liveliness_lease_duration=Duration(seconds=4, nanoseconds=1))
+    context = Context()
+    rclpy.init(context=context, domain_id=domain)
+    sent = 50
+    try:
+        time.sleep(1.0)  # the recorder runs before the publisher exists: it must wait for it
+        node = rclpy.create_node("best_effort_publisher", context=context)
+        pub = node.create_publisher(ros_io.Displacement, ros_io.TOPIC_DISPLACEMENT, offer)
+        deadline = time.monotonic() + 30
+        while pub.get_subscription_count() == 0:
+            assert time.monotonic() < deadline, "amb record did not subscribe"
+            time.sleep(0.05)
+        time.sleep(0.5)
+        for k in range(sent):  # slowly: best effort on localhost then loses nothing
+            pub.publish(ros_io.displacement_msg(k, ros_io.stamp(k, 100_000),
+                                                ["x_c", "x_d", "y_c", "y_d"],
+                                                np.full(4, k * 1e-7), None))
+            time.sleep(0.01)
+        time.sleep(1.0)
+        node.destroy_node()
+    finally:
+        recorder.send_signal(signal.SIGINT)
+        output, _ = recorder.communicate(timeout=30)
+        context.try_shutdown()
+    print(output)
+    assert recorder.returncode == 0
+    assert "incompatible" not in output.lower()
+    bag = open_bag(folder)
+    assert [m.sample for m in bag.iter_topic("/amb/displacement")] == list(range(sent))
+    (offered,) = next(t for t in bag.metadata["topics_with_message_count"]
+                      if t["topic_metadata"]["name"] == "/amb/displacement"
+                      )["topic_metadata"]["offered_qos_profiles"]
+    assert offered["reliability"] == "best_effort"
+    assert offered["durability"] == "volatile"
+    # DDS discovery does not carry history and depth: rosbag2 (Jazzy) stores them as here
+    assert offered["history"] == "unknown" and offered["depth"] == 0
+    assert offered["deadline"] == {"sec": 2, "nsec": 500_000_000}
+    assert offered["lifespan"] == {"sec": 30, "nsec": 0}
+    assert offered["liveliness"] == "automatic"
+    assert offered["liveliness_lease_duration"] == {"sec": 4, "nsec": 1}
+
+
+def test_external_recorder_does_not_start_amb_run(tmp_path):
+    """An `amb record` on the domain of an `amb run` is an /amb/state reader too; the plant
+    starts on the runner's own readers (by node name), so both complete: the run has every
+    sample, the external bag holds samples equal to the run's own recording."""
+    import json
+
+    domain = random.randint(101, 200)
+    external = tmp_path / "external"
+    recorder = subprocess.Popen(["amb", "record", "-o", str(external)],
+                                env=graph_environment(domain), stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True)
+    try:
+        time.sleep(2.0)  # the external recorder is up and waiting before the graph starts
+        own = tmp_path / "own"
+        run = subprocess.run(["amb", "run", "rigid_seed000", "--duration", "0.2", "--impulse",
+                              "x_a=0.01", "--domain-id", str(domain), "--record", str(own),
+                              "--json"], capture_output=True, text=True, timeout=240,
+                             env=graph_environment(domain))
+    finally:
+        recorder.send_signal(signal.SIGINT)
+        output, _ = recorder.communicate(timeout=30)
+    print(run.stderr[-3000:], output)
+    assert run.returncode == 0, run.stderr[-3000:]
+    summary = json.loads(run.stdout.strip().splitlines()[-1])
+    assert summary["samples"] == 2001  # 0.2 s at the sample time 1e-4 s, from 0
+    assert recorder.returncode == 0
+    recorded = {m.sample: list(m.q) for m in open_bag(own).iter_topic("/amb/state")}
+    assert sorted(recorded) == list(range(2001))
+    seen = {m.sample: list(m.q) for m in open_bag(external).iter_topic("/amb/state")}
+    assert seen, output
+    assert set(seen) <= set(recorded)
+    assert all(seen[k] == recorded[k] for k in seen)

@@ -10,6 +10,7 @@ sample, stops the processes with SIGINT, and returns the trajectory.
 from __future__ import annotations
 
 import ctypes
+import json
 import os
 import random
 import signal
@@ -52,13 +53,18 @@ class GraphRun:
     domain_id: int
     logs: dict[str, str] = field(default_factory=dict)
     controller_status: list[tuple[int, str]] = field(default_factory=list)  # (sample, active)
+    scheduled_refused: list[dict] = field(default_factory=list)  # controller_node diagnostics
+
+
+COLLECTOR = "amb_run_collector"  # node names the plant waits for (plant_node state_readers)
+RUN_RECORDER = "amb_run_recorder"  # the recorder of amb run --record (remapped recorder_node)
 
 
 class RunCollector(Node):
     """Records every sample of the run, keyed by sample index."""
 
     def __init__(self, **kwargs) -> None:
-        super().__init__("amb_run_collector", **kwargs)
+        super().__init__(COLLECTOR, **kwargs)
         self.states: dict[int, np.ndarray] = {}
         self.touchdown: dict[int, bool] = {}
         self.sensor: dict[int, np.ndarray] = {}
@@ -75,6 +81,16 @@ class RunCollector(Node):
         self.create_subscription(
             ControllerStatus, ros_io.TOPIC_CONTROLLER_STATUS,
             lambda m: self.controller_status.append((m.sample, m.active_controller)), qos)
+        self.scheduled_refused: list[dict] = []  # refused scheduled switches (sent at once)
+        self.create_subscription(ros_io.DiagnosticArray, ros_io.TOPIC_DIAGNOSTICS,
+                                 self.on_diagnostics, 10)
+
+    def on_diagnostics(self, msg) -> None:
+        for status in msg.status:
+            if status.name.endswith("/controller_node"):
+                for kv in status.values:
+                    if kv.key == "scheduled_refused":
+                        self.scheduled_refused = json.loads(kv.value)
 
     def connect(self) -> None:
         """Subscribe /amb/state once the other topics are matched.
@@ -198,7 +214,10 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
             raise GraphError("--record needs the node processes (not --in-process)")
         params["recorder_node"] = recorder_parameters(config, overrides, record,
                                                       last_sample)
-        params["plant_node"]["min_state_subscribers"] = 2  # collector and recorder
+    # the plant starts on the runner's own /amb/state readers, named (not on a reader count: an
+    # external amb record on the domain is a reader too)
+    params["plant_node"]["state_readers"] = [COLLECTOR] + ([] if record is None
+                                                           else [RUN_RECORDER])
     context = Context()
     os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     rclpy.init(context=context, domain_id=domain_id)
@@ -238,7 +257,8 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
         tails = "".join(f"\n--- {name} (last lines) ---\n" + "\n".join(text.splitlines()[-15:])
                         for name, text in logs.items())
         raise GraphError(f"{failure}{tails}")
-    return GraphRun(trajectory, wall, domain_id, logs, collector.controller_status)
+    return GraphRun(trajectory, wall, domain_id, logs, collector.controller_status,
+                    collector.scheduled_refused)
 
 
 def in_process_nodes(params: Mapping[str, dict], context: Context) -> list[Node]:
@@ -277,15 +297,18 @@ def start_processes(params: Mapping[str, dict], folder: Path,
                     domain_id: int) -> dict[str, subprocess.Popen]:
     """Each node as its own process, parameters from a ROS 2 params file."""
     params_file = folder / "params.yaml"
+    node_names = {"recorder_node": RUN_RECORDER}  # so an external recorder_node is not it
     params_file.write_text(yaml.dump(
-        {name: {"ros__parameters": values} for name, values in params.items()},
+        {node_names.get(name, name): {"ros__parameters": values}
+         for name, values in params.items()},
         Dumper=_NoAliasDumper))  # rcl's params parser rejects YAML aliases
     env = graph_environment(domain_id)
     children = {}
     for package, name in NODES + ((RECORDER,) if "recorder_node" in params else ()):
         log = open(folder / f"{name}.log", "w")  # noqa: SIM115 - closed in stop_processes
+        remap = ["-r", f"__node:={node_names[name]}"] if name in node_names else []
         children[name] = subprocess.Popen(
-            [executable(package, name), "--ros-args", "--params-file", str(params_file)],
+            [executable(package, name), "--ros-args", *remap, "--params-file", str(params_file)],
             env=env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
             preexec_fn=_end_with_parent)
         log.close()

@@ -21,7 +21,7 @@ from amb_interfaces.msg import CoilCurrents, PlantState
 from amb_plant import ros_io
 from amb_plant.command_source import CommandSource
 from amb_plant.rigid_rotor import BEARING_AXES, SENSOR_AXES
-from amb_plant.simulator import PlantSimulator
+from amb_plant.simulator import PlantDiverged, PlantSimulator
 from amb_plant.validation import InputRejected, check_axis_signal
 
 
@@ -69,6 +69,10 @@ class PlantNode(Node):
         self.duration = d(self, "duration", 0.0, "sim seconds to run; 0 runs until stopped")
         self.min_state_subscribers = d(self, "min_state_subscribers", 0,
                                        "lockstep start waits for this many /amb/state readers")
+        self.state_readers = list(d(
+            self, "state_readers", [],
+            "node names the start waits for as /amb/state readers (amb run: its collector and "
+            "recorder; other readers, e.g. an external amb record, do not start the plant)"))
         impulses = parse_impulses(d(self, "impulses", [], "force impulses AXIS=N_s at t = 0"))
         self.impulse_schedule = parse_impulse_schedule(d(
             self, "impulse_schedule", [], "scripted impulses SAMPLE:AXIS=N_s at sample SAMPLE"))
@@ -122,7 +126,17 @@ class PlantNode(Node):
     def graph_ready(self) -> bool:
         return (self.pub_displacement.get_subscription_count() > 0
                 and self.sub_currents.get_publisher_count() > 0
-                and self.pub_state.get_subscription_count() >= self.min_state_subscribers)
+                and self.pub_state.get_subscription_count()
+                >= max(self.min_state_subscribers, len(self.state_readers))
+                and self.named_readers_present())
+
+    def named_readers_present(self) -> bool:
+        """Every node of ``state_readers`` has an /amb/state reader (by node name, not count)."""
+        if not self.state_readers:
+            return True
+        readers = {info.node_name for info in
+                   self.get_subscriptions_info_by_topic(ros_io.TOPIC_STATE)}
+        return all(name in readers for name in self.state_readers)
 
     def graph_ready_for(self, delay: float) -> bool:
         """The graph has been connected for ``delay`` wall seconds."""
@@ -174,7 +188,8 @@ class PlantNode(Node):
                     "sample", f"currents for future sample {msg.sample} (at {self.sim.sample})"))
             return  # an answer to a sample sent twice: already applied
         self.answered = msg.sample
-        self.sim.step(currents)
+        if not self.step(currents):
+            return
         self.apply_scheduled()
         self.waiting_since = time.monotonic()
         self.publish_sample()
@@ -191,9 +206,22 @@ class PlantNode(Node):
             return
         if self.answered != self.sim.sample:
             self.late_samples += 1  # the currents answering this sample have not arrived
-        self.sim.step(self.currents)
+        if not self.step(self.currents):
+            return
         self.apply_scheduled()
         self.publish_sample()
+
+    def step(self, currents) -> bool:
+        """One plant sample; on PlantDiverged stop for good (ERROR in the log and on
+        /diagnostics, nothing more published: the last published sample stays finite)."""
+        try:
+            self.sim.step(currents)
+        except PlantDiverged as error:
+            self.finished = True
+            self.get_logger().error(f"{error}; plant stopped")
+            self.publish_diagnostics()
+            return False
+        return True
 
     def apply_scheduled(self) -> None:
         """The scripted impulses of the sample just reached."""
@@ -232,10 +260,13 @@ class PlantNode(Node):
         self.pub_state.publish(state)
 
     def publish_diagnostics(self) -> None:
+        diverged = self.sim.diverged
         level = ros_io.ERROR if self.lockstep_timeouts or self.command_source.conflict \
-            else ros_io.WARN if self.sim.touchdown else ros_io.OK
+            or diverged else ros_io.WARN if self.sim.touchdown else ros_io.OK
         source = self.command_source
-        self.pub_diag.publish(ros_io.diagnostics_msg(self, level, self.mode, {
+        message = f"{self.mode}: plant diverged, stopped" if diverged else self.mode
+        self.pub_diag.publish(ros_io.diagnostics_msg(self, level, message, {
+            "diverged": "" if diverged is None else str(diverged),
             "command_source": source.active or "",
             "currents_publishers": self.sub_currents.get_publisher_count(),
             "command_source_conflict": source.conflict,

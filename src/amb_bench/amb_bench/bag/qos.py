@@ -14,15 +14,32 @@ INFINITE = {"sec": 9223372036, "nsec": 854775807}
 UNSPECIFIED = {"sec": 0, "nsec": 0}
 
 
+def duration(nanoseconds: int) -> dict:
+    """A duration [ns] in the v9 layout ``{sec, nsec}`` (rmw's infinite stays 9223372036 s)."""
+    return {"sec": int(nanoseconds) // 1_000_000_000, "nsec": int(nanoseconds) % 1_000_000_000}
+
+
 def profile(history: str = "keep_last", depth: int = 1000, reliability: str = "reliable",
-            durability: str = "volatile", liveliness: str = "automatic") -> dict:
+            durability: str = "volatile", liveliness: str = "automatic",
+            deadline: dict = INFINITE, lifespan: dict = INFINITE,
+            liveliness_lease_duration: dict = INFINITE) -> dict:
     """One offered QoS profile in the v9 layout (enum names lower case)."""
     return {
         "history": history, "depth": int(depth), "reliability": reliability,
-        "durability": durability, "deadline": dict(INFINITE), "lifespan": dict(INFINITE),
-        "liveliness": liveliness, "liveliness_lease_duration": dict(INFINITE),
+        "durability": durability, "deadline": dict(deadline), "lifespan": dict(lifespan),
+        "liveliness": liveliness, "liveliness_lease_duration": dict(liveliness_lease_duration),
         "avoid_ros_namespace_conventions": False,
     }
+
+
+def adapted_request(offers: Sequence[Mapping]) -> tuple[str, str]:
+    """(reliability, durability) a recorder requests to match every offer, as rosbag2's
+    ``adapt_request_to_offers``: reliable only if all offers are reliable, transient_local
+    only if all are; otherwise best effort / volatile, which every offer is compatible with."""
+    reliable = bool(offers) and all(o["reliability"] == "reliable" for o in offers)
+    latched = bool(offers) and all(o["durability"] == "transient_local" for o in offers)
+    return ("reliable" if reliable else "best_effort",
+            "transient_local" if latched else "volatile")
 
 
 #: the bench QoS (amb_plant.ros_io.BENCH_QOS): reliable, keep last 1000, volatile

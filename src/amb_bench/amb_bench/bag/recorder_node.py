@@ -1,8 +1,13 @@
 """recorder_node: records topics in serialized form into a rosbag2-compatible MCAP bag.
 
 Subscribes each topic with ``raw=True`` (the CDR bytes as received, no deserialization)
-and the bench QoS (reliable, keep last 1000: ``amb_plant.ros_io.BENCH_QOS``), so nothing a
-reliable publisher sends is lost while the recorder keeps up within 1000 messages.  The
+once it has a publisher (re-checked every 50 ms), keep last 1000, with reliability and
+durability adapted to the offers as rosbag2 does (reliable only if every publisher offers
+reliable, transient_local only if every one does), so a best-effort publisher is recorded
+and nothing a reliable one sends is lost while the recorder keeps up within 1000 messages.
+The bag stores the offered QoS profiles as discovered (with their deadline, lifespan and
+liveliness lease).  A publisher that appears later with a less strict offer than the one
+subscribed is warned about (rosbag2 does the same).  The
 log time of a message is its receive time, the publish time its source timestamp (from the
 message info), both in ns of the system clock, as rosbag2 records them.
 
@@ -26,7 +31,7 @@ import time
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import QoSProfile
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 
 from amb_bench.bag import qos as bag_qos
@@ -45,11 +50,25 @@ def message_class(type_name: str):
 
 
 def profile_of(qos: QoSProfile) -> dict:
-    """rclpy QoSProfile -> the v9 dict of ``offered_qos_profiles``."""
+    """rclpy QoSProfile (as a publisher offers it) -> the v9 dict of ``offered_qos_profiles``,
+    with the offered deadline, lifespan and liveliness lease."""
     return bag_qos.profile(history=qos.history.name.lower(), depth=qos.depth,
                            reliability=qos.reliability.name.lower(),
                            durability=qos.durability.name.lower(),
-                           liveliness=qos.liveliness.name.lower())
+                           liveliness=qos.liveliness.name.lower(),
+                           deadline=bag_qos.duration(qos.deadline.nanoseconds),
+                           lifespan=bag_qos.duration(qos.lifespan.nanoseconds),
+                           liveliness_lease_duration=bag_qos.duration(
+                               qos.liveliness_lease_duration.nanoseconds))
+
+
+def request_for(offers: list[dict]) -> QoSProfile:
+    """The subscription QoS: keep last 1000 with reliability and durability adapted to the
+    offers (:func:`amb_bench.bag.qos.adapted_request`)."""
+    reliability, durability = bag_qos.adapted_request(offers)
+    return QoSProfile(depth=ros_io.BENCH_QOS.depth,
+                      reliability=ReliabilityPolicy[reliability.upper()],
+                      durability=DurabilityPolicy[durability.upper()])
 
 
 class RecorderNode(Node):
@@ -79,6 +98,8 @@ class RecorderNode(Node):
                                 chunk_size=chunk_size)
         self.subscriptions_by_topic: dict[str, object] = {}
         self.types: dict[str, str] = {}
+        self.requested: dict[str, tuple[str, str]] = {}
+        self.warned: set[str] = set()
         self.last_sample: dict[str, int] = {}
         self.done = False
         self.started = time.monotonic()
@@ -92,36 +113,57 @@ class RecorderNode(Node):
         self.get_logger().info(f"recording {', '.join(self.wanted)} into {self.output}")
 
     def connect(self) -> None:
-        """Subscribe every topic whose type is known; the gate topic last."""
+        """Subscribe every topic once it has a publisher (re-checked every 50 ms, as rosbag2);
+        the gate topic last."""
         discovered = dict((name, types[0]) for name, types in self.get_topic_names_and_types())
         for topic in self.wanted:
-            if topic in self.subscriptions_by_topic or topic == self.gate_topic:
+            if topic in self.subscriptions_by_topic:
+                self.check_offers(topic)
+                continue
+            if topic == self.gate_topic:
                 continue
             type_name = TOPIC_TYPES.get(topic) or discovered.get(topic)
-            if type_name is None:
-                if time.monotonic() - self.started > self.discovery_timeout:
-                    raise ValueError(f"topics: no type known or discovered for {topic} "
-                                     f"within {self.discovery_timeout} s")
-                continue
-            self.subscribe(topic, type_name)
+            if type_name is None and topic not in TOPIC_TYPES \
+                    and time.monotonic() - self.started > self.discovery_timeout:
+                raise ValueError(f"topics: no type known or discovered for {topic} "
+                                 f"within {self.discovery_timeout} s")
+            publishers = self.get_publishers_info_by_topic(topic)
+            if type_name is not None and publishers:
+                self.subscribe(topic, type_name, publishers)
         if self.gate_topic in self.wanted and self.gate_topic not in self.subscriptions_by_topic:
             required = [t for t in self.sample_topics if t in self.wanted and t != self.gate_topic]
             ready = all(t in self.subscriptions_by_topic and
                         self.subscriptions_by_topic[t].get_publisher_count() > 0
                         for t in required)
-            if ready or time.monotonic() - self.started > self.discovery_timeout:
+            publishers = self.get_publishers_info_by_topic(self.gate_topic)
+            if publishers and (ready or time.monotonic() - self.started >
+                               self.discovery_timeout):
                 self.gate_since = self.gate_since or time.monotonic()
                 if time.monotonic() - self.gate_since > 0.5 or not ready:  # as the collector
                     self.subscribe(self.gate_topic, TOPIC_TYPES.get(self.gate_topic)
-                                   or discovered[self.gate_topic])
+                                   or discovered[self.gate_topic], publishers)
 
-    def subscribe(self, topic: str, type_name: str) -> None:
-        qos = ros_io.BENCH_QOS
-        publishers = self.get_publishers_info_by_topic(topic)
+    def check_offers(self, topic: str) -> None:
+        """Warn once when a later publisher's offer no longer matches the request."""
+        if topic in self.warned:
+            return
+        offered = [profile_of(p.qos_profile) for p in self.get_publishers_info_by_topic(topic)]
+        now = bag_qos.adapted_request(offered) if offered else self.requested[topic]
+        if any(asked in ("reliable", "transient_local") and asked != fits
+               for asked, fits in zip(self.requested[topic], now, strict=True)):
+            self.warned.add(topic)
+            self.get_logger().warning(
+                f"{topic}: the publishers now fit {now}, the recorder "
+                f"requested {self.requested[topic]} when it subscribed: its messages are lost")
+
+    def subscribe(self, topic: str, type_name: str, publishers: list) -> None:
+        """Subscribe with the request adapted to the offers; the bag stores the offers."""
         offered = [profile_of(p.qos_profile) for p in publishers]
-        digest = str(publishers[0].topic_type_hash) if publishers else None  # as rosbag2
-        self.writer.add_topic(topic, type_name, offered or [profile_of(qos)],
-                              type_hash=digest if digest and digest.startswith("RIHS") else None)
+        qos = request_for(offered)
+        self.requested[topic] = bag_qos.adapted_request(offered)
+        digest = str(publishers[0].topic_type_hash)  # as rosbag2
+        self.writer.add_topic(topic, type_name, offered,
+                              type_hash=digest if digest.startswith("RIHS") else None)
         self.types[topic] = type_name
         cls = message_class(type_name)
         watch = self.until_sample >= 0 and topic in self.sample_topics
