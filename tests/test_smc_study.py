@@ -123,8 +123,46 @@ def test_analyze_smc_gains_json(capsys):
     gains = json.loads(capsys.readouterr().out)["smc_gains"]
     print(gains["K_v"])
     assert gains["axes"] == ["x_a", "x_b", "y_a", "y_b"] and gains["state_count"] == 12
-    np.testing.assert_allclose(gains["K_v"], [48.92, 27.88, 48.33, 27.60], atol=0.01)
+    want = independent_gains(729.17, 1000.0, 9.52, 2.01e-4, 0.5)
+    print(f"K_v (bench order) JSON {np.round(gains['K_v'], 3)}, independent {np.round(want, 3)}")
+    np.testing.assert_allclose(gains["K_v"], want, rtol=5e-4)  # grid sampling
     assert gains["max_real_A_sys"] < 0 and gains["sampled_spectral_radius"] < 1
+
+
+def independent_gains(speed: float, lam: float, force: float, initial: float, eta: float
+                      ) -> np.ndarray:
+    """K_v of eq. (27) in the bench order, built without amb_controller.smc: the reduced model
+    in the paper's order, A~ of eq. (26) written out, the error bound (28) from solve_ivp of
+    dPhi/dt = A~ Phi and dw/dt = A~ w + D [1, -j] e^{j Omega t} (|w|: the worst unbalance
+    phase) on a grid of 2e-5 s, its maximum with the harmonic sup F |g|."""
+    from scipy.integrate import solve_ivp
+
+    from amb_plant.flexible_rotor import reduced_model
+
+    r = reduced_model(load_config("flexible_seed002"), speed)
+    n = r.A.shape[0]
+    velocity = r.C_star[4:]
+    pcb_inv = np.linalg.inv(velocity @ r.B)
+    p_star = np.hstack([lam**2 * np.eye(4), 2 * lam * np.eye(4)])
+    a_tilde = r.A - r.B @ pcb_inv @ p_star @ r.C_star
+    f = r.D @ np.array([1.0, -1.0j])
+    decay = -np.max(np.linalg.eigvals(a_tilde).real)
+    t = np.arange(0.0, np.log(1e8) / decay, 2e-5)
+
+    def rates(time, v):
+        phi, w = v[: n * n].reshape(n, n), v[n * n:]
+        forced = a_tilde @ w + f * np.exp(1j * speed * time)
+        return np.concatenate([(a_tilde @ phi).ravel(), forced])
+
+    v0 = np.concatenate([np.eye(n).ravel(), np.zeros(n)]).astype(complex)
+    sol = solve_ivp(rates, (0, t[-1]), v0, t_eval=t, rtol=1e-10, atol=1e-12, method="DOP853")
+    phi, w = sol.y[: n * n].T.reshape(-1, n, n).real, sol.y[n * n:].T
+    x0 = np.zeros(n)
+    x0[0] = initial
+    g = np.linalg.solve(1j * speed * np.eye(n) - a_tilde, f)
+    peak = np.maximum(np.max(np.abs(phi) @ x0 + force * np.abs(w), axis=0), force * np.abs(g))
+    k_v = np.abs(velocity @ r.A) @ peak + np.abs(velocity @ r.D) @ [force, force] + eta
+    return k_v[list(smc.PAPER_TO_BENCH)]
 
 
 def test_bad_input_named(tmp_path, capsys):

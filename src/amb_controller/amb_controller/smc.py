@@ -24,7 +24,8 @@ so that X - X^ obeys d(X - X^)/dt = A~ (X - X^) + D F_d whatever K_G: the bound 
     |X - X^|(t) <= |e^{A~ t}| |X_0 - X^_0| + |int_0^t e^{A~ (t - tau)} D F_d(tau) dtau|
 
 is computed off-line (``error_bound``; the integral in closed form for the rotating force of
-eq. 4 with its bound as amplitude) and the gains follow from (27):
+eq. 4 with its bound as amplitude, maximized over the unbalance phase) and the gains follow
+from (27):
 K_v = |P_bar C* A| max_t |X - X^| + |P_bar C* D| |F_d| + eta (``design_gains``).
 
 Inside the boundary layers the loop is linear (eqs. 30-34).  Eq. (31) prints the state as
@@ -186,12 +187,15 @@ def error_bound(design: SlidingModeDesign, initial_bound: np.ndarray, unbalance_
                 points_per_period: int = 64) -> ErrorBound:
     """Eq. (28) on a time grid from t = 0 until the transient of A~ has decayed by 1e-8.
 
-    With F_d = F_bar Re(f e^{j Omega t}), f = [1, -j] (eq. 4), the integral is
-    F_bar [Re(g e^{j Omega t}) - e^{A~ t} Re(g)], g = (j Omega I - A~)^-1 D f.  The grid step
-    resolves the fastest of Omega and the eigenvalues of A~ by ``points_per_period``; the peak
-    includes sup_t |Re(g e^{j Omega t})| = |g| that the harmonic part keeps for ever, and each
-    state's grid maximum is refined on a grid ``REFINE`` times finer between its neighbours
-    (sampling error of the peak ~ (pi / points_per_period / REFINE)^2 / 2 ~ 1e-8 relative).
+    With F_d = F_bar Re(f e^{j (Omega t + psi)}), f = [1, -j] (eq. 4) and an unknown phase
+    psi, the integral is F_bar Re(e^{j psi} w(t)), w(t) = g e^{j Omega t} - e^{A~ t} g,
+    g = (j Omega I - A~)^-1 D f; its largest value over all phases is the complex modulus
+    F_bar |w(t)| per state, the forced term used here (the real part alone bounds only
+    psi = 0).  The grid step resolves the fastest of Omega and the eigenvalues of A~ by
+    ``points_per_period``; the peak includes sup_t |g e^{j Omega t}| = |g| that the harmonic
+    part keeps for ever, and each state's grid maximum is refined on a grid ``REFINE`` times
+    finer between its neighbours (sampling error of the peak ~ (pi / points_per_period /
+    REFINE)^2 / 2 ~ 1e-8 relative).
     """
     a = design.A_tilde
     n = a.shape[0]
@@ -213,13 +217,13 @@ def error_bound(design: SlidingModeDesign, initial_bound: np.ndarray, unbalance_
     count = int(np.ceil(horizon / step)) + 1
     time = np.arange(count) * step
     g = np.linalg.solve(1j * speed * np.eye(n) - a, design.plant.D @ np.array([1.0, -1.0j]))
-    harmonic = unbalance_bound * np.real(np.outer(np.exp(1j * speed * time), g))
+    harmonic = unbalance_bound * np.outer(np.exp(1j * speed * time), g)
     transition = expm(a * step)
     powers = np.empty((count, n, n))  # e^{A~ t_k}
     powers[0] = np.eye(n)
     for k in range(1, count):
         powers[k] = transition @ powers[k - 1]
-    bound = np.abs(powers) @ x0 + np.abs(harmonic - unbalance_bound * (powers @ g.real))
+    bound = np.abs(powers) @ x0 + np.abs(harmonic - unbalance_bound * (powers @ g))
 
     peak = bound.max(axis=0)
     fine = expm(a * step / REFINE)
@@ -229,7 +233,7 @@ def error_bound(design: SlidingModeDesign, initial_bound: np.ndarray, unbalance_
         for j in range(1, (hi - lo) * REFINE):
             e_t = fine @ e_t
             t = time[lo] + j * step / REFINE
-            forced = np.real(g[i] * np.exp(1j * speed * t)) - e_t[i] @ g.real
+            forced = g[i] * np.exp(1j * speed * t) - e_t[i] @ g
             peak[i] = max(peak[i], float(np.abs(e_t[i]) @ x0 + unbalance_bound * abs(forced)))
     peak = np.maximum(peak, unbalance_bound * np.abs(g))
     return ErrorBound(time, bound, peak)
@@ -274,20 +278,23 @@ class ClosedLoopRun:
         return self.X - self.X_hat
 
 
-def unbalance_force(amplitude: float, speed: float, t: float | np.ndarray) -> np.ndarray:
-    """F_d(t) = rho e Omega^2 [cos Omega t, sin Omega t] (eq. 4), amplitude = rho e Omega^2."""
-    t = np.asarray(t, dtype=float)
-    return amplitude * np.stack([np.cos(speed * t), np.sin(speed * t)], axis=-1)
+def unbalance_force(amplitude: float, speed: float, t: float | np.ndarray,
+                    phase: float = 0.0) -> np.ndarray:
+    """F_d(t) = rho e Omega^2 [cos(Omega t + psi), sin(Omega t + psi)] (eq. 4), amplitude =
+    rho e Omega^2, psi = ``phase`` [rad] the angular position of the unbalance at t = 0."""
+    angle = speed * np.asarray(t, dtype=float) + phase
+    return amplitude * np.stack([np.cos(angle), np.sin(angle)], axis=-1)
 
 
 def simulate(design: SlidingModeDesign, gains: SlidingModeGains, x0: np.ndarray,
              duration: float, unbalance: float, speed: float,
              x_hat0: np.ndarray | None = None, max_step: float | None = None,
              points: int = 4001, rtol: float = 1e-9, z0: np.ndarray | None = None,
-             t0: float = 0.0, method: str = "RK45") -> ClosedLoopRun:
+             t0: float = 0.0, method: str = "RK45", phase: float = 0.0) -> ClosedLoopRun:
     """Integrate eqs. (8), (21), (25) and dZ/dt = Y_1 with solve_ivp from t0 to t0 + duration.
 
-    Initial state X(t0) = x0, X^(t0) = x_hat0 (default 0), Z(t0) = z0 (default 0).
+    Initial state X(t0) = x0, X^(t0) = x_hat0 (default 0), Z(t0) = z0 (default 0); unbalance
+    phase ``phase`` [rad] (``unbalance_force``).
     """
     p = design.plant
     n = p.order
@@ -301,7 +308,7 @@ def simulate(design: SlidingModeDesign, gains: SlidingModeGains, x0: np.ndarray,
         y = p.C_star @ x
         s = design.sliding_variables(y, z)
         force = design.control_force(x_hat, y, s, gains)
-        fd = unbalance_force(unbalance, speed, t)
+        fd = unbalance_force(unbalance, speed, t, phase)
         return np.concatenate([p.A @ x + p.B @ force + p.D @ fd,
                                design.estimator_rate(x_hat, s, gains), y[:N_OUTPUTS]])
 
