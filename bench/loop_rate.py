@@ -14,6 +14,7 @@ measured in the same run, and their ratios.  Target: loop / ping-pong >= 0.6.
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import re
 import signal
@@ -57,6 +58,7 @@ def relay(domain_id: int, source: str, target: str) -> None:
     node.create_subscription(Displacement, source, publisher.publish, ros_io.BENCH_QOS)
     executor = EventsExecutor()  # the executor the bench nodes use
     executor.add_node(node)
+    gc.freeze()  # as the bench nodes do (amb_plant.ros_io.run_node)
     try:
         while rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
@@ -93,6 +95,7 @@ def relay_ring(processes: int, round_trips: int, domain_id: int) -> tuple[float,
             ping.publish(message(k))
             while last[0] != k:
                 executor.spin_once(timeout_sec=1.0)
+        gc.freeze()  # this process has imported the bench too: same treatment as the nodes
         times = []
         start = time.perf_counter()
         for k in range(round_trips):
@@ -155,22 +158,33 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=3000)
     parser.add_argument("--round-trips", type=int, default=3000)
+    parser.add_argument("--rounds", type=int, default=3,
+                        help="interleaved rounds of ping-pong, ring and loop (machine drift)")
     args = parser.parse_args()
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     domain = 201 + isolated_domain_id() % 25  # away from the tests' 101-200 and amb run's 1-100
-    rate_pp, median_pp = relay_ring(2, args.round_trips, domain)
-    rate_ring, median_ring = relay_ring(3, args.round_trips, domain + 1)
-    rate_loop = bare_loop(args.steps, domain + 2)
+    rows = []
+    for r in range(args.rounds):
+        rate_pp, median_pp = relay_ring(2, args.round_trips, domain)
+        rate_ring, median_ring = relay_ring(3, args.round_trips, domain + 1)
+        rate_loop = bare_loop(args.steps, domain + 2)
+        rows.append((rate_pp, rate_ring, rate_loop))
+        print(f"round {r + 1}: ping-pong {rate_pp:6.0f} round trips/s (median {median_pp * 1e6:.0f}"
+              f" us), lean ring {rate_ring:6.0f} loops/s (median {median_ring * 1e6:.0f} us), "
+              f"bench loop {rate_loop:6.0f} steps/s: loop / ping-pong {rate_loop / rate_pp:.2f}")
     rate_run = closed_loop(args.steps, domain + 3)
-    print(f"ping-pong (2 processes, 2 hops):          {rate_pp:8.0f} round trips/s "
-          f"(median {median_pp * 1e6:.0f} us)")
-    print(f"lean relay ring (3 processes, 3 hops):    {rate_ring:8.0f} loops/s "
-          f"(median {median_ring * 1e6:.0f} us)")
+    rate_pp, rate_ring, rate_loop = (statistics.median(c) for c in zip(*rows, strict=True))
+    ratio = statistics.median(loop / pp for pp, _, loop in rows)
+    print(f"median of {args.rounds} interleaved rounds:")
+    print(f"ping-pong (2 processes, 2 hops):          {rate_pp:8.0f} round trips/s")
+    print(f"lean relay ring (3 processes, 3 hops):    {rate_ring:8.0f} loops/s")
     print(f"lockstep bench loop (3 processes, 3 hops): {rate_loop:7.0f} steps/s")
-    print(f"amb run (3 processes + collector):        {rate_run:8.0f} steps/s")
-    print(f"ratio loop / ping-pong:                   {rate_loop / rate_pp:8.2f} (target >= 0.6)")
-    print(f"ratio lean ring / ping-pong:              {rate_ring / rate_pp:8.2f}")
-    print(f"ratio loop / lean ring:                   {rate_loop / rate_ring:8.2f}")
+    print(f"amb run (3 processes + collector):        {rate_run:8.0f} steps/s (one run)")
+    print(f"ratio loop / ping-pong:                   {ratio:8.2f} (target >= 0.6)")
+    print(f"ratio lean ring / ping-pong:              "
+          f"{statistics.median(ring / pp for pp, ring, _ in rows):8.2f}")
+    print(f"ratio loop / lean ring:                   "
+          f"{statistics.median(loop / ring for _, ring, loop in rows):8.2f}")
     print(f"ratio amb run / ping-pong:                {rate_run / rate_pp:8.2f}")
 
 

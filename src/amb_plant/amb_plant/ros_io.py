@@ -5,6 +5,7 @@ This is the thin rclpy layer; the models and algorithms live in the core modules
 
 from __future__ import annotations
 
+import gc
 from collections import Counter
 from collections.abc import Sequence
 
@@ -134,6 +135,7 @@ def run_node(node_class, args: list[str] | None = None) -> None:
     try:
         node = node_class()
         executor = EventsExecutor()  # a fraction of SingleThreadedExecutor's cost per callback
+        gc.freeze()  # start-up objects (numpy, scipy, control) out of the collector's sweeps
         executor.add_node(node)
         while rclpy.ok():  # EventsExecutor.spin() does not return on SIGINT
             executor.spin_once(timeout_sec=0.1)
