@@ -341,3 +341,27 @@ def test_amb_switch_on_a_running_graph(domain_id):
     # the service may answer before the plant's first sample: then lqr from sample 0
     assert [c["controller"] for c in summary["controllers"]][-1] == "lqr"
     assert summary["stable"]
+
+
+def test_interlock_follows_the_speed_ramp():
+    """flexible_seed002 run up 602 -> 3000 rad/s at 20000 rad/s^2: smc passes the interlock at
+    the start speed (decay rate 7.6 1/s) and is refused as unstable at the present speed once
+    the ramp has reached 3000 rad/s (-3.1 1/s); the host's speed is the plant's."""
+    config = load_config("flexible_seed002", ["speed_ramp.rate=20000", "speed_ramp.target=3000"])
+    plant = PlantSimulator(config)
+    host = ControllerHost(config)
+    start = host.switch("smc")
+    assert start.ok and start.interlock.speed == pytest.approx(config.rotor.speed)
+    assert host.switch("pd").ok
+    for _ in range(20):
+        plant.step(np.zeros(4))
+    host.sample = 20
+    assert host.speed == pytest.approx(plant.speed)  # what /amb/state rotor_speed reports
+    assert host.speed == pytest.approx(config.rotor.speed + 20000 * 20 * config.sample_time)
+    samples = round(0.15 / config.sample_time)  # the ramp ends at 0.12 s
+    host.sample = samples
+    assert host.speed == pytest.approx(3000.0)
+    late = host.switch("smc")
+    print(f"start: {start.message}\nsample {samples}: {late.message}")
+    assert not late.ok and "unstable" in late.message and "3000 rad/s" in late.message
+    assert host.name == "pd"

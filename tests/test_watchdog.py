@@ -7,7 +7,7 @@ import time
 import numpy as np
 import pytest
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
@@ -113,3 +113,55 @@ def test_node_outputs_safe_current_reports_error_and_recovers(controller):
     print(f"recovered; diagnostics: trips {node.watchdog.trips}, recoveries "
           f"{node.watchdog.recoveries}, stale/absurd {node.rejections.counts['sample']}, "
           f"duplicates {node.duplicates}")
+
+
+def test_excuse_moves_the_deadline_by_the_switch_duration_only():
+    dog = Watchdog(0.25, np.zeros(4))
+    dog.excuse(1.0)
+    assert dog.last_valid is None  # not armed: nothing to move
+    dog.feed(0.0)
+    for _ in range(5):  # five switches of 10 ms each
+        dog.excuse(0.01)
+    assert dog.last_valid == pytest.approx(0.05)
+    assert not dog.check(0.30) and dog.check(0.3001)
+
+
+def test_switch_requests_do_not_keep_the_watchdog_from_tripping(controller):
+    """Measurements lost at t = 0 and a switch request every 0.2 s (refused and carried out,
+    from t = 0.4 s on carried out): the watchdog trips within its timeout plus the measured
+    switch durations, before 1.1 s (before the fix, every request reset it: never)."""
+    from amb_interfaces.srv import SelectController
+
+    node, probe, executor = controller
+    node.watchdog.timeout = 0.5  # room for three requests before it trips
+    pub = probe.create_publisher(Displacement, node.topic, 100)
+    client = probe.create_client(SelectController, "/amb/select_controller")
+    assert spin_until(executor, lambda: pub.get_subscription_count() > 0
+                      and client.service_is_ready())
+    for k in range(5):
+        pub.publish(Displacement(sample=k, axes=BEARING, position=[1e-6, 0.0, 0.0, 0.0],
+                                 velocity=[0.0] * 4))
+    assert spin_until(executor, lambda: node.status.processed == 5)
+    lost = node.watchdog.last_valid  # measurements lost from here on
+    requests = [("lqg", []), ("pd", [KeyValue(key="k_p", value="1")]), ("lqr", []), ("pd", [])]
+    answers, switched_for = [], 0.0
+    while time.monotonic() - lost < 1.1 and not node.watchdog.tripped:
+        name, parameters = requests[len(answers) % len(requests)]
+        started = time.monotonic()
+        future = client.call_async(SelectController.Request(controller=name,
+                                                            parameters=parameters))
+        assert spin_until(executor, future.done)
+        answers.append(future.result().ok)
+        if answers[-1]:
+            switched_for += time.monotonic() - started
+        spin_until(executor, lambda: node.watchdog.tripped,
+                   timeout=max(0.0, 0.2 - (time.monotonic() - started)))
+    tripped_at = time.monotonic() - lost
+    excused = node.watchdog.last_valid - lost
+    print(f"{len(answers)} requests (ok {answers}); tripped {node.watchdog.tripped} after "
+          f"{tripped_at:.3f} s, deadline moved by {excused * 1e3:.1f} ms (the switch request "
+          f"took {switched_for * 1e3:.1f} ms); timeout {node.watchdog.timeout} s")
+    assert node.watchdog.tripped and node.watchdog.trips == 1
+    assert answers[:2] == [False, False] and answers[2]  # refusals, then a switch
+    assert 0.0 < excused <= switched_for
+    assert node.watchdog.timeout < tripped_at < node.watchdog.timeout + switched_for + 0.15

@@ -231,6 +231,7 @@ def cmd_run(args: argparse.Namespace, config) -> int:
                    steps_per_second=(summary["samples"] - 1) / run.wall_time
                    if run.wall_time > 0 else None)
     summary["controllers"] = controller_changes(run.controller_status)
+    summary["scheduled_refused"] = run.scheduled_refused
     if args.json:
         print(json.dumps(summary))
     else:
@@ -265,6 +266,8 @@ def print_summary(summary: dict) -> None:
         current_text = f"{current:>20.6g}" if current is not None else ""
         print(f"{axis:<6}{peak:>24.6g}{current_text}")
     print(f"stable: {summary['stable']}")
+    for refusal in summary.get("scheduled_refused", []):
+        print(f"scheduled switch refused at sample {refusal['sample']}: {refusal['message']}")
 
 
 if __name__ == "__main__":

@@ -76,6 +76,8 @@ class ControllerNode(Node):
         self.duplicates = 0
         self.saturated_samples = 0
         self.requests_refused: dict[str, int] = {}
+        self.scheduled_refused: list[dict] = []  # {sample, controller, message} per refusal
+        self._announce = False  # a scheduled switch: status after the sample it computed
         self._switching_by_service = False
         self.pub = self.create_publisher(CoilCurrents, ros_io.TOPIC_CURRENTS, ros_io.BENCH_QOS)
         # excitation d added to the control error, published on /amb/excitation (issue 8)
@@ -113,9 +115,9 @@ class ControllerNode(Node):
             return
         if self.watchdog.feed(time.monotonic()):
             self.recover(msg.sample)
+        self.host.sample = msg.sample  # the interlock's rotor speed (speed_ramp.*)
         while self.schedule and self.schedule[0][0] <= msg.sample:
             self.scheduled_switch(*self.schedule.pop(0))
-            self.watchdog.excuse(time.monotonic())
         if self.excitation is not None:  # the controller sees y - d, i.e. the error d - y
             d = self.excitation.value(msg.sample)
             position = position - d
@@ -135,7 +137,8 @@ class ControllerNode(Node):
         self.status.sample = msg.sample
         self.status.saturated = output.saturated
         self.status.processed += 1
-        if msg.sample % self.status_every == 0 or output.saturated:
+        if msg.sample % self.status_every == 0 or output.saturated or self._announce:
+            self._announce = False
             self.pub_status.publish(self.status)
 
     # --- watchdog -----------------------------------------------------------------------
@@ -164,7 +167,9 @@ class ControllerNode(Node):
 
     # --- switching ----------------------------------------------------------------------
     def scheduled_switch(self, sample: int, controller: str, parameters: dict) -> None:
-        """A scenario's switch, before sample ``sample`` is computed."""
+        """A scenario's switch, before sample ``sample`` is computed; its status message
+        follows that sample (the first the new controller computes)."""
+        started = time.monotonic()
         report = self.host.switch(controller, parameters)
         if report.ok:
             self._switching_by_service = True
@@ -172,11 +177,14 @@ class ControllerNode(Node):
                 self.set_parameters([Parameter("controller", value=self.host.name)])
             finally:
                 self._switching_by_service = False
-            self.switched(f"sample {sample}: {report.message}")
+            self.switched(f"sample {sample}: {report.message}", started, announce=False)
+            self._announce = True
         else:
             self.requests_refused["scheduled"] = self.requests_refused.get("scheduled", 0) + 1
-            self.watchdog.excuse(time.monotonic())
+            self.scheduled_refused.append(
+                {"sample": sample, "controller": controller, "message": report.message})
             self.get_logger().error(f"scheduled switch at sample {sample}: {report.message}")
+            self.publish_diagnostics()  # at once: amb run's summary reads it from there
 
     def on_select(self, request: SelectController.Request,
                   response: SelectController.Response) -> SelectController.Response:
@@ -185,6 +193,7 @@ class ControllerNode(Node):
         if len(set(keys)) != len(keys):
             return self.refuse(response, "duplicate", f"refused: duplicate parameter keys "
                                                       f"{keys}; {self.host.name} stays active")
+        started = time.monotonic()
         try:
             report = self.host.switch(request.controller,
                                       {kv.key: kv.value for kv in request.parameters})
@@ -197,12 +206,12 @@ class ControllerNode(Node):
             self.set_parameters([Parameter("controller", value=self.host.name)])
         finally:
             self._switching_by_service = False
-        self.switched(report.message)
+        self.switched(report.message, started)
         response.ok, response.message = True, report.message
         return response
 
     def refuse(self, response, kind: str, message: str):
-        self.watchdog.excuse(time.monotonic())
+        """A refused request: counted, not excused by the watchdog (it changed nothing)."""
         self.requests_refused[kind] = self.requests_refused.get(kind, 0) + 1
         self.get_logger().warn(f"switch {message}", throttle_duration_sec=1.0)
         response.ok, response.message = False, message
@@ -214,18 +223,21 @@ class ControllerNode(Node):
             if parameter.name != "controller" or self._switching_by_service \
                     or parameter.value == self.host.name:
                 continue
+            started = time.monotonic()
             report = self.host.switch(str(parameter.value))
             if not report.ok:
                 self.requests_refused["parameter"] = self.requests_refused.get("parameter", 0) + 1
                 return SetParametersResult(successful=False, reason=report.message)
-            self.switched(report.message)
+            self.switched(report.message, started)
         return SetParametersResult(successful=True)
 
-    def switched(self, message: str) -> None:
-        self.watchdog.excuse(time.monotonic())
+    def switched(self, message: str, started: float, announce: bool = True) -> None:
+        """A switch carried out since ``started``: the watchdog excuses that time only."""
+        self.watchdog.excuse(time.monotonic() - started)
         self.get_logger().info(f"{message}; {self.describe()}")
         self.status.active_controller = self.host.name
-        self.pub_status.publish(self.status)
+        if announce:
+            self.pub_status.publish(self.status)
 
     # --- diagnostics --------------------------------------------------------------------
     def publish_diagnostics(self) -> None:
@@ -243,6 +255,7 @@ class ControllerNode(Node):
             "watchdog_recoveries": dog.recoveries, "watchdog_timeout": dog.timeout,
             "switches": host.switches, "switches_refused": host.refused,
             **{f"requests_refused_{k}": v for k, v in self.requests_refused.items()},
+            "scheduled_refused": json.dumps(self.scheduled_refused),
             "last_switch": host.last_message}))
 
 

@@ -5,9 +5,12 @@ parameters; either the switch happens or nothing changes.  ``ControllerHost`` ho
 active controller; ``ControllerHost.switch`` builds the candidate from a copy of the config
 (``controller.type`` and the ``controller.*`` keys of the request), and
 
-1. interlock (``interlock``): closes the loop of the model config at the present speed
-   (``plant_model(config, speed)``, ZOH at ``sample_time``, measurement of
-   ``lqr.bench_measurement``) with the candidate as a discrete LTI system
+1. interlock (``interlock``): closes the loop of the model config at the present rotor speed
+   (``plant_model(config, speed)``; the speed of the ``speed_ramp.*`` profile at the present
+   sample, ``ControllerHost.sample``, which the controller node sets from each measurement:
+   the same ``SpeedProfile`` the simulator runs, so it equals ``/amb/state`` rotor_speed;
+   ZOH at ``sample_time``, measurement of ``lqr.bench_measurement``) with the candidate as a
+   discrete LTI system
    (``discrete_system``: its estimator, filters and integrators included) and refuses when
    the spectral radius rho = max |z| of the closed loop (``lqr.closed_loop_eigenvalues``)
    leaves a stability margin, the slowest decay rate sigma = -ln(rho) / T [1/s] (the
@@ -45,6 +48,7 @@ from amb_controller.lqr import (
 from amb_controller.pd import ControlOutput, DecentralizedPD
 from amb_controller.registry import Controller, build_controller
 from amb_plant.config import SCHEMA, BenchConfig, ConfigError, replace_keys
+from amb_plant.disturbance import SpeedProfile
 from amb_plant.models import plant_model
 from amb_plant.rigid_rotor import discretize
 
@@ -180,7 +184,8 @@ class ControllerHost:
         self.settings = SwitchSettings.from_config(config)
         self.active = build_controller(config) if controller is None else controller
         self.active_config = config
-        self.speed = config.rotor.speed
+        self.profile = SpeedProfile.from_config(config.rotor.speed, config.section("speed_ramp"))
+        self.sample = 0  # the present sample: the interlock closes the loop at its speed
         n = self.active.n_axes
         self.offset = np.zeros(n)
         self.decay = math.exp(-config.sample_time / self.settings.transfer_time) \
@@ -197,6 +202,11 @@ class ControllerHost:
     @property
     def name(self) -> str:
         return self.active.name
+
+    @property
+    def speed(self) -> float:
+        """[rad/s] rotor speed at the present sample (``speed_ramp.*``, as the plant runs it)."""
+        return self.profile.speed(self.sample * self.config.sample_time)
 
     def update(self, position: np.ndarray, velocity: np.ndarray | None = None) -> ControlOutput:
         """One sample with the active controller plus the decaying transfer term."""
@@ -239,11 +249,13 @@ class ControllerHost:
     def _switch(self, name: str, parameters: dict[str, str]) -> SwitchReport:
         config = candidate_config(self.active_config, name, parameters)
         candidate = build_controller(config)
-        check = interlock(config, candidate, self.speed)
+        speed = self.speed
+        check = interlock(config, candidate, speed)
         wanted = self.settings.min_stability_margin
         if check.margin < wanted:
             raise SwitchRefused(
-                f"interlock: {name} closes the sampled loop at {self.speed:g} rad/s with "
+                f"interlock: {name} closes the sampled loop at {speed:g} rad/s (sample "
+                f"{self.sample}) with "
                 f"max |z| = {check.spectral_radius:.6f} (decay rate {check.margin:.4g} 1/s < "
                 f"switching.min_stability_margin {wanted:g} 1/s"
                 f"{', unstable' if check.spectral_radius >= 1 else ''})")
@@ -267,7 +279,7 @@ class ControllerHost:
         return SwitchReport(
             True, f"switched {previous} -> {name}: sampled loop max |z| = "
                   f"{check.spectral_radius:.6f} (decay rate {check.margin:.4g} 1/s) at "
-                  f"{self.speed:g} rad/s; predicted current step {step:.3g} A{taken}",
+                  f"{speed:g} rad/s; predicted current step {step:.3g} A{taken}",
             check, step, transferred)
 
     def _prepare(self, candidate: Controller) -> np.ndarray:

@@ -5,6 +5,8 @@ No valid measurement within ``watchdog.periods`` sample periods (but at least
 per second, far slower than the sample rate, and must not trip it) trips the watchdog: the
 node outputs ``watchdog.safe_current`` (default zero control current) and reports ERROR.
 The next valid measurement recovers it.  The watchdog arms with the first valid measurement.
+A switch carried out moves the deadline by its measured duration only (``excuse``); requests,
+refused or not, never feed it, so a stream of requests cannot hide lost measurements.
 Stale, duplicate and out-of-order samples are sorted out before (``SampleSequencer``) and
 do not feed it.
 """
@@ -44,10 +46,11 @@ class Watchdog:
         self.recoveries += 1
         return True
 
-    def excuse(self, now: float) -> None:
-        """The node itself was busy until ``now`` (a switch): that time does not count."""
-        if self.last_valid is not None and not self.tripped:
-            self.last_valid = max(self.last_valid, now)
+    def excuse(self, duration: float) -> None:
+        """The node itself was busy for ``duration`` wall seconds (a switch carried out):
+        the deadline moves by that much, never more.  A refused request is not excused."""
+        if self.last_valid is not None and not self.tripped and duration > 0:
+            self.last_valid += duration
 
     def check(self, now: float) -> bool:
         """True when the watchdog trips at ``now`` (once per outage)."""
