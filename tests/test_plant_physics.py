@@ -9,9 +9,10 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from amb_plant.config import ConfigError, load_config
+from amb_plant.disturbance import SpeedProfile
 from amb_plant.models import plant_model
 from amb_plant.rigid_rotor import discretize
-from amb_plant.simulator import PlantSimulator
+from amb_plant.simulator import DIVERGENCE_LIMIT, PlantDiverged, PlantSimulator
 
 
 def test_default_configs_take_the_exact_linear_path(seed000):
@@ -151,6 +152,77 @@ def test_speed_ramp_matches_solve_ivp(name, position_tol, velocity_tol):
 def test_ramp_config_needs_a_target():
     with pytest.raises(ConfigError, match=r"^speed_ramp\.target: missing"):
         load_config("rigid_seed000", ["speed_ramp.rate=100"])
+
+
+@pytest.mark.parametrize("rate, target", [(100.0, 500.0), (-100.0, 1500.0)])
+def test_ramp_pointing_away_from_its_target_is_refused(rate, target):
+    """From 1000 rad/s a run-up to 500 (or a coast-down to 1500) never arrives; it used to be
+    held at 1000 rad/s silently."""
+    overrides = ["rotor.speed=1000", f"speed_ramp.rate={rate}", f"speed_ramp.target={target}"]
+    with pytest.raises(ConfigError, match=r"^speed_ramp\.rate: .* points away from "
+                                          r"speed_ramp\.target"):
+        load_config("rigid_seed000", overrides)
+    with pytest.raises(ConfigError, match=r"^speed_ramp\.rate: "):
+        SpeedProfile(1000.0, rate, target)
+    toward = SpeedProfile(1000.0, -rate, target)  # the other sign arrives after 5 s
+    assert toward.ramp_end == pytest.approx(5.0)
+    assert toward.speed(6.0) == target
+    sim = PlantSimulator(load_config("rigid_seed000", [*overrides[:1], f"speed_ramp.rate="
+                                                       f"{-rate}", overrides[2]]))
+    assert not sim.profile.constant and sim.profile.ramp_end == pytest.approx(5.0)
+
+
+@pytest.mark.parametrize("name, overrides", [
+    ("rigid_seed000", []),
+    ("flexible_seed002", ["unbalance.mass=0"]),
+    ("flexible_seed002", ["bearings.law=nonlinear"]),
+    ("flexible_seed002", ["bearings.law=nonlinear", "amplifier.bandwidth=1000"]),
+])
+def test_without_rings_divergence_raises_before_any_nan(name, overrides):
+    """No touchdown rings, 1e3 A on every axis: the open-loop rotor runs away
+    (x ~ e^{sqrt(k_s/m) t}, unbounded); the step that would pass DIVERGENCE_LIMIT raises
+    PlantDiverged, the state stays at the last finite sample and further steps refuse."""
+    sim = PlantSimulator(load_config(name, ["touchdown.clearance=null", *overrides]))
+    currents = np.full(4, 1e3)
+    with pytest.raises(PlantDiverged, match=r"plant diverged in sample \d+ .*no touchdown "
+                                            r"rings") as error:
+        for _ in range(2000):  # 0.2 s
+            sim.step(currents)
+            assert np.all(np.isfinite(sim.state))
+    assert isinstance(error.value, ValueError)
+    kept, sample = sim.state.copy(), sim.sample
+    assert np.all(np.isfinite(kept)) and np.abs(sim.bearing_positions()).max() < DIVERGENCE_LIMIT
+    with pytest.raises(PlantDiverged):
+        sim.step(np.zeros(4))
+    assert np.array_equal(sim.state, kept) and sim.sample == sample
+    if not sim.physics:  # the refused sample, recomputed with the exact ZOH: past the limit
+        refused = kept
+        for _ in range(sim.substeps):
+            refused = sim.phi @ refused + sim.gamma @ currents
+        assert np.abs(sim.ss.C_actuator @ refused).max() >= DIVERGENCE_LIMIT
+
+
+def test_matrix_model_without_rings_raises_plant_diverged(tmp_path):
+    """A ``model: matrices`` plant without rings: a unit mass per axis on the negative
+    stiffness k_s = 1e5 N/m runs away under 1e3 A; caught at the sample it passes 1 m."""
+    import yaml
+
+    tree = {"model": "matrices", "matrices": {
+        "M": np.eye(4).tolist(), "K": np.zeros((4, 4)).tolist(), "B": np.eye(4).tolist(),
+        "C_sensor": np.eye(4).tolist()},
+        "bearings": {"k_s": 1e5, "k_i": 50.0, "current_limit": 5.0},
+        "sensors": {"velocity": True}, "controller": {"type": "pd", "input": "raw"},
+        "sample_time": 1e-4}
+    path = tmp_path / "unit.yaml"
+    path.write_text(yaml.safe_dump(tree))
+    sim = PlantSimulator(load_config(str(path)))
+    with pytest.raises(PlantDiverged):
+        for _ in range(100000):
+            sim.step(np.full(4, 1e3))
+    assert np.all(np.isfinite(sim.state))
+    # x(t) = F / k_s (cosh(sqrt(k_s) t) - 1) with F = k_i 1e3: it passes 1 m at this sample
+    crossing = math.acosh(1.0 * 1e5 / 5e4 + 1.0) / math.sqrt(1e5)
+    assert sim.sample == math.floor(crossing / 1e-4)
 
 
 def test_nonlinear_magnets_near_centre_equal_the_linear_plant():

@@ -1,5 +1,6 @@
 """Touchdown bearings: rest without control, stiff-contact stability, no NaN, no effect inside."""
 
+import math
 import time
 
 import numpy as np
@@ -7,7 +8,7 @@ import pytest
 
 from amb_bench.simulation import simulate
 from amb_plant.config import load_config
-from amb_plant.simulator import PlantSimulator
+from amb_plant.simulator import PlantDiverged, PlantSimulator
 from amb_plant.touchdown import PLANES
 
 CLEARANCE = 2.5e-4  # [m], half the air gap of seed 002
@@ -95,20 +96,29 @@ def test_stiff_contact_is_stable_where_an_explicit_step_is_not():
     assert explicit_contact_run(explicit, 3000) > 10 * CLEARANCE
 
 
-@pytest.mark.parametrize("overrides", [
-    [],
-    ["bearings.law=nonlinear"],
-    ["bearings.law=nonlinear", "amplifier.bandwidth=1000", "amplifier.current_limit=2.0"],
+@pytest.mark.parametrize("overrides, diverges", [
+    ([], False),  # k_i 1e3 A = 77 kN on 1e8 N/m rings: 2.0 mm at most
+    # 1e3 A in the magnet law (A.1), no amplifier limit: ~1e12 N, the rings cannot hold it
+    # (without the guard the state reached 120 m, finite but absurd): PlantDiverged
+    (["bearings.law=nonlinear"], True),
+    (["bearings.law=nonlinear", "amplifier.bandwidth=1000", "amplifier.current_limit=2.0"],
+     False),
 ])
-def test_no_nan_or_inf_under_saturated_currents(overrides):
+def test_no_nan_or_inf_under_saturated_currents(overrides, diverges):
     config = load_config("flexible_seed002", ["touchdown.clearance=2.5e-4", *overrides])
     sim = PlantSimulator(config)
     rng = np.random.default_rng(1)
-    for _ in range(3000):
-        sim.step(rng.choice([-1e12, 1e12], 4))  # bang-bang far beyond any amplifier
-        assert np.all(np.isfinite(sim.state))
-    assert np.all(np.isfinite(sim.sensor_positions()))
+    try:
+        for _ in range(3000):
+            sim.step(rng.choice([-1e12, 1e12], 4))  # bang-bang far beyond any amplifier
+            assert np.all(np.isfinite(sim.state))
+    except PlantDiverged:
+        assert diverges
+    assert (sim.diverged is not None) == diverges
+    assert np.all(np.isfinite(sim.state)) and np.all(np.isfinite(sim.sensor_positions()))
     assert sim.touchdown_events > 0
+    if not diverges:
+        assert radii(sim.bearing_positions()).max() < 1e-2
     if "amplifier.current_limit=2.0" in overrides:  # 2 A: contact force ~150 N, 1.5 um deep
         assert radii(sim.bearing_positions()).max() < CLEARANCE + 1e-5
 
@@ -164,6 +174,62 @@ def test_plant_node_publishes_touchdown_on_amb_state(domain_id):
         assert last.touchdown_events == plant.sim.touchdown_events or \
             last.sample < plant.sim.sample
         assert not states[0].touchdown and states[0].touchdown_events == 0
+    finally:
+        for node in (plant, probe):
+            executor.remove_node(node)
+            node.destroy_node()
+        executor.shutdown()
+        context.try_shutdown()
+
+
+def test_plant_node_stops_on_divergence_without_publishing_nan(domain_id):
+    """No rings, 1e3 A answers: plant_node catches PlantDiverged, reports ERROR on
+    /diagnostics (key ``diverged``), stops stepping and every published value stays finite."""
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from amb_interfaces.msg import CoilCurrents, Displacement
+    from amb_plant.plant_node import PlantNode
+
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    executor = SingleThreadedExecutor(context=context)
+    plant = PlantNode(context=context, parameter_overrides=[
+        Parameter("overrides", value=["touchdown.clearance=null"])])
+    probe = rclpy.create_node("probe", context=context)
+    samples: list[Displacement] = []
+    diagnostics: list[DiagnosticArray] = []
+    currents = probe.create_publisher(CoilCurrents, "/amb/currents", 10)
+
+    def answer(msg: Displacement) -> None:
+        samples.append(msg)
+        currents.publish(CoilCurrents(sample=msg.sample, axes=["x_a", "x_b", "y_a", "y_b"],
+                                      current=[1e3] * 4))
+    probe.create_subscription(Displacement, "/amb/displacement", answer, 10)
+    probe.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, 10)
+    for node in (plant, probe):
+        executor.add_node(node)
+    try:
+        deadline = time.monotonic() + 30.0
+        while plant.sim.diverged is None and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.02)
+        assert plant.sim.diverged is not None and plant.finished
+        stopped_at = plant.sim.sample
+        end = time.monotonic() + 1.5  # a lockstep timeout (1 s) would re-send: it must not
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.02)
+        assert plant.sim.sample == stopped_at == 45  # 4.5 ms from rest to 1 m at 1e3 A
+        assert samples[-1].sample == stopped_at
+        assert all(math.isfinite(v) for msg in samples for v in msg.position)
+        errors = [s for array in diagnostics for s in array.status
+                  if s.level == DiagnosticStatus.ERROR]
+        assert errors, "no ERROR on /diagnostics"
+        values = {kv.key: kv.value for kv in errors[-1].values}
+        assert values["diverged"].startswith("plant diverged in sample 45")
+        assert "diverged" in errors[-1].message
     finally:
         for node in (plant, probe):
             executor.remove_node(node)

@@ -1,7 +1,8 @@
 """Rotor speed profile (constant or ramp) and the unbalance force (seed 002, eq. 4; no rclpy).
 
 Speed: ``Omega(t) = Omega_0 + alpha t`` until it reaches ``target``, then held
-(run-up for alpha > 0, coast-down for alpha < 0); the rotation angle
+(run-up for alpha > 0, coast-down for alpha < 0; a rate pointing away from the target is
+a ConfigError naming ``speed_ramp.rate``); the rotation angle
 ``phi(t) = integral of Omega``.
 
 Unbalance: a mass rho at radius e on the disk.  At constant speed its force on the
@@ -17,6 +18,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from amb_plant.config import ConfigError
+
 
 @dataclass(frozen=True)
 class SpeedProfile:
@@ -25,6 +28,13 @@ class SpeedProfile:
     initial: float
     rate: float = 0.0
     target: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.rate != 0 and self.target is not None \
+                and (self.target - self.initial) * self.rate < 0:
+            raise ConfigError(f"speed_ramp.rate: {self.rate} rad/s^2 points away from "
+                              f"speed_ramp.target {self.target} rad/s (speed {self.initial} "
+                              f"rad/s)")
 
     @classmethod
     def from_config(cls, speed: float, ramp: Mapping[str, Any]) -> SpeedProfile:

@@ -22,6 +22,11 @@ unbalance force (eq. 4) through a first-order hold at the step's midpoint and
 ``Gamma_G = integral_0^h e^{A s} ds A_G`` the change of the gyroscopic term with
 speed (``A(Omega) = A(0) + Omega A_G``; the ZOH is recomputed around the present speed
 when it has moved by more than ``SPEED_STEP``).
+
+Divergence guard (every path): a sample that would end with a bearing displacement beyond
+``DIVERGENCE_LIMIT`` (1 m, thousands of air gaps) or any non-finite state raises
+:class:`PlantDiverged` and leaves the state at the last good sample, so no NaN or inf is
+ever produced -- also without touchdown rings, whatever the currents.
 """
 
 from __future__ import annotations
@@ -41,8 +46,14 @@ from amb_plant.sensors import SensorModel
 from amb_plant.touchdown import TouchdownBearings
 from amb_plant.validation import InputRejected, check_vector
 
-MAX_CURRENT = 1.0e3  # [A] hard clip of any commanded current (keeps every state finite)
+MAX_CURRENT = 1.0e3  # [A] hard clip of any commanded current
 SPEED_STEP = 2.0  # [rad/s] speed change after which a ramp recomputes the ZOH
+DIVERGENCE_LIMIT = 1.0  # [m] bearing displacement beyond which the plant has diverged
+
+
+class PlantDiverged(ValueError):
+    """The state left the physical range (a bearing displacement beyond DIVERGENCE_LIMIT,
+    or a non-finite state); the simulator keeps its last good state and refuses to step."""
 
 
 def zoh_integrals(a: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray]:
@@ -100,6 +111,9 @@ class PlantSimulator:
         self._contact = [False, False]
         self._normal = [0.0, 0.0]  # normal contact forces of the last step [N]
         self.c_act = self._pad(self.ss.C_actuator)
+        # x @ guard = [bearing displacements, sum of x]: the sum is finite iff every state is
+        self._guard = np.hstack([self.c_act.T, np.ones((n, 1))])
+        self.diverged: PlantDiverged | None = None
         self.c_act_velocity = self._pad(self._velocity_rows(self.ss.C_actuator))
         if self.touchdown_bearings is not None:
             ring_output, self.ring_force = self._touchdown_planes()
@@ -287,7 +301,12 @@ class PlantSimulator:
 
     # --- stepping -----------------------------------------------------------------------
     def step(self, currents: np.ndarray) -> None:
-        """Advance one control sample holding the currents [x_a, x_b, y_a, y_b] [A]."""
+        """Advance one control sample holding the currents [x_a, x_b, y_a, y_b] [A].
+
+        Raises PlantDiverged (state unchanged) instead of producing an absurd or non-finite
+        state, and again on every later call."""
+        if self.diverged is not None:
+            raise self.diverged
         u = np.asarray(currents, dtype=float)
         values = u.tolist() if u.shape == (len(BEARING_AXES),) else None
         if values is None or not all(map(math.isfinite, values)):
@@ -303,9 +322,24 @@ class PlantSimulator:
         else:
             for _ in range(self.substeps):
                 x = self._touchdown(self.phi @ x + self.gamma @ u)
+        *bearing, total = (x @ self._guard).tolist()
+        if not (max(map(abs, bearing)) < DIVERGENCE_LIMIT and math.isfinite(total)):
+            self._diverge(bearing)
         self.state = x
         self.sample += 1
         self.sensors.next_sample()
+
+    def _diverge(self, bearing: list[float]) -> None:
+        """Refuse the step that would leave the physical range (see PlantDiverged)."""
+        rings = "" if self.touchdown_bearings is not None else \
+            "; no touchdown rings (touchdown.clearance) bound the motion"
+        self.diverged = PlantDiverged(
+            f"plant diverged in sample {self.sample} -> {self.sample + 1} (t = {self.time:.6g} "
+            f"s): bearing displacements "
+            f"{', '.join(f'{a} {v:.3g}' for a, v in zip(BEARING_AXES, bearing, strict=True))} m"
+            f" (limit {DIVERGENCE_LIMIT} m) or a non-finite state{rings}; state kept at sample "
+            f"{self.sample}, no further steps")
+        raise self.diverged
 
     def _physics_sample(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         n, h, t0 = len(self.state), self.h, self.time
