@@ -109,3 +109,40 @@ def test_excitation_in_the_node_graph_gives_the_same_estimate(tmp_path, domain_i
     error = np.abs(curve["estimate"] - want) / np.abs(want)
     print(f"graph x_b: {len(want)} lines, max deviation {100 * error.max():.3f} %")
     assert len(want) >= 20 and error.max() < TOLERANCE
+
+
+def test_reference_bag_resolves_the_peak_and_reports_the_dense_model_peak():
+    """bags/sensitivity_x_a: period 0.1 s gives lines every 10 Hz; the estimated peak is within
+    0.05 dB of the model's true peak (found here on a 0.05 Hz grid by the matrix formula),
+    which assess reports beside it (dense grid, refined)."""
+    from pathlib import Path
+
+    bag = open_bag(Path(__file__).resolve().parents[1] / "bags" / "sensitivity_x_a")
+    entry = assess(bag)["sensitivity"]["axes"]["x_a"]
+    config = load_config("rigid_seed000", ["excitation.type=chirp", "excitation.axis=x_a",
+                                           "excitation.period=0.1", "excitation.repeats=3"])
+    grid = np.arange(20.0, 2000.0, 0.05)
+    magnitude = np.abs(sensitivity_by_hand(config, grid)[:, 0, 0])
+    true_peak, true_at = magnitude.max(), grid[np.argmax(magnitude)]
+    print(f"true peak {20 * np.log10(true_peak):.3f} dB at {true_at:.2f} Hz; estimate "
+          f"{entry['peak_db']:.3f} dB at {entry['peak_frequency']} Hz; dense model "
+          f"{entry['model_peak_dense_db']:.3f} dB at {entry['model_peak_dense_frequency']:.2f}")
+    assert entry["resolution_hz"] == pytest.approx(10.0)
+    assert entry["model_peak_dense"] == pytest.approx(true_peak, rel=1e-5)
+    assert entry["model_peak_dense_frequency"] == pytest.approx(true_at, abs=0.05)
+    assert 38 < true_at < 40  # the peak the 50 Hz lines of a 0.02 s period missed
+    assert abs(entry["peak_db"] - 20 * np.log10(true_peak)) < 0.05
+    assert entry["zone"] == entry["model_zone_dense"] == zone(true_peak, [3.0, 4.0, 5.0])
+    assert entry["warnings"] == []
+
+
+def test_short_period_warns_of_a_peak_at_the_band_edge(tmp_path):
+    """period 0.02 s: lines every 50 Hz, the first at 50 Hz holds the estimate's peak although
+    the model peaks near 39 Hz (lower): assess warns and reports the dense model peak."""
+    config = load_config("rigid_seed000", ["excitation.type=chirp", "excitation.axis=x_a",
+                                           "excitation.period=0.02", "excitation.repeats=3"])
+    run_to_bag(config, tmp_path / "bag", 0.06, scenario="short_period")
+    entry = assess(open_bag(tmp_path / "bag"))["sensitivity"]["axes"]["x_a"]
+    assert entry["peak_frequency"] == pytest.approx(50.0) == entry["band_hz"][0]
+    assert any("band edge" in w for w in entry["warnings"])
+    assert entry["model_peak_dense_db"] > entry["peak_db"] + 0.5  # 7.57 vs 6.91 dB

@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 60000000
+    nanoseconds: 300000000
   starting_time:
     nanoseconds_since_epoch: 0
-  message_count: 3012
+  message_count: 15036
   topics_with_message_count:
   - topic_metadata:
       name: /amb/displacement
@@ -28,7 +28,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_681aeac8233cc7c25658ba9f6cdf9985542e76f003d5d3c5ee493d93de9c9ffe
-    message_count: 601
+    message_count: 3001
   - topic_metadata:
       name: /amb/displacement_collocated
       type: amb_interfaces/msg/Displacement
@@ -44,7 +44,7 @@ rosbag2_bagfile_information:
         liveliness_lease_duration: *id003
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_681aeac8233cc7c25658ba9f6cdf9985542e76f003d5d3c5ee493d93de9c9ffe
-    message_count: 601
+    message_count: 3001
   - topic_metadata:
       name: /amb/excitation
       type: amb_interfaces/msg/Displacement
@@ -60,7 +60,7 @@ rosbag2_bagfile_information:
         liveliness_lease_duration: *id003
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_681aeac8233cc7c25658ba9f6cdf9985542e76f003d5d3c5ee493d93de9c9ffe
-    message_count: 601
+    message_count: 3001
   - topic_metadata:
       name: /amb/currents
       type: amb_interfaces/msg/CoilCurrents
@@ -76,7 +76,7 @@ rosbag2_bagfile_information:
         liveliness_lease_duration: *id003
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_30fccf71373dc07ba4ede0b61b8117297ed1549d5efb49f997a2a621f9051241
-    message_count: 601
+    message_count: 3001
   - topic_metadata:
       name: /amb/state
       type: amb_interfaces/msg/PlantState
@@ -92,7 +92,7 @@ rosbag2_bagfile_information:
         liveliness_lease_duration: *id003
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_8a8b8726e20ae2c03c50033bf6d7abeacfaae7a8681f640e2ed235dc52143c54
-    message_count: 601
+    message_count: 3001
   - topic_metadata:
       name: /amb/controller_status
       type: amb_interfaces/msg/ControllerStatus
@@ -108,7 +108,7 @@ rosbag2_bagfile_information:
         liveliness_lease_duration: *id003
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_57e0e90c29cfd98ebc8699029a7820165e5e71bf01074b48ac60fe7b1a916666
-    message_count: 7
+    message_count: 31
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -118,8 +118,8 @@ rosbag2_bagfile_information:
     starting_time:
       nanoseconds_since_epoch: 0
     duration:
-      nanoseconds: 60000000
-    message_count: 3012
+      nanoseconds: 300000000
+    message_count: 15036
   custom_data:
     config: "model: rigid_rotor\nrotor:\n  mass: 18.5\n  inertia_transverse: 0.6525\n\
       \  inertia_polar: 0.0115\n  speed: 0.0\nbearings:\n  positions:\n  - -0.5412\n\
@@ -143,19 +143,19 @@ rosbag2_bagfile_information:
       \  bias_current: null\n  supported_mass: null\n  lever_arms: null\n  gravity:\
       \ 9.81\namplifier:\n  current_limit: null\n  bandwidth: null\nunbalance:\n \
       \ mass: 0.0\n  eccentricity: 0.0\n  phase: 0.0\nspeed_ramp:\n  rate: 0.0\n \
-      \ target: null\ntouchdown:\n  clearance: null\n  stiffness: 100000000.0\n  damping:\
-      \ 2000.0\n  friction: 0.1\n  journal_radius: 0.0\n  slip_velocity: 0.001\nswitching:\n\
-      \  max_current_step: 0.5\n  min_stability_margin: 0.001\n  transfer_time: 0.002\n\
-      watchdog:\n  periods: 50\n  min_timeout: 0.25\n  safe_current:\n  - 0.0\n  -\
-      \ 0.0\n  - 0.0\n  - 0.0\ncommand_source:\n  release_after: 1.0\nexcitation:\n\
-      \  type: chirp\n  axis: x_a\n  amplitude: 2.0e-06\n  f_start: 20.0\n  f_stop:\
-      \ 2000.0\n  period: 0.02\n  repeats: 3\n  start: 0.0\n  seed: 0\nassessment:\n\
-      \  clearance: null\n  zones:\n  - 0.3\n  - 0.4\n  - 0.5\n  sensitivity_zones:\n\
-      \  - 3.0\n  - 4.0\n  - 5.0\n  settling_band: 0.02\nsmc:\n  lambda: 1000.0\n\
-      \  eta: 0.5\n  unbalance_bound: null\n  initial_state_bound: []\n  currents:\
-      \ linear\n  design_model: reduced\n"
+      \ target: null\ntouchdown:\n  clearance: 0.00025\n  positions: null\n  stiffness:\
+      \ 100000000.0\n  damping: 2000.0\n  friction: 0.1\n  journal_radius: 0.0\n \
+      \ slip_velocity: 0.001\nswitching:\n  max_current_step: 0.5\n  min_stability_margin:\
+      \ 5.0\n  transfer_time: 0.002\nwatchdog:\n  periods: 50\n  min_timeout: 0.25\n\
+      \  safe_current:\n  - 0.0\n  - 0.0\n  - 0.0\n  - 0.0\ncommand_source:\n  release_after:\
+      \ 1.0\nexcitation:\n  type: chirp\n  axis: x_a\n  amplitude: 2.0e-06\n  f_start:\
+      \ 20.0\n  f_stop: 2000.0\n  period: 0.1\n  repeats: 3\n  start: 0.0\n  seed:\
+      \ 0\nassessment:\n  clearance: null\n  zones:\n  - 0.3\n  - 0.4\n  - 0.5\n \
+      \ sensitivity_zones:\n  - 3.0\n  - 4.0\n  - 5.0\n  settling_band: 0.02\nsmc:\n\
+      \  lambda: 1000.0\n  eta: 0.5\n  unbalance_bound: null\n  initial_state_bound:\
+      \ []\n  currents: linear\n  design_model: reduced\n"
     config_source: rigid_seed000
-    git_revision: 48bd9005eed7dccdf21ca40a273de44636756128-dirty
+    git_revision: 5cd772d7f69859e38bde15ef2dd5e530b15b28fa-dirty
     scenario: sensitivity_x_a
     command: amb bag scenario sensitivity_x_a -o bags/sensitivity_x_a
   ros_distro: jazzy

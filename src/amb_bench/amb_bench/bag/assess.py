@@ -19,6 +19,7 @@ Everything is computed from the bag alone (messages and the config stored in it)
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -128,6 +129,28 @@ def sample_figures(all_series: dict[str, Series], sample_time: float) -> dict:
     return {"last_sample": last, "per_topic": result, "late_answers": late}
 
 
+def peak_checks(config: BenchConfig, entry: dict, axis_index: int, limits: Sequence[float],
+                excited: tuple[float, float]) -> dict:
+    """The model peak on a dense grid (1/20 of the line spacing) over the excitation's band
+    ``excited`` [Hz], and warnings when the estimate's line spacing or the edge of its band
+    may hide the true peak (the zone would be too good)."""
+    lo, hi = entry["band_hz"]
+    dense, at = sensitivity.model_peak(config, *excited, axis_index,
+                                       entry["resolution_hz"] / 20)
+    warnings = []
+    if entry["peak_frequency"] in (lo, hi):
+        warnings.append(f"estimated peak at the band edge {entry['peak_frequency']:.4g} Hz: "
+                        "the true peak may lie outside the excited band")
+    if sensitivity.zone(dense, limits) != entry["zone"]:
+        warnings.append(f"model peak {sensitivity.db(dense):.2f} dB at {at:.4g} Hz (dense "
+                        f"grid) is in zone {sensitivity.zone(dense, limits)}, the estimate's "
+                        f"{entry['resolution_hz']:.3g} Hz lines give zone {entry['zone']}: "
+                        "use a longer excitation.period")
+    return {"model_peak_dense": dense, "model_peak_dense_db": float(sensitivity.db(dense)),
+            "model_peak_dense_frequency": at,
+            "model_zone_dense": sensitivity.zone(dense, limits), "warnings": warnings}
+
+
 def sensitivity_figures(bag: Bag, config: BenchConfig, all_series: dict[str, Series],
                         keep_curves: bool = False) -> dict | None:
     """H1 estimate of S per excited axis, its peak and zone, beside the model."""
@@ -170,7 +193,10 @@ def sensitivity_figures(bag: Bag, config: BenchConfig, all_series: dict[str, Ser
             "model_peak": model_peak, "model_peak_db": float(sensitivity.db(model_peak)),
             "model_zone": sensitivity.zone(model_peak, limits),
             "max_relative_error": float(np.max(np.abs(h - model) / np.abs(model))),
+            "resolution_hz": float(f[1] - f[0]),
         }
+        entry.update(peak_checks(config, entry, w.index, limits,
+                                 (excitation.f_start, excitation.f_stop)))
         if keep_curves:
             entry["curve"] = {"f": f[band], "estimate": h, "model": model}
         result[w.axis] = entry
@@ -178,10 +204,13 @@ def sensitivity_figures(bag: Bag, config: BenchConfig, all_series: dict[str, Ser
             "zone_limits_db": [float(sensitivity.db(v)) for v in limits], "axes": result}
 
 
-def assess(bag: Bag, keep_curves: bool = False) -> dict:
-    """The JSON object of ``amb assess`` (keys in README, section Recordings)."""
+def assess(bag: Bag, keep_curves: bool = False, config: BenchConfig | None = None) -> dict:
+    """The JSON object of ``amb assess`` (keys in README, section Recordings).
+
+    ``config``: instead of the one the bag stores (``amb assess --config``; a bag of
+    ``ros2 bag record`` or a real machine stores none)."""
     info = bag.run_info
-    config = config_of(info, str(bag.path))
+    config = config if config is not None else config_of(info, str(bag.path))
     section = config.section("assessment")
     clearance = clearance_of(config)
     zones = np.array(section.get("zones") or [0.3, 0.4, 0.5]) * clearance
@@ -195,7 +224,7 @@ def assess(bag: Bag, keep_curves: bool = False) -> dict:
     if "/amb/displacement" not in all_series:
         raise ValueError(f"{bag.path}: no /amb/displacement messages to assess")
     result = {
-        "bag": str(bag.folder or bag.path), "config": info.get("config_source"),
+        "bag": str(bag.folder or bag.path), "config": config.source,
         "git_revision": info.get("git_revision"), "scenario": info.get("scenario"),
         "messages": bag.counts, "sample_time": config.sample_time,
         "duration": float(all_series["/amb/displacement"].stamp[-1]
@@ -268,3 +297,9 @@ def print_assessment(result: dict) -> None:
                   f"({v['model_peak_db']:.2f} dB), zone {v['model_zone']}; max deviation "
                   f"{100 * v['max_relative_error']:.2f} % over {v['band_hz'][0]:.4g}.."
                   f"{v['band_hz'][1]:.4g} Hz")
+            print(f"sensitivity {axis}: model peak on a {v['resolution_hz'] / 20:.3g} Hz grid "
+                  f"{v['model_peak_dense']:.3f} ({v['model_peak_dense_db']:.2f} dB) at "
+                  f"{v['model_peak_dense_frequency']:.4g} Hz, zone {v['model_zone_dense']} "
+                  f"(estimate lines every {v['resolution_hz']:.3g} Hz)")
+            for warning in v["warnings"]:
+                print(f"warning: sensitivity {axis}: {warning}")

@@ -105,9 +105,10 @@ SCENARIOS = {
         {200: "lqr"}),
     "sensitivity_x_a": Scenario(
         "sensitivity_x_a", "rigid_seed000",
-        ["excitation.type=chirp", "excitation.axis=x_a", "excitation.period=0.02",
-         "excitation.repeats=3"], 0.06, {},
-        "rigid rotor at standstill, PD, periodic chirp 20..2000 Hz of 2 um on x_a"),
+        ["excitation.type=chirp", "excitation.axis=x_a", "excitation.period=0.1",
+         "excitation.repeats=3"], 0.3, {},
+        "rigid rotor at standstill, PD, periodic chirp 20..2000 Hz of 2 um on x_a, period "
+        "0.1 s: lines every 10 Hz, so the peak near 39 Hz is resolved"),
     "flexible_unbalance": Scenario(
         "flexible_unbalance", "flexible_seed002", [], 0.05, {"x_a": 1e-3},
         "flexible rotor of seed 002 at 5750 rpm (40 states), PD, its unbalance "

@@ -10,7 +10,9 @@ B below 4 (12 dB), C below 5 (14 dB), else D (``assessment.sensitivity_zones``).
 
 The model prediction is the sampled loop: ZOH plant (``control.c2d``) and the discrete
 controller (``build_controller(config).discrete_system``), measurement map of
-``amb_bench.analysis.measurement_map``; S = [(I - P K)^-1] at the excited position input.
+``amb_bench.analysis.measurement_map``; S = [(I - P K)^-1] at the excited position input,
+on the estimate's lines and, for its peak, on a dense grid over the excitation's band
+(``model_peak``).
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from collections.abc import Sequence
 
 import control
 import numpy as np
-from scipy import signal
+from scipy import optimize, signal
 
 from amb_bench.analysis import measurement_map
 from amb_controller.registry import build_controller
@@ -70,6 +72,22 @@ def model_sensitivity(config: BenchConfig, frequencies: Sequence[float],
     sens = control.feedback(control.ss([], [], [], np.eye(n), dt), loop, sign=1)
     z = np.exp(2j * np.pi * np.asarray(frequencies, float) * dt)
     return np.array([sens(zk)[axis_index, axis_index] for zk in z])
+
+
+def model_peak(config: BenchConfig, f_low: float, f_high: float, axis_index: int,
+               step: float) -> tuple[float, float]:
+    """(max |S|, its frequency [Hz]) of the model on a grid of ``step`` Hz over
+    [f_low, f_high]: the estimate has lines only every 1/period Hz and can miss the peak."""
+    grid = np.append(np.arange(f_low, f_high, step), f_high)
+    magnitude = np.abs(model_sensitivity(config, grid, axis_index))
+    at = int(np.argmax(magnitude))
+    lo, hi = grid[max(at - 1, 0)], grid[min(at + 1, len(grid) - 1)]
+    best = optimize.minimize_scalar(  # refined between the grid neighbours
+        lambda f: -abs(model_sensitivity(config, [f], axis_index)[0]), bounds=(lo, hi),
+        method="bounded", options={"xatol": 1e-3})
+    if -best.fun > magnitude[at]:
+        return float(-best.fun), float(best.x)
+    return float(magnitude[at]), float(grid[at])
 
 
 def zone(peak: float, limits: Sequence[float]) -> str:
