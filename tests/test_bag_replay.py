@@ -108,3 +108,69 @@ def test_static_observer_through_reproduces_the_recorded_collocated_signals(pd_b
     got = np.array([m.position for m in replayed.iter_topic("/amb/displacement_collocated")])
     assert got.shape == want.shape == (501, 4)
     assert np.max(np.abs(got - want)) <= 1e-12 * np.max(np.abs(want))
+
+
+def copy_bag(source, target, keep_info: bool = True, receive_lag: int = 0) -> None:
+    """Copy a bag; without its run info (as ros2 bag record writes it) and/or with every
+    message received ``receive_lag`` ns after it was published."""
+    from amb_bench.bag.writer import BagWriter
+
+    bag = open_bag(source)
+    writer = BagWriter(target, bag.run_info if keep_info else {})
+    for channel in bag.channels.values():
+        schema = bag.schemas[channel.schema_id]
+        writer.add_topic(channel.topic, schema.name, definition=schema.data.decode())
+    for m in bag.messages:
+        writer.write(bag.channels[m.channel_id].topic, bytes(m.data),
+                     m.publish_time + receive_lag, m.publish_time)
+    writer.close()
+
+
+def test_through_answers_at_the_replayed_publish_times(pd_bag, tmp_path):
+    """Receive times 250 us (2.5 samples) after the publish times, as a loaded recorder gets
+    them: the answers carry the inputs' publish times, so assess counts no late answer (the
+    receive time would put each answer after the next displacement was published)."""
+    from amb_bench.bag.assess import assess
+
+    copy_bag(pd_bag, tmp_path / "lagging", receive_lag=250_000)
+    replay_through(open_bag(tmp_path / "lagging"), "controller=pd", tmp_path / "pd")
+    replayed = open_bag(tmp_path / "pd")
+    lagging = open_bag(tmp_path / "lagging")
+    inputs = {lagging.decode(m).sample: (m.log_time, m.publish_time) for m in lagging.messages
+              if lagging.channels[m.channel_id].topic == "/amb/displacement_collocated"}
+    assert assess(lagging)["samples"]["late_answers"] == 0  # recorded answers: publish times
+    assert assess(replayed)["samples"]["late_answers"] == 0
+    answers = [m for m in replayed.messages
+               if replayed.channels[m.channel_id].topic == "/amb/currents"]
+    assert len(answers) == len(inputs) == 501
+    for m in answers:
+        assert (m.log_time, m.publish_time) == inputs[replayed.decode(m).sample]
+
+
+def test_config_option_for_bags_without_a_stored_config(pd_bag, tmp_path, capsys):
+    """A bag without custom_data config (ros2 bag record, a real machine): assess and
+    replay --through name --config in their error, and with it give the stored-config
+    results."""
+    import json
+
+    copy_bag(pd_bag, tmp_path / "bare", keep_info=False)
+    bare = str(tmp_path / "bare")
+    assert main(["assess", bare, "--json"]) == 2
+    assert "--config" in capsys.readouterr().err
+    assert main(["replay", bare, "--through", "controller=lqr", "-o",
+                 str(tmp_path / "no")]) == 2
+    assert "--config" in capsys.readouterr().err
+    assert main(["assess", bare, "--json", "--config", "rigid_seed000"]) == 0
+    given = json.loads(capsys.readouterr().out)
+    assert main(["assess", str(pd_bag), "--json"]) == 0
+    stored = json.loads(capsys.readouterr().out)
+    assert given["sensor_axes"] == stored["sensor_axes"]
+    assert given["currents"] == stored["currents"] and given["config"] == "rigid_seed000"
+    assert main(["replay", bare, "--through", "controller=lqr", "-o", str(tmp_path / "lqr"),
+                 "--config", "rigid_seed000"]) == 0
+    replay_through(open_bag(pd_bag), "controller=lqr", tmp_path / "lqr_stored")
+    got = [m.current for m in open_bag(tmp_path / "lqr").iter_topic("/amb/currents")]
+    want = [m.current for m in open_bag(tmp_path / "lqr_stored").iter_topic("/amb/currents")]
+    assert got == want
+    assert main(["assess", bare, "--set", "controller.k_p=1"]) == 2
+    assert "--set needs --config" in capsys.readouterr().err

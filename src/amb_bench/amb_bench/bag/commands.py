@@ -4,8 +4,8 @@
     amb bag recover DIR
     amb bag scenario NAME -o DIR
     amb replay BAG [--rate F | --lockstep] [--topics T ...]
-    amb replay BAG --through controller=TYPE|observer=MODE -o DIR
-    amb assess BAG [--json] [--plots DIR]
+    amb replay BAG --through controller=TYPE|observer=MODE -o DIR [--config NAME_OR_PATH]
+    amb assess BAG [--json] [--plots DIR] [--config NAME_OR_PATH [--set KEY=VALUE ...]]
 
 Every bag problem ends with one line naming the file and exit code 2, no traceback.
 """
@@ -64,10 +64,32 @@ def add_parsers(sub) -> None:
     replay.add_argument("--wait", type=float, default=2.0,
                         help="wall seconds to wait for subscribers first [2]")
     replay.add_argument("-o", "--output", metavar="DIR", help="bag folder for --through")
+    add_config_options(replay, "for --through")
     assess = sub.add_parser("assess", help="figures of merit of a recorded run")
     assess.add_argument("bag", metavar="BAG")
     assess.add_argument("--json", action="store_true", help="print one JSON object")
     assess.add_argument("--plots", metavar="DIR", help="write PNG plots into DIR")
+    add_config_options(assess, "")
+
+
+def add_config_options(parser, what: str) -> None:
+    """``--config NAME_OR_PATH`` and ``--set``: a config instead of the bag's stored one."""
+    parser.add_argument("--config", default=None, metavar="NAME_OR_PATH",
+                        help="config instead of the one the bag stores (bags of ros2 bag "
+                             f"record or a real machine store none) {what}".strip())
+    parser.add_argument("--set", dest="overrides", action="append", default=[],
+                        metavar="KEY=VALUE", help="override a key of --config")
+
+
+def config_option(args: argparse.Namespace):
+    """The config of ``--config``/``--set``, or None (the bag's own)."""
+    from amb_plant.config import load_config
+
+    if args.config is None:
+        if args.overrides:
+            raise ValueError("--set needs --config NAME_OR_PATH")
+        return None
+    return load_config(args.config, args.overrides)
 
 
 def add_run_options(run_parser) -> None:
@@ -141,13 +163,15 @@ def cmd_bag(args: argparse.Namespace) -> int:
 def cmd_replay(args: argparse.Namespace) -> int:
     from amb_bench.bag.reader import open_bag
 
+    config = config_option(args)
     bag = open_bag(args.bag)
     if args.through:
         if not args.output:
             raise ValueError("--through needs -o DIR for the new bag")
         from amb_bench.bag.replay import replay_through
 
-        info = replay_through(bag, args.through, args.output)["rosbag2_bagfile_information"]
+        info = replay_through(bag, args.through, args.output,
+                              config)["rosbag2_bagfile_information"]
         print(f"amb replay {args.bag} --through {args.through}: {info['message_count']} "
               f"messages in {args.output}")
         return 0
@@ -179,7 +203,8 @@ def cmd_assess(args: argparse.Namespace) -> int:
     from amb_bench.bag.assess import assess, print_assessment
     from amb_bench.bag.reader import open_bag
 
-    result = assess(open_bag(args.bag), keep_curves=bool(args.plots))
+    config = config_option(args)
+    result = assess(open_bag(args.bag), keep_curves=bool(args.plots), config=config)
     if args.plots:
         from amb_bench.bag.plots import write_plots
 

@@ -25,7 +25,7 @@ from amb_bench.bag.topics import TOPIC_TYPES
 from amb_bench.bag.writer import BagWriter
 from amb_controller.registry import build_controller
 from amb_observer.recollocation import build_recollocation
-from amb_plant.config import replace_keys
+from amb_plant.config import BenchConfig, replace_keys
 from amb_plant.rigid_rotor import BEARING_AXES
 
 RECORDED_CURRENTS = "/amb/currents_recorded"
@@ -38,21 +38,30 @@ def parse_through(spec: str) -> tuple[str, str]:
     return kind, value
 
 
-def samples_of(bag: Bag, topic: str) -> list[tuple[int, int, object]]:
-    """(sample, log time, decoded) of a topic in sample order, first copy of each sample."""
+def samples_of(bag: Bag, topic: str) -> list[tuple[int, tuple[int, int], object]]:
+    """(sample, (log time, publish time), decoded) of a topic in sample order, first copy of
+    each sample."""
     ids = {i for i, c in bag.channels.items() if c.topic == topic}
-    seen: dict[int, tuple[int, int, object]] = {}
+    seen: dict[int, tuple[int, tuple[int, int], object]] = {}
     for m in bag.messages:
         if m.channel_id in ids:
             msg = bag.decode(m)
-            seen.setdefault(int(msg.sample), (int(msg.sample), m.log_time, msg))
+            seen.setdefault(int(msg.sample), (int(msg.sample), (m.log_time, m.publish_time),
+                                              msg))
     return [seen[k] for k in sorted(seen)]
 
 
-def replay_through(bag: Bag, spec: str, folder: str | os.PathLike) -> dict:
-    """Write a bag with the outputs of ``spec`` run on the bag's measurements."""
+def replay_through(bag: Bag, spec: str, folder: str | os.PathLike,
+                   config: BenchConfig | None = None) -> dict:
+    """Write a bag with the outputs of ``spec`` run on the bag's measurements.
+
+    ``config``: instead of the one the bag stores (``amb replay --config``; a bag of
+    ``ros2 bag record`` or a real machine stores none).  An answer is written at the log
+    and publish time of the input it answers (the re-run takes no time), so ``amb assess``
+    of the new bag does not count late answers the recording's receive delays would make.
+    """
     kind, value = parse_through(spec)
-    config = config_of(bag.run_info, str(bag.path))
+    config = config if config is not None else config_of(bag.run_info, str(bag.path))
     key = "controller.type" if kind == "controller" else "recollocation.mode"
     config = replace_keys(config, {key: value, "excitation.type": "none"})
     writer = BagWriter(folder, run_info(config, replayed_from=str(bag.folder or bag.path),
@@ -88,20 +97,20 @@ def run_controller(bag: Bag, config, writer: BagWriter, encode: Encoder) -> None
     if not inputs:
         raise ValueError(f"{bag.path}: no {topic} messages to run the controller on")
     controller = build_controller(config)
-    for k, log_time, msg in inputs:
+    for k, times, msg in inputs:
         velocity = np.array(msg.velocity) if len(msg.velocity) else None
         output = controller.update(np.array(msg.position), velocity)
         h = header(k * round(config.sample_time * 1e9))
         writer.write("/amb/currents", encode(TOPIC_TYPES["/amb/currents"], {
             "header": h, "sample": k, "axes": list(BEARING_AXES),
-            "current": output.currents.tolist()}), log_time, log_time)
+            "current": output.currents.tolist()}), *times)
         if k % STATUS_EVERY == 0 or output.saturated:
             writer.write("/amb/controller_status", encode(
                 TOPIC_TYPES["/amb/controller_status"], {
                     "header": h, "sample": k, "active_controller": controller.name,
                     "input_topic": topic, "saturated": bool(output.saturated),
                     "processed": k + 1, "rejected": 0, "watchdog_tripped": False}),
-                log_time, log_time)
+                *times)
 
 
 def run_observer(bag: Bag, config, writer: BagWriter, encode: Encoder) -> None:
@@ -109,7 +118,7 @@ def run_observer(bag: Bag, config, writer: BagWriter, encode: Encoder) -> None:
     currents = {k: np.array(msg.current) for k, _, msg in samples_of(bag, "/amb/currents")}
     recollocation = build_recollocation(config)
     last = np.zeros(len(BEARING_AXES))
-    for k, log_time, msg in inputs:
+    for k, times, msg in inputs:
         velocity = np.array(msg.velocity) if len(msg.velocity) else None
         position, out_velocity = recollocation.apply(np.array(msg.position), velocity, last)
         last = currents.get(k, last)
@@ -118,4 +127,4 @@ def run_observer(bag: Bag, config, writer: BagWriter, encode: Encoder) -> None:
                 "header": header(k * round(config.sample_time * 1e9)), "sample": k,
                 "axes": list(BEARING_AXES), "position": np.asarray(position).tolist(),
                 "velocity": [] if out_velocity is None else np.asarray(out_velocity).tolist()}),
-            log_time, log_time)
+            *times)

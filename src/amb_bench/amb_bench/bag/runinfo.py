@@ -44,7 +44,8 @@ def config_of(info: dict[str, str], where: str = "bag") -> BenchConfig:
     """The config a bag was recorded with (raises ConfigError naming the bag)."""
     text = info.get("config")
     if not text:
-        raise ConfigError(f"{where}: the bag stores no config (custom_data 'config')")
+        raise ConfigError(f"{where}: the bag stores no config (custom_data 'config'); "
+                          "give one with --config NAME_OR_PATH")
     try:
         tree = yaml.safe_load(text)
     except yaml.YAMLError as error:
