@@ -2,8 +2,9 @@
 
 Model: ``flexible_seed002`` (seed 002, full Galerkin N = 10: 40 states) with
 ``bearings.law: nonlinear`` (magnet law A.1), a tenth of the config's unbalance mass
-(``--unbalance``) at 5750 rpm,
-and a decentralized PD loop on the true bearing-plane displacements and
+(``--unbalance 0.1``: rho e = 5.88e-4 kg x 3.045e-3 m = 1.79e-6 kg m, 0.65 N at 5750 rpm;
+the config's e is a tenth of Table I's printed 0.031 m, so this is 1/100 of Table I's
+rho e), and a decentralized PD loop on the true bearing-plane displacements and
 velocities, ``i = -k_p x - k_d dx/dt`` (k_p = 1.5 k_s / k_i, k_d = 0.001 k_p), its
 currents held over each 1e-4 s sample.  The rotor starts 50 um off centre at
 bearing a, so the magnet forces are visibly nonlinear.
@@ -120,8 +121,11 @@ def main() -> None:
     x0 = initial_state(sim)
     samples = round(args.duration / config.sample_time)
     ref_samples = round((args.reference_duration or args.duration) / config.sample_time)
+    unbalance = config.section("unbalance")
+    moment = unbalance["mass"] * unbalance["eccentricity"]
     print(f"model flexible_seed002: {len(sim.state)} states, nonlinear magnets, unbalance "
-          f"at {config.rotor.speed:.1f} rad/s, PD k_p {k_p:.1f} A/m, k_d {k_d:.3f} A s/m, "
+          f"rho e {moment:.3g} kg m ({moment * config.rotor.speed**2:.3g} N) at "
+          f"{config.rotor.speed:.1f} rad/s, PD k_p {k_p:.1f} A/m, k_d {k_d:.3f} A s/m, "
           f"{samples} samples of {config.sample_time} s")
 
     ours, wall_ours, cpu_ours = run_simulator(sim, x0, samples, k_p, k_d)

@@ -111,8 +111,8 @@ class PlantSimulator:
         self._contact = [False, False]
         self._normal = [0.0, 0.0]  # normal contact forces of the last step [N]
         self.c_act = self._pad(self.ss.C_actuator)
-        # x @ guard = [bearing displacements, sum of x]: the sum is finite iff every state is
-        self._guard = np.hstack([self.c_act.T, np.ones((n, 1))])
+        # guard @ x = [bearing displacements, sum of x]: the sum is finite iff every state is
+        self._guard = np.vstack([self.c_act, np.ones((1, n))])
         self.diverged: PlantDiverged | None = None
         self.c_act_velocity = self._pad(self._velocity_rows(self.ss.C_actuator))
         if self.touchdown_bearings is not None:
@@ -322,9 +322,11 @@ class PlantSimulator:
         else:
             for _ in range(self.substeps):
                 x = self._touchdown(self.phi @ x + self.gamma @ u)
-        *bearing, total = (x @ self._guard).tolist()
-        if not (max(map(abs, bearing)) < DIVERGENCE_LIMIT and math.isfinite(total)):
-            self._diverge(bearing)
+        x_a, x_b, y_a, y_b, total = (self._guard @ x).tolist()
+        limit = DIVERGENCE_LIMIT  # chained comparisons: false for NaN; total - total for inf
+        if not (-limit < x_a < limit and -limit < x_b < limit and -limit < y_a < limit
+                and -limit < y_b < limit and total - total == 0.0):
+            self._diverge([x_a, x_b, y_a, y_b])
         self.state = x
         self.sample += 1
         self.sensors.next_sample()
