@@ -5,15 +5,21 @@ The same messages for every contender: ``--messages`` CDR-serialized bench messa
 recorder receives them), log time = sample time.  Measured in one run:
 
 * write: ``amb_bench.bag.writer.BagWriter.write`` (what ``recorder_node``'s callback calls;
-  chunked MCAP, CRCs, chunks handed to the OS when complete) vs ``rosbags.rosbag2.Writer``
-  (version 9, MCAP storage), each incl. closing (summary, metadata.yaml);
+  the lean MCAP writer of ``amb_bench.bag.mcapio``: chunked, CRCs, chunks handed to the OS
+  when complete) vs ``rosbags.rosbag2.Writer`` (version 9, MCAP storage) vs the ``mcap``
+  library's ``mcap.writer.Writer`` (profile ros2, ``ros2msg`` schemas, ``cdr`` channels,
+  uncompressed chunks of the same 768 KiB, CRCs; the MCAP file only, no metadata.yaml),
+  each incl. closing (summary, metadata.yaml where written).  The lean writer exists for
+  this figure: it is the recorder's per-message cost;
 * read: ``amb_bench.bag.reader.open_bag`` (every record read, CRCs checked, counts checked
-  against metadata.yaml) vs ``rosbags.rosbag2.Reader.messages()``, both reading the bag
-  written by the recorder path, raw bytes (no decoding);
+  against metadata.yaml) vs ``rosbags.rosbag2.Reader.messages()`` vs the ``mcap``
+  library's ``make_reader(...).iter_messages()``, all reading the bag written by the
+  recorder path, raw bytes (no decoding);
 * resident memory (VmRSS) of the recorder path before and after ``--memory-messages``
   (default 1e6) writes into one bag.
 
-Targets: write and read at least as fast as rosbags; memory growth < 10 MB.
+Targets: write and read at least as fast as rosbags and the mcap library; memory growth
+< 10 MB.
 
     python bench/bag_io.py [--messages 200000] [--memory-messages 1000000]
 """
@@ -99,6 +105,43 @@ def write_rosbags(messages, folder: Path) -> float:
     return time.perf_counter() - start
 
 
+def write_mcap(messages, folder: Path) -> float:
+    from mcap.writer import CompressionType, Writer
+
+    from amb_bench.bag.definitions import full_text
+    from amb_bench.bag.qos import BENCH_PROFILE, dump_profiles
+    from amb_bench.bag.writer import DEFAULT_CHUNK_SIZE
+
+    folder.mkdir()
+    start = time.perf_counter()
+    with open(folder / f"{folder.name}_0.mcap", "wb") as stream:
+        writer = Writer(stream, chunk_size=DEFAULT_CHUNK_SIZE,
+                        compression=CompressionType.NONE)
+        writer.start(profile="ros2", library="bench")
+        channels = {}
+        for topic, type_name in sorted({(t, ty) for t, ty, _, _ in messages}):
+            schema = writer.register_schema(type_name, "ros2msg",
+                                            full_text(type_name).encode())
+            channels[topic] = writer.register_channel(
+                topic, "cdr", schema, {"offered_qos_profiles": dump_profiles([BENCH_PROFILE])})
+        add = writer.add_message
+        for topic, _, data, ns in messages:
+            add(channels[topic], ns, data, ns)
+        writer.finish()
+    return time.perf_counter() - start
+
+
+def read_mcap(folder: Path) -> tuple[float, int]:
+    from mcap.reader import make_reader
+
+    start = time.perf_counter()
+    count = 0
+    with open(next(folder.glob("*.mcap")), "rb") as stream:
+        for _, _, message in make_reader(stream).iter_messages():
+            count += len(message.data) > 0
+    return time.perf_counter() - start, count
+
+
 def read_recorder(folder: Path) -> tuple[float, int]:
     from amb_bench.bag.reader import open_bag
 
@@ -151,19 +194,26 @@ def main() -> None:
         tmp = Path(tmp)
         w_ours = write_recorder(messages, tmp / "ours")
         w_rosbags = write_rosbags(messages, tmp / "rosbags")
+        w_mcap = write_mcap(messages, tmp / "mcap")
         r_ours, n_ours = read_recorder(tmp / "ours")
         r_rosbags, n_rosbags = read_rosbags(tmp / "ours")
-        assert n_ours == n_rosbags == len(messages)
+        r_mcap, n_mcap = read_mcap(tmp / "ours")
+        assert n_ours == n_rosbags == n_mcap == len(messages)
+        assert read_mcap(tmp / "mcap")[1] == len(messages)
         print(f"{len(messages)} messages, {size_mb:.1f} MB of CDR data "
               f"({size_mb * 1e6 / len(messages):.0f} B/message)")
         print(f"{'':<34}{'messages/s':>14}{'MB/s':>10}")
         for name, seconds in (("write: recorder path (BagWriter)", w_ours),
                               ("write: rosbags Writer", w_rosbags),
+                              ("write: mcap library Writer", w_mcap),
                               ("read: open_bag (CRC, counts)", r_ours),
-                              ("read: rosbags Reader", r_rosbags)):
+                              ("read: rosbags Reader", r_rosbags),
+                              ("read: mcap library reader", r_mcap)):
             print(f"{name:<34}{len(messages) / seconds:>14,.0f}{size_mb / seconds:>10.1f}")
         print(f"write ratio recorder/rosbags: {w_rosbags / w_ours:.2f}x (target >= 1)")
+        print(f"write ratio recorder/mcap library: {w_mcap / w_ours:.2f}x (target >= 1)")
         print(f"read ratio open_bag/rosbags: {r_rosbags / r_ours:.2f}x (target >= 1)")
+        print(f"read ratio open_bag/mcap library: {r_mcap / r_ours:.2f}x (target >= 1)")
         before, after = memory_growth(args.memory_messages, tmp / "memory", messages[:3000])
         print(f"recorder path RSS: {before:.1f} MB before, {after:.1f} MB after "
               f"{args.memory_messages:,} messages: growth {after - before:.1f} MB "
