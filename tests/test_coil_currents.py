@@ -55,17 +55,42 @@ def test_nonlinear_root_reproduces_the_magnet_law(magnets):
     assert np.all(np.isfinite(at_centre.incremental))
 
 
-@pytest.mark.parametrize("rpm", [5750.0, 6963.0])
-def test_linear_and_nonlinear_agree_at_operating_points(magnets, rpm):
-    force, y = steady_state_cycle(rpm * RPM, force=9.52 * (rpm / 6963.0) ** 2)
-    pairs = magnet_bearings(magnets)
+@pytest.mark.parametrize(("rpm", "lam"), [(5750.0, 1000.0), (6963.0, 1000.0), (6250.0, 2293.0)])
+def test_linear_and_nonlinear_agree_at_operating_points(magnets, rpm, lam):
+    """At the bias the study uses (I_0 raised by the bias rule when a coil would go negative).
+
+    lambda 1000: 0.2-0.3 A at I_0 = 1 A; 6250 rpm at lambda 2293 (the study's lambda for 1e-5 m
+    there, the peak of Figs. 6-7): I_0 raised to 1.26 A, about 1.26 A incremental, where the
+    linearization is worst (measured 1.9 %).
+    """
+    force, y = steady_state_cycle(rpm * RPM, lam, force=9.52 * (rpm / 6963.0) ** 2)
+    check = cc.minimum_bias(magnets, force, y, "nonlinear")
+    assert check.raise_needed == (lam > 1000.0)
+    pairs = cc.with_bias(magnets, max(check.configured, check.minimum))
     linear = cc.coil_currents(pairs, force, y, "linear").incremental
     nonlinear = cc.coil_currents(pairs, force, y, "nonlinear").incremental
     difference = np.max(np.abs(linear - nonlinear)) / np.max(np.abs(nonlinear))
-    print(f"{rpm:.0f} rpm: peak force {np.max(np.abs(force)):.3g} N, peak |y| "
-          f"{np.max(np.abs(y)):.3g} m, peak incremental current {np.max(np.abs(nonlinear)):.3g} A,"
+    print(f"{rpm:.0f} rpm, lambda {lam:g}, I_0 {pairs.bias_bottom:.3f} A: peak force "
+          f"{np.max(np.abs(force)):.3g} N, peak |y| {np.max(np.abs(y)):.3g} m, peak "
+          f"incremental current {np.max(np.abs(nonlinear)):.3g} A,"
           f" linear vs nonlinear {difference:.2%} of the peak")
     assert difference < 0.05
+
+
+def test_nonlinear_root_finite_at_and_beyond_the_air_gap(magnets):
+    """(A.7)-(A.9) divide by h_0 -+ y: y is clipped to +-0.95 h_0 as in the magnet law
+    (amb_plant.magnets.GAP_FRACTION), so |y| = h_0 gives the currents of 0.95 h_0."""
+    pairs = magnet_bearings(magnets)
+    h0 = pairs.air_gap
+    force = np.array([5.0, -5.0, 20.0, 0.0])
+    y = np.array([h0, -h0, 1.5 * h0, -2 * h0])
+    at_gap = cc.coil_currents(pairs, force, y, "nonlinear")
+    assert np.all(np.isfinite(at_gap.incremental))
+    inside = cc.coil_currents(pairs, force, np.clip(y, -0.95 * h0, 0.95 * h0), "nonlinear")
+    np.testing.assert_array_equal(at_gap.incremental, inside.incremental)
+    feasible = inside.feasible
+    np.testing.assert_allclose(pairs.force(inside.incremental[feasible], y[feasible]),
+                               force[feasible], atol=1e-9)  # the plant law clips alike
 
 
 def test_bias_rule_raises_only_when_needed(magnets):

@@ -432,3 +432,68 @@ def test_bumpless_initialize_continues_the_last_current(currents):
     got = controller.update(y + config.sample_time * v, v).currents
     print(f"{currents}: handed over {last} A, first smc output {got} A")
     np.testing.assert_allclose(got, last, atol=1e-12)
+
+
+@needs_seed002
+def test_nonlinear_currents_finite_at_the_air_gap_and_absurd_input_rejected():
+    """smc.currents nonlinear at |y| = h_0 (where (A.7)-(A.9) divide by zero): y is clipped to
+    0.95 h_0 as in the magnet law, the currents are finite; a position whose currents
+    overflow is rejected with InputRejected and leaves the law's state as it was."""
+    from amb_controller.coil_currents import coil_currents
+    from amb_controller.registry import build_controller
+    from amb_plant.validation import InputRejected
+
+    config = load_config("flexible_seed002", SMC_GRAPH + ["smc.currents=nonlinear"])
+    controller = build_controller(config)
+    h0 = config.section("magnets")["air_gap"]
+    y = np.array([h0, -h0, 0.0, 2 * h0])
+    output = controller.update(y, np.zeros(4))
+    print(f"currents at y = (h0, -h0, 0, 2 h0): {output.currents} A")
+    assert np.all(np.isfinite(output.currents))
+    clipped = np.clip(y, -0.95 * h0, 0.95 * h0)  # the same force's currents at 0.95 h_0
+    want = coil_currents(controller.magnets, controller.force, clipped, "nonlinear")
+    np.testing.assert_allclose(output.currents, np.clip(want.incremental, -2.0, 2.0),
+                               rtol=1e-12)
+    state = (controller.law.x_hat.copy(), controller.law.z.copy())
+    with pytest.raises(InputRejected, match="not finite"), np.errstate(all="ignore"):
+        controller.update(np.array([1e306, 0.0, 0.0, 0.0]), np.zeros(4))
+    np.testing.assert_array_equal(controller.law.x_hat, state[0])
+    np.testing.assert_array_equal(controller.law.z, state[1])
+
+
+def coil_biases(magnets) -> tuple[float, np.ndarray]:
+    """I_0 and I_b2 per axis from (A.2) written out: F(0, 0) = 0 with the weight share
+    m_t g l / (l_1 + l_2) sin(theta) (x) or cos(theta) (y) on each axis."""
+    h = magnets["mu_0"] * magnets["pole_area"] * magnets["turns"] ** 2
+    l1, l2 = magnets["lever_arms"]
+    plane = magnets["supported_mass"] * 9.81 * np.array([l2, l1]) / (l1 + l2)
+    theta = np.radians(magnets["angle"])
+    weight = np.concatenate([plane * np.sin(theta), plane * np.cos(theta)])
+    i0 = magnets["bias_current"]
+    return i0, np.sqrt(i0**2 + weight * magnets["air_gap"] ** 2 / h)
+
+
+@needs_seed002
+@pytest.mark.parametrize("currents", ["linear", "nonlinear"])
+def test_negative_coil_currents_are_counted_per_sample(currents):
+    """negative_coil_samples counts the samples with I_0 - i < 0 or I_b2 + i < 0 (A.4-A.5)
+    on any axis, computed here from the applied currents and the biases of (A.2)."""
+    from amb_controller.registry import build_controller
+
+    config = load_config("flexible_seed002", SMC_GRAPH + [f"smc.currents={currents}"])
+    controller = build_controller(config)
+    i0, ib2 = coil_biases(config.section("magnets"))
+    rng = np.random.default_rng(2)
+    want = 0
+    for _ in range(300):
+        out = controller.update(rng.normal(size=4) * 3e-5, rng.normal(size=4) * 3e-2).currents
+        negative = bool(np.any(out > i0) or np.any(ib2 + out < 0))
+        assert controller.negative_coil == negative
+        want += negative
+    print(f"{currents}: {want} of 300 samples need a negative coil current")
+    assert 0 < want < 300
+    assert controller.diagnostics() == {"negative_coil_samples": want}
+    no_magnets = load_config("flexible_seed002", SMC_GRAPH + ["magnets.air_gap=null"]) \
+        if currents == "linear" else None
+    if no_magnets is not None:  # without magnets section no bias is known: nothing reported
+        assert build_controller(no_magnets).diagnostics() == {}

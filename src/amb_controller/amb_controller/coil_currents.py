@@ -10,6 +10,9 @@ current i (the bench's control current) and the top bias I_b2 of (A.2).
   root (A.6) is i = (-a_2 + sqrt(a_2^2 - 4 a_1 a_3)) / (2 a_1), computed here as the equal
   -2 a_3 / (a_2 + sqrt(a_2^2 - 4 a_1 a_3)), which stays exact at y = 0 where a_1 = 0.
 
+The displacement is clipped at +-0.95 h_0 (``amb_plant.magnets.GAP_FRACTION``) before
+(A.7)-(A.9), as in the plant's magnet law, so the root stays finite at |y| = h_0.
+
 Both coil currents must stay positive (a magnet only attracts).  ``minimum_bias`` finds the
 smallest bottom bias I_0 (I_b2 follows from A.2) that keeps I_11 and I_12 >= 0 over a force
 history; the paper raises I_0 from 1.0 A to 1.8 A at 5750 rpm for that reason.
@@ -24,7 +27,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq
 
-from amb_plant.magnets import MagnetBearings, magnet_bearings
+from amb_plant.magnets import GAP_FRACTION, MagnetBearings, magnet_bearings
 
 APPROACHES = ("linear", "nonlinear")
 
@@ -58,8 +61,10 @@ def linear_increment(pairs: MagnetBearings, force: np.ndarray,
 
 def quadratic_coefficients(pairs: MagnetBearings, force: np.ndarray, displacement: np.ndarray
                            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """a_1, a_2, a_3 of (A.7)-(A.9)."""
-    h, y = pairs.air_gap, np.asarray(displacement, dtype=float)
+    """a_1, a_2, a_3 of (A.7)-(A.9), y clipped to +-GAP_FRACTION h_0 as the magnet law (A.1)
+    of ``amb_plant.magnets`` does (finite at and beyond |y| = h_0)."""
+    h = pairs.air_gap
+    y = np.clip(np.asarray(displacement, dtype=float), -GAP_FRACTION * h, GAP_FRACTION * h)
     top = pairs.constant / (h - y) ** 2
     bottom = pairs.constant / (h + y) ** 2
     a1 = top - bottom

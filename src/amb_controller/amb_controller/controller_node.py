@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import json
 import time
-import uuid
 
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
@@ -34,6 +33,7 @@ from amb_controller.watchdog import Watchdog
 from amb_interfaces.msg import CoilCurrents, ControllerStatus, Displacement
 from amb_interfaces.srv import SelectController
 from amb_plant import ros_io
+from amb_plant.command_source import own_claim
 from amb_plant.config import replace_keys
 from amb_plant.rigid_rotor import BEARING_AXES, SENSOR_AXES
 from amb_plant.validation import InputRejected, SampleSequencer
@@ -67,7 +67,6 @@ class ControllerNode(Node):
             self, "switch_schedule", [], "scripted switches (amb_bench.scenario): JSON "
             "{sample, controller, parameters} each, carried out before that sample",
             read_only=True))
-        self.source = f"{self.get_fully_qualified_name()}#{uuid.uuid4().hex[:12]}"
         self.watchdog = Watchdog.from_config(config)
         self.sequencer = SampleSequencer()
         self.rejections = ros_io.RejectionLog(self)
@@ -80,6 +79,7 @@ class ControllerNode(Node):
         self._announce = False  # a scheduled switch: status after the sample it computed
         self._switching_by_service = False
         self.pub = self.create_publisher(CoilCurrents, ros_io.TOPIC_CURRENTS, ros_io.BENCH_QOS)
+        self.source = own_claim(self, ros_io.TOPIC_CURRENTS)  # name#gid (command_source)
         # excitation d added to the control error, published on /amb/excitation (issue 8)
         self.excitation = build_excitation(config, self.axes)
         self.pub_excitation = self.create_publisher(
@@ -249,6 +249,7 @@ class ControllerNode(Node):
             "command_source": self.source,
             "processed": self.status.processed, "duplicates": self.duplicates,
             "saturated_samples": self.saturated_samples,
+            **getattr(host.active, "diagnostics", dict)(),  # the controller's own counters
             "rejected": self.rejections.total, "resyncs": self.sequencer.resyncs,
             **{f"rejected_{k}": v for k, v in self.rejections.counts.items()},
             "watchdog_tripped": dog.tripped, "watchdog_trips": dog.trips,

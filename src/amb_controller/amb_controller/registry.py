@@ -29,6 +29,9 @@ nothing else:
     current applied (by the controller handing over) so that the next output continues that
     current; without it ``amb_controller.switching.initialize`` uses its built-in rule for
     ``pd`` and ``lqr`` and ``reset()`` otherwise.
+``diagnostics() -> dict`` (optional)
+    the controller's own counters, added as key/values to the node's /diagnostics (e.g.
+    ``smc``: ``negative_coil_samples``).
 
 Construction: ``Class(config)`` from a validated ``BenchConfig``; raise ``ValueError`` naming
 the config key for a config it cannot control (e.g. an unstable sampled loop).

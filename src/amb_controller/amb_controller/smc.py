@@ -58,9 +58,10 @@ from amb_controller.coil_currents import coil_currents
 from amb_controller.lqr import DiscreteController, bench_measurement, closed_loop_eigenvalues
 from amb_controller.pd import ControlOutput
 from amb_plant.config import BenchConfig
+from amb_plant.magnets import MAGNET_KEYS, magnet_bearings
 from amb_plant.models import plant_model
 from amb_plant.rigid_rotor import BEARING_AXES, discretize
-from amb_plant.validation import check_vector
+from amb_plant.validation import InputRejected, check_vector
 
 N_OUTPUTS = 4
 REFINE = 256  # sub-steps per grid step around each maximum of the bound (28)
@@ -548,7 +549,11 @@ class SlidingModeController:
     ``magnets`` section).  The outputs must be the bearing-plane displacements:
     ``controller.input: collocated``, or ``raw`` with the sensors at the bearing planes.
     Refuses (ValueError) a sampled loop, linearized inside the boundary layers, that is not
-    stable for the plant at ``rotor.speed``.
+    stable for the plant at ``rotor.speed``.  ``update`` raises ``InputRejected`` (state
+    unchanged) when the currents would not be finite; with a ``magnets`` section it counts
+    the samples whose applied currents need a negative coil current (I_0 - i < 0 or
+    I_b2 + i < 0): ``negative_coil_samples``, ``negative_coil`` for the last sample,
+    published by the node in /diagnostics through ``diagnostics()``.
     """
 
     name = "smc"
@@ -575,11 +580,14 @@ class SlidingModeController:
                                   unbalance_bound(config, self.design_speed),
                                   self.design_speed, section.get("eta", 0.5))
         self.law = DigitalSlidingMode(self.design, self.gains, self.sample_time)
-        self.magnets = None
-        if self.approach == "nonlinear":
-            from amb_plant.magnets import magnet_bearings
-
-            self.magnets = magnet_bearings(config.section("magnets"))
+        magnets = config.section("magnets")
+        self.coils = magnet_bearings(magnets) if all(
+            magnets.get(key) is not None for key in MAGNET_KEYS) else None
+        self.magnets = self.coils if self.approach == "nonlinear" else None
+        if self.approach == "nonlinear" and self.coils is None:
+            magnet_bearings(magnets)  # ConfigError naming the missing magnets key
+        self.negative_coil_samples = 0
+        self.negative_coil = False
         self.closed_loop_eigenvalues = self._closed_loop(config, plant_ss)
         self.spectral_radius = float(np.max(np.abs(self.closed_loop_eigenvalues)))
         if self.spectral_radius >= 1.0:
@@ -613,13 +621,30 @@ class SlidingModeController:
         v = None if velocity is None else check_vector(velocity, self.n_axes, "velocity")
         if not self.measured_velocity:
             v = None  # sensors.velocity false: difference equations
-        self.force = self.law.step(x, v)
+        law = self.law
+        saved = (law.x_hat, law.z, law.last_position, law.s, self.force)
+        self.force = law.step(x, v)
         if self.magnets is None:
             raw = (self.force - self.k_s * x) / self.k_i  # (A.3)
         else:
             raw = coil_currents(self.magnets, self.force, x, "nonlinear").incremental
+        if not np.all(np.isfinite(raw)):  # overflow of an absurd input: keep the old state
+            law.x_hat, law.z, law.last_position, law.s, self.force = saved
+            raise InputRejected("nan", f"position: smc currents are not finite for position "
+                                       f"{x.tolist()} (force {self.force.tolist()} N)")
         currents = np.clip(raw, -self.current_limit, self.current_limit)
+        if self.coils is not None:  # I_11 = I_b2 + i, I_12 = I_0 - i (A.4, A.5)
+            self.negative_coil = bool(np.any(self.coils.bias_top + currents < 0)
+                                      or np.any(currents > self.coils.bias_bottom))
+            self.negative_coil_samples += self.negative_coil
         return ControlOutput(currents, bool(np.any(currents != raw)))
+
+    def diagnostics(self) -> dict[str, int]:
+        """Counters for the node's /diagnostics: samples whose currents would need a negative
+        coil current (I_0 - i < 0 or I_b2 + i < 0, A.4-A.5; only with a ``magnets`` section)."""
+        if self.coils is None:
+            return {}
+        return {"negative_coil_samples": self.negative_coil_samples}
 
     def initialize(self, position: np.ndarray, velocity: np.ndarray | None,
                    current: np.ndarray) -> None:
