@@ -46,6 +46,7 @@ config's model, forces to coil currents by ``amb_controller.coil_currents``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -588,6 +589,9 @@ class SlidingModeController:
             magnet_bearings(magnets)  # ConfigError naming the missing magnets key
         self.negative_coil_samples = 0
         self.negative_coil = False
+        if self.coils is not None:  # i < -I_b2 or i > I_0: a coil current below zero
+            self._coil_low = (-self.coils.bias_top).tolist()
+            self._coil_high = [self.coils.bias_bottom] * n_axes
         self.closed_loop_eigenvalues = self._closed_loop(config, plant_ss)
         self.spectral_radius = float(np.max(np.abs(self.closed_loop_eigenvalues)))
         if self.spectral_radius >= 1.0:
@@ -628,16 +632,17 @@ class SlidingModeController:
             raw = (self.force - self.k_s * x) / self.k_i  # (A.3)
         else:
             raw = coil_currents(self.magnets, self.force, x, "nonlinear").incremental
-        if not np.all(np.isfinite(raw)):  # overflow of an absurd input: keep the old state
+        values = raw.tolist()
+        if not all(map(math.isfinite, values)):  # overflow of an absurd input
             law.x_hat, law.z, law.last_position, law.s, self.force = saved
             raise InputRejected("nan", f"position: smc currents are not finite for position "
                                        f"{x.tolist()} (force {self.force.tolist()} N)")
-        currents = np.clip(raw, -self.current_limit, self.current_limit)
-        if self.coils is not None:  # I_11 = I_b2 + i, I_12 = I_0 - i (A.4, A.5)
-            self.negative_coil = bool(np.any(self.coils.bias_top + currents < 0)
-                                      or np.any(currents > self.coils.bias_bottom))
+        currents = np.minimum(np.maximum(raw, -self.current_limit), self.current_limit)
+        if self.coils is not None:  # I_11 = I_b2 + i < 0 or I_12 = I_0 - i < 0 (A.4, A.5)
+            self.negative_coil = any(i < low or i > high for i, low, high in zip(
+                currents.tolist(), self._coil_low, self._coil_high, strict=True))
             self.negative_coil_samples += self.negative_coil
-        return ControlOutput(currents, bool(np.any(currents != raw)))
+        return ControlOutput(currents, max(map(abs, values)) > self.current_limit)
 
     def diagnostics(self) -> dict[str, int]:
         """Counters for the node's /diagnostics: samples whose currents would need a negative
