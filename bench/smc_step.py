@@ -2,7 +2,8 @@
 
 The smc of seed 002 on flexible_seed002 (12-state design model, measured velocities, linear and
 nonlinear coil currents; ``SlidingModeController.update``: input checks, trapezoidal integral,
-S (eq. 12), the law (21, 20), estimator step (25), currents A.3 or A.6) against, in the same
+S (eq. 12), the law (21, 20), estimator step (25), currents A.3 or A.6, finiteness check and
+the negative-coil count) against, in the same
 run, ``DecentralizedPD.update`` and ``LQRController.update`` (8-state estimator) on
 rigid_seed000 -- the controllers the node already runs at 10 kHz -- and against the
 off-line gain computation (eqs. 27-28) that the node does once at start.
