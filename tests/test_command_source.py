@@ -5,14 +5,16 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
+from rclpy.parameter import Parameter
 
 from amb_interfaces.msg import CoilCurrents, Displacement
-from amb_plant.command_source import CommandSource
+from amb_plant.command_source import CommandSource, claim
 
 BEARING = ["x_a", "x_b", "y_a", "y_b"]
 
@@ -31,6 +33,33 @@ def test_first_source_is_kept_until_it_falls_silent():
     assert dict(source.ignored) == {"rogue": 3, "ctrl#2": 1, "ctrl#1": 1}
 
 
+def test_claims_are_checked_against_the_graph():
+    """Endpoints (node, gid) as get_publishers_info_by_topic lists them."""
+    ctrl, rogue = ("/controller_node", "aa01"), ("/rogue", "bb02")
+    source = CommandSource(release_after=1.0)
+    alone = [rogue]  # a rogue started before the controller
+    assert not source.accept("/controller_node#aa01", 0.0, alone)  # copied name: not listed
+    assert not source.accept("/controller_node#bb02", 0.0, alone)  # its own gid, other name
+    assert not source.accept("/rogue#bb02", 0.0, alone)  # honest, but not the selected node
+    assert source.accept("", 0.0, alone)  # a lone anonymous publisher (tests, tools)
+    both = [rogue, ctrl]
+    assert not source.accept("", 0.1, both)  # anonymous beside another publisher
+    assert not source.accept("/controller_node#cc03", 0.1, both)  # invented gid
+    assert source.accept("/controller_node#aa01", 0.1, both)  # takes over at once
+    assert source.active == "/controller_node#aa01" and source.changes == 1
+    assert not source.accept("", 0.2, both)
+    assert set(source.reasons) == {"/controller_node#aa01", "/controller_node#bb02",
+                                   "/rogue#bb02", "", "/controller_node#cc03"}  # history
+    assert "not a publisher here" in source.reasons["/controller_node#aa01"]
+    assert "belongs to /rogue" in source.reasons["/controller_node#bb02"]
+    assert "not the selected" in source.reasons["/rogue#bb02"]
+    assert "anonymous while 2 publishers" in source.reasons[""]
+    namespaced = CommandSource(1.0, node="/bench/controller_node")
+    assert namespaced.selected("/bench/controller_node") and not namespaced.selected(
+        "/controller_node")
+    assert CommandSource(1.0).selected("/bench/controller_node")
+
+
 def spin_until(executor, condition, timeout=10.0):
     deadline = time.monotonic() + timeout
     while not condition() and time.monotonic() < deadline:
@@ -45,7 +74,7 @@ def test_plant_applies_one_source_and_reports_the_other(domain_id):
     rclpy.init(context=context, domain_id=domain_id)
     executor = SingleThreadedExecutor(context=context)
     plant = PlantNode(context=context)
-    probe = rclpy.create_node("probe", context=context)
+    probe = rclpy.create_node("controller_node", context=context)  # the selected node's name
     nodes = [plant, probe]
     try:
         for n in nodes:
@@ -57,19 +86,21 @@ def test_plant_applies_one_source_and_reports_the_other(domain_id):
         probe.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, 10)
         assert spin_until(executor, lambda: plant.started
                           and plant.sub_currents.get_publisher_count() == 2)
+        gid = bytes(probe.get_publishers_info_by_topic("/amb/currents")[0].endpoint_gid)
+        ours = claim("/controller_node", gid)
 
         def currents(sample, source, value):
             msg = CoilCurrents(sample=sample, axes=BEARING, current=[value, 0.0, 0.0, 0.0])
             msg.header.frame_id = source
             return msg
 
-        first.publish(currents(0, "/controller_node#a", 0.1))
+        first.publish(currents(0, ours, 0.1))
         assert spin_until(executor, lambda: plant.sim.sample == 1)
         state = plant.sim.state.copy()
         second.publish(currents(1, "/rogue#b", 5.0))
         spin_until(executor, lambda: False, timeout=0.3)
         assert plant.sim.sample == 1 and np.array_equal(plant.sim.state, state)
-        first.publish(currents(1, "/controller_node#a", 0.1))
+        first.publish(currents(1, ours, 0.1))
         assert spin_until(executor, lambda: plant.sim.sample == 2)
 
         def reported():
@@ -85,8 +116,9 @@ def test_plant_applies_one_source_and_reports_the_other(domain_id):
         print(f"plant diagnostics: command_source {values['command_source']}, publishers "
               f"{values['currents_publishers']}, ignored {values['ignored_currents']} from "
               f"{values['ignored_sources']}")
-        assert values["command_source"] == "/controller_node#a"
+        assert values["command_source"] == ours
         assert values["currents_publishers"] == "2" and values["ignored_sources"] == "/rogue#b"
+        assert "not a publisher here" in values["ignored_reasons"]
         assert values["ignored_currents"] == "1"
     finally:
         for n in nodes:
@@ -184,3 +216,76 @@ def test_recollocation_rejects_malformed_currents(domain_id):
             n.destroy_node()
         executor.shutdown()
         context.try_shutdown()
+
+
+@pytest.mark.parametrize("claim_kind", ["copied name", "own name"])
+def test_rogue_started_before_the_controller_is_ignored(domain_id, claim_kind):
+    """A rogue answers every sample with 3 A from before the controller starts: claiming the
+    controller's node name (with an invented gid) or its own: it never commands the plant,
+    the trajectory is the library simulation's, the plant reports it with the reason."""
+    from amb_bench.graph import RunCollector, in_process_nodes, node_parameters
+    from amb_bench.simulation import simulate
+    from amb_controller.controller_node import ControllerNode
+    from amb_plant.command_source import own_claim
+    from amb_plant.config import load_config
+
+    config = load_config("rigid_seed000", ["rotor.speed=1000"])
+    duration, impulses = 0.02, {"x_a": 0.01}
+    last = round(duration / config.sample_time)
+    params = node_parameters(config, ["rotor.speed=1000"], duration, impulses, "lockstep")
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    executor = EventsExecutor(context=context)
+    collector = RunCollector(context=context)
+    plant, recollocation, controller = in_process_nodes(params, context)
+    controller.destroy_node()  # started below, after the rogue
+    rogue = rclpy.create_node("rogue", context=context)
+    rogue_pub = rogue.create_publisher(CoilCurrents, "/amb/currents", 100)
+    frame_id = "/controller_node#0123456789abcdef" if claim_kind == "copied name" \
+        else own_claim(rogue, "/amb/currents")
+    sent = []
+
+    def answer(msg: Displacement) -> None:
+        reply = CoilCurrents(sample=msg.sample, axes=BEARING, current=[3.0] * 4)
+        reply.header.frame_id = frame_id
+        rogue_pub.publish(reply)
+        sent.append(msg.sample)
+
+    rogue.create_subscription(Displacement, "/amb/displacement", answer, 100)
+    nodes = [collector, plant, recollocation, rogue]
+    try:
+        for n in nodes:
+            executor.add_node(n)
+        deadline = time.monotonic() + 1.5
+        while time.monotonic() < deadline:  # the rogue alone
+            collector.connect()
+            executor.spin_once(timeout_sec=0.05)
+        before = len(sent)
+        assert plant.started and before > 0 and plant.sim.sample == 0
+        controller = ControllerNode(context=context, parameter_overrides=[
+            Parameter(k, Parameter.Type.STRING_ARRAY, v) if isinstance(v, list)
+            else Parameter(k, value=v) for k, v in params["controller_node"].items()])
+        nodes.append(controller)
+        executor.add_node(controller)
+        deadline = time.monotonic() + 60
+        while not collector.complete(last) and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        trajectory = collector.trajectory(config, last)
+        source = plant.command_source
+        reason = source.reasons.get(frame_id, "")
+        ignored, active = source.ignored[frame_id], source.active
+        assert active == controller.source
+    finally:
+        for n in nodes:
+            executor.remove_node(n)
+            n.destroy_node()
+        executor.shutdown()
+        context.try_shutdown()
+    library = simulate(config, duration, impulses)
+    error = np.max(np.abs(trajectory.state - library.state))
+    print(f"{claim_kind}: rogue sent {len(sent)} answers ({before} before the controller), "
+          f"plant ignored {ignored}: {reason}; state deviation {error:.3e}")
+    assert ignored >= len(sent) - 5 and len(sent) > last  # the last few may be in flight
+    expected = "not a publisher here" if claim_kind == "copied name" else "not the selected"
+    assert expected in reason
+    assert error <= 1e-9 * np.max(np.abs(library.state))

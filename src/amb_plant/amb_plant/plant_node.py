@@ -19,7 +19,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 
 from amb_interfaces.msg import CoilCurrents, PlantState
 from amb_plant import ros_io
-from amb_plant.command_source import CommandSource
+from amb_plant.command_source import DEFAULT_NODE, CommandSource, PublisherNodes
 from amb_plant.rigid_rotor import BEARING_AXES, SENSOR_AXES
 from amb_plant.simulator import PlantDiverged, PlantSimulator
 from amb_plant.validation import InputRejected, check_axis_signal
@@ -101,8 +101,10 @@ class PlantNode(Node):
         self.lockstep_timeouts = 0
         self.late_samples = 0
         self.rejections = ros_io.RejectionLog(self)
-        self.command_source = CommandSource(
-            self.config.section("command_source")["release_after"])  # one publisher only
+        self.command_source = CommandSource(  # one publisher only (amb_plant.command_source)
+            self.config.section("command_source")["release_after"],
+            d(self, "command_source.node", DEFAULT_NODE, "the controller node whose currents "
+              "are applied (bare name: any namespace; empty: any node)", read_only=True))
 
         self.pub_displacement = self.create_publisher(
             ros_io.Displacement, ros_io.TOPIC_DISPLACEMENT, ros_io.BENCH_QOS)
@@ -112,6 +114,9 @@ class PlantNode(Node):
             ros_io.DiagnosticArray, ros_io.TOPIC_DIAGNOSTICS, 10)
         self.sub_currents = self.create_subscription(
             CoilCurrents, ros_io.TOPIC_CURRENTS, self.on_currents, ros_io.BENCH_QOS)
+        self.currents_publishers = PublisherNodes(
+            self.sub_currents.get_publisher_count,
+            lambda: self.get_publishers_info_by_topic(ros_io.TOPIC_CURRENTS))
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         if self.mode == "lockstep":
             self.create_timer(0.02, self.lockstep_watch, clock=wall)
@@ -173,11 +178,13 @@ class PlantNode(Node):
         except InputRejected as error:
             self.rejections.reject(ros_io.TOPIC_CURRENTS, error)
             return
-        if not self.command_source.accept(msg.header.frame_id, time.monotonic()):
+        source = self.command_source
+        if not self.currents_publishers.accept(source, msg.header.frame_id, time.monotonic()):
             self.get_logger().error(
-                f"second command source on {ros_io.TOPIC_CURRENTS}: ignoring "
-                f"{msg.header.frame_id or '(anonymous)'}, applying "
-                f"{self.command_source.active or '(anonymous)'}", throttle_duration_sec=1.0)
+                f"command source on {ros_io.TOPIC_CURRENTS}: ignoring "
+                f"{msg.header.frame_id or '(anonymous)'} "
+                f"({source.reasons.get(msg.header.frame_id)}), applying "
+                f"{source.active or '(none)'}", throttle_duration_sec=1.0)
             return
         if self.mode == "realtime":
             self.currents, self.answered = currents, msg.sample
@@ -272,6 +279,9 @@ class PlantNode(Node):
             "command_source_conflict": source.conflict,
             "ignored_currents": source.ignored_total,
             "ignored_sources": ",".join(name or "(anonymous)" for name in source.ignored),
+            "ignored_reasons": source.report(),
+            "currents_publisher_endpoints": ",".join(
+                f"{node}#{gid}" for node, gid in self.currents_publishers(time.monotonic())),
             "command_source_changes": source.changes,
             "sample": self.sim.sample,
             "lockstep_timeouts": self.lockstep_timeouts,
