@@ -289,3 +289,43 @@ def test_rogue_started_before_the_controller_is_ignored(domain_id, claim_kind):
     expected = "not a publisher here" if claim_kind == "copied name" else "not the selected"
     assert expected in reason
     assert error <= 1e-9 * np.max(np.abs(library.state))
+
+
+def test_observer_uses_the_command_source_only(domain_id):
+    """The observer's input u (observer mode) ignores currents of another source as the
+    plant does: a rogue with a made-up claim and an anonymous one beside the controller."""
+    from amb_observer.recollocation_node import RecollocationNode
+
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    executor = SingleThreadedExecutor(context=context)
+    node = RecollocationNode(context=context, parameter_overrides=[Parameter(
+        "overrides", Parameter.Type.STRING_ARRAY, ["recollocation.mode=observer"])])
+    probe = rclpy.create_node("controller_node", context=context)
+    try:
+        for n in (node, probe):
+            executor.add_node(n)
+        pub = probe.create_publisher(CoilCurrents, "/amb/currents", 10)
+        other = probe.create_publisher(CoilCurrents, "/amb/currents", 10)
+        assert spin_until(executor, lambda: pub.get_subscription_count() > 0
+                          and other.get_subscription_count() > 0)
+        gid = bytes(probe.get_publishers_info_by_topic("/amb/currents")[0].endpoint_gid)
+
+        def currents(sample, frame_id, value):
+            msg = CoilCurrents(sample=sample, axes=BEARING, current=[value, 0.0, 0.0, 0.0])
+            msg.header.frame_id = frame_id
+            return msg
+
+        pub.publish(currents(1, claim("/controller_node", gid), 0.1))
+        assert spin_until(executor, lambda: node.currents_sample == 1)
+        other.publish(currents(2, "/controller_node#feedbeef", 5.0))
+        other.publish(currents(2, "", 5.0))
+        assert spin_until(executor, lambda: node.command_source.ignored_total == 2)
+        print(f"observer input: {node.command_source.report()}")
+        assert node.currents_sample == 1 and node.currents.tolist() == [0.1, 0.0, 0.0, 0.0]
+    finally:
+        for n in (node, probe):
+            executor.remove_node(n)
+            n.destroy_node()
+        executor.shutdown()
+        context.try_shutdown()

@@ -3,10 +3,14 @@
 Subscribes ``/amb/displacement`` (axes x_c, x_d, y_c, y_d) and, in observer mode only,
 ``/amb/currents`` (its input u); publishes ``/amb/displacement_collocated`` (axes
 x_a, x_b, y_a, y_b) with the sample index and stamp of the measurement it came from.
-The mode (static, observer) follows ``recollocation.mode`` of the config.
+The mode (static, observer) follows ``recollocation.mode`` of the config.  The currents
+input applies the same single command source as the plant (``amb_plant.command_source``,
+parameter ``command_source.node``): currents of any other source are ignored and counted.
 """
 
 from __future__ import annotations
+
+import time
 
 import numpy as np
 from rclpy.clock import Clock, ClockType
@@ -15,6 +19,7 @@ from rclpy.node import Node
 from amb_interfaces.msg import CoilCurrents, Displacement
 from amb_observer.recollocation import build_recollocation
 from amb_plant import ros_io
+from amb_plant.command_source import DEFAULT_NODE, CommandSource, PublisherNodes
 from amb_plant.rigid_rotor import BEARING_AXES
 from amb_plant.validation import InputRejected, check_axis_signal
 
@@ -33,6 +38,12 @@ class RecollocationNode(Node):
             self, "wait_for_currents", True,
             "observer in lockstep: hold sample k until the currents of sample k-1 are heard")
         self.rejections = ros_io.RejectionLog(self)
+        self.command_source = CommandSource(
+            self.config.section("command_source")["release_after"],
+            ros_io.declare(self, "command_source.node", DEFAULT_NODE,
+                           "the controller node whose currents the observer uses",
+                           read_only=True))
+        self.currents_publishers: PublisherNodes | None = None
         self.processed = 0
         self.pub = self.create_publisher(Displacement, ros_io.TOPIC_COLLOCATED, ros_io.BENCH_QOS)
         self.pub_diag = self.create_publisher(
@@ -40,8 +51,11 @@ class RecollocationNode(Node):
         self.create_subscription(Displacement, ros_io.TOPIC_DISPLACEMENT, self.on_displacement,
                                  ros_io.BENCH_QOS)
         if self.recollocation.mode == "observer":  # static mapping needs no input u
-            self.create_subscription(CoilCurrents, ros_io.TOPIC_CURRENTS, self.on_currents,
-                                     ros_io.BENCH_QOS)
+            sub = self.create_subscription(CoilCurrents, ros_io.TOPIC_CURRENTS,
+                                           self.on_currents, ros_io.BENCH_QOS)
+            self.currents_publishers = PublisherNodes(
+                sub.get_publisher_count,
+                lambda: self.get_publishers_info_by_topic(ros_io.TOPIC_CURRENTS))
         self.create_timer(1.0, self.publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"{self.recollocation.mode} recollocation, "
@@ -64,19 +78,27 @@ class RecollocationNode(Node):
 
     def on_currents(self, msg: CoilCurrents) -> None:
         try:
-            self.currents = check_axis_signal(msg.axes, msg.current, BEARING_AXES, "currents")
+            currents = check_axis_signal(msg.axes, msg.current, BEARING_AXES, "currents")
         except InputRejected as error:
             self.rejections.reject(ros_io.TOPIC_CURRENTS, error)
             return
+        if not self.currents_publishers.accept(self.command_source, msg.header.frame_id,
+                                               time.monotonic()):
+            return  # not the plant's command source: counted in command_source.ignored
+        self.currents = currents
         self.currents_sample = msg.sample
         if self.pending is not None and self.pending.sample == msg.sample + 1:
             pending, self.pending = self.pending, None
             self.on_displacement(pending)
 
     def publish_diagnostics(self) -> None:
-        level = ros_io.WARN if self.rejections.total else ros_io.OK
+        level = ros_io.WARN if self.rejections.total or self.command_source.conflict \
+            else ros_io.OK
         self.pub_diag.publish(ros_io.diagnostics_msg(self, level, self.recollocation.mode, {
             "processed": self.processed, "rejected": self.rejections.total,
+            "command_source": self.command_source.active or "",
+            "ignored_currents": self.command_source.ignored_total,
+            "ignored_reasons": self.command_source.report(),
             **{f"rejected_{k}": v for k, v in self.rejections.counts.items()}}))
 
 
