@@ -95,7 +95,14 @@ def test_switches_while_spinning_stay_levitated_and_replay_exactly(domain_id, tm
     print(f"controllers: {changes}; {len(traj.time)} samples in {runs[0].wall_time:.1f} s "
           "(processes), replay in one executor identical")
     assert [c["controller"] for c in changes] == ["pd", *targets]
+    # the status of a scheduled switch names the sample the new controller computed first
+    assert [c["sample"] for c in changes[1:]] == \
+        [s.sample for s in scenario.switches if s.parameters == {}]
     assert "refused: interlock" in runs[0].logs["controller_node"]
+    for run in runs:  # amb run's summary key scheduled_refused
+        assert [(r["sample"], r["controller"]) for r in run.scheduled_refused] == \
+            [(scenario.switches[-2].sample, "pd")]
+        assert "refused: interlock" in run.scheduled_refused[0]["message"]
 
     bound = config.section("switching")["max_current_step"]
     position = np.abs(traj.bearing_position)
