@@ -54,6 +54,11 @@ def test_claims_are_checked_against_the_graph():
     assert "belongs to /rogue" in source.reasons["/controller_node#bb02"]
     assert "not the selected" in source.reasons["/rogue#bb02"]
     assert "anonymous while 2 publishers" in source.reasons[""]
+    late = CommandSource(1.0)  # the graph lists the endpoint before it knows its node
+    unknown = [("_NODE_NAMESPACE_UNKNOWN_/_NODE_NAME_UNKNOWN_", "aa01")]
+    assert not late.accept("/controller_node#aa01", 0.0, unknown)
+    assert late.unverified == 1 and not late.conflict  # held back, not reported
+    assert late.accept("/controller_node#aa01", 0.01, [ctrl])
     namespaced = CommandSource(1.0, node="/bench/controller_node")
     assert namespaced.selected("/bench/controller_node") and not namespaced.selected(
         "/controller_node")

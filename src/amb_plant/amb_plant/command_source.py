@@ -45,6 +45,9 @@ def claim(node: str, gid: bytes | Sequence[int]) -> str:
 
 
 Endpoint = tuple[str, str]  # (fully qualified node name, endpoint gid hex)
+#: the graph's node name of an endpoint whose node it has not learned yet (rmw: the node
+#: names come with the ros_discovery_info topic, after the DDS endpoint itself)
+UNKNOWN_NODE = "_NODE_NAMESPACE_UNKNOWN_/_NODE_NAME_UNKNOWN_"
 
 
 @dataclass
@@ -58,6 +61,7 @@ class CommandSource:
     changes: int = 0  # hand-overs to another source
     ignored: Counter[str] = field(default_factory=Counter)  # messages per ignored source
     reasons: dict[str, str] = field(default_factory=dict)  # why, per ignored source
+    unverified: int = 0  # messages held back while the graph did not know the claimed node
 
     def selected(self, node: str) -> bool:
         """``node`` (fully qualified) is the selected controller node."""
@@ -89,6 +93,9 @@ class CommandSource:
         """True when the currents of ``source`` heard at ``now`` are to be applied;
         ``publishers``: the topic's publisher endpoints (graph)."""
         reason = self.refusal(source, publishers)
+        if reason is not None and reason.endswith(f"belongs to {UNKNOWN_NODE}"):
+            self.unverified += 1  # a new endpoint: not applied, not a conflict (yet)
+            return False
         if reason is not None:
             self.ignored[source] += 1
             self.reasons[source] = reason
@@ -148,8 +155,8 @@ class PublisherNodes:
         """``source.accept`` with the graph; a claim not listed yet queries it once more."""
         endpoints = self(now)
         gid = frame_id.partition("#")[2]
-        if frame_id and all(g != gid for _, g in endpoints):
-            endpoints = self(now, force=True)
+        if frame_id and all(g != gid or n == UNKNOWN_NODE for n, g in endpoints):
+            endpoints = self(now, force=True)  # not listed yet, or its node not known yet
         return source.accept(frame_id, now, endpoints)
 
 

@@ -280,6 +280,7 @@ class PlantNode(Node):
             "ignored_currents": source.ignored_total,
             "ignored_sources": ",".join(name or "(anonymous)" for name in source.ignored),
             "ignored_reasons": source.report(),
+            "unverified_currents": source.unverified,
             "currents_publisher_endpoints": ",".join(
                 f"{node}#{gid}" for node, gid in self.currents_publishers(time.monotonic())),
             "command_source_changes": source.changes,
