@@ -128,20 +128,31 @@ def diagnostics_msg(node: Node, level: int, message: str, values: dict) -> Diagn
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 
 
-def run_node(node_class, args: list[str] | None = None) -> None:
-    """Spin one node until SIGINT; a bad config or parameter ends it with a clear message."""
+def spin_until_shutdown(node: Node, executor) -> None:
+    """spin_once until SIGINT (EventsExecutor.spin() does not return on SIGINT)."""
+    while rclpy.ok(context=node.context):
+        executor.spin_once(timeout_sec=0.1)
+
+
+def run_node(node_class, args: list[str] | None = None, *, executor_class=EventsExecutor,
+             spin=spin_until_shutdown, errors: tuple[type[Exception], ...] = (ValueError,)
+             ) -> None:
+    """Spin one node until SIGINT; a bad config or parameter ends it with a clear message.
+
+    ``errors``: exceptions (ConfigError, InputRejected, bad parameter values, ...) that end
+    the node with their message and exit code 2 instead of a traceback.
+    """
     rclpy.init(args=args)
     node = None
     try:
         node = node_class()
-        executor = EventsExecutor()  # a fraction of SingleThreadedExecutor's cost per callback
+        executor = executor_class()  # EventsExecutor: a fraction of SingleThreaded's cost
         gc.freeze()  # start-up objects (numpy, scipy, control) out of the collector's sweeps
         executor.add_node(node)
-        while rclpy.ok():  # EventsExecutor.spin() does not return on SIGINT
-            executor.spin_once(timeout_sec=0.1)
+        spin(node, executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ValueError as error:  # ConfigError, InputRejected, bad parameter values
+    except errors as error:
         print(f"{node_class.__name__}: {error}", flush=True)
         raise SystemExit(2) from None
     finally:

@@ -214,22 +214,10 @@ def spin_recorder(node: RecorderNode, executor, duration: float | None = None) -
 
 
 def main(args: list[str] | None = None) -> None:
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import SingleThreadedExecutor
 
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = RecorderNode()
-        executor = SingleThreadedExecutor()  # passes the message info (receive/source times)
-        executor.add_node(node)
-        spin_recorder(node, executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ValueError, BagError) as error:
-        print(f"recorder_node: {error}", flush=True)
-        raise SystemExit(2) from None
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+    from amb_plant.ros_io import run_node
+
+    # SingleThreadedExecutor: it passes the message info (receive/source times)
+    run_node(RecorderNode, args, executor_class=SingleThreadedExecutor, spin=spin_recorder,
+             errors=(ValueError, BagError))
