@@ -229,7 +229,7 @@ def test_killed_controller_in_realtime_lands_on_touchdown_and_restart_relevitate
     overrides = ["sample_time=5e-3", "plant.integration_step=1e-4", "bearings.k_s=2e3",
                  "controller.k_d=1.0", "touchdown.clearance=2e-4"]
     config = load_config("rigid_seed000", overrides)
-    duration = 12.0  # restarting a controller process takes 2-5 s wall on 2 loaded cores
+    duration = 20.0  # restarting a controller process takes 2-7 s wall on 2 loaded cores
     last = round(duration / config.sample_time)
     params = node_parameters(config, overrides, duration, {"x_a": 0.01}, "realtime")
     params["plant_node"]["min_state_subscribers"] = 2  # the collector and the touchdown reader
