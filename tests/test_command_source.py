@@ -248,6 +248,7 @@ def test_rogue_started_before_the_controller_is_ignored(domain_id, claim_kind):
     rogue_pub = rogue.create_publisher(CoilCurrents, "/amb/currents", 100)
     frame_id = "/controller_node#0123456789abcdef" if claim_kind == "copied name" \
         else own_claim(rogue, "/amb/currents")
+    assert frame_id  # a local publisher is listed at once
     sent = []
 
     def answer(msg: Displacement) -> None:

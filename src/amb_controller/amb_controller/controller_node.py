@@ -79,7 +79,7 @@ class ControllerNode(Node):
         self._announce = False  # a scheduled switch: status after the sample it computed
         self._switching_by_service = False
         self.pub = self.create_publisher(CoilCurrents, ros_io.TOPIC_CURRENTS, ros_io.BENCH_QOS)
-        self.source = own_claim(self, ros_io.TOPIC_CURRENTS)  # name#gid (command_source)
+        self._source = own_claim(self, ros_io.TOPIC_CURRENTS)  # name#gid (command_source)
         # excitation d added to the control error, published on /amb/excitation (issue 8)
         self.excitation = build_excitation(config, self.axes)
         self.pub_excitation = self.create_publisher(
@@ -156,6 +156,13 @@ class ControllerNode(Node):
             self.pub.publish(ros_io.currents_msg(
                 self.last_answer.sample, self.last_answer.header.stamp, BEARING_AXES,
                 self.watchdog.safe_current, self.source))
+
+    @property
+    def source(self) -> str:
+        """The claim in header.frame_id; asked again while the graph did not list it."""
+        if self._source is None:
+            self._source = own_claim(self, ros_io.TOPIC_CURRENTS)
+        return self._source or ""  # anonymous until then (accepted while it is alone)
 
     def recover(self, sample: int) -> None:
         """Measurements are back; when the plant ran on (realtime), continue from safe output."""

@@ -165,13 +165,12 @@ def fully_qualified(info: Any) -> str:
     return f"{info.node_namespace.rstrip('/')}/{info.node_name}"
 
 
-def own_claim(node: Any, topic: str) -> str:
+def own_claim(node: Any, topic: str) -> str | None:
     """The frame_id for ``node``'s publisher on ``topic``: its endpoint gid from the graph
-    (local endpoints are listed at once); a random id if the graph does not list it."""
+    (local endpoints are listed at once); None while the graph does not list it (ask
+    again: a made-up gid would be refused by every reader)."""
     name = node.get_fully_qualified_name()
     for info in node.get_publishers_info_by_topic(topic):
         if fully_qualified(info) == name:
             return claim(name, info.endpoint_gid)
-    import uuid
-
-    return f"{name}#{uuid.uuid4().hex[:12]}"
+    return None
