@@ -90,7 +90,7 @@ def test_plant_applies_one_source_and_reports_the_other(domain_id):
         probe.create_subscription(Displacement, "/amb/displacement", lambda m: None, 10)
         probe.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, 10)
         assert spin_until(executor, lambda: plant.started
-                          and plant.sub_currents.get_publisher_count() == 2)
+                          and plant.currents_input.subscription.get_publisher_count() == 2)
         gid = bytes(probe.get_publishers_info_by_topic("/amb/currents")[0].endpoint_gid)
         ours = claim("/controller_node", gid)
 

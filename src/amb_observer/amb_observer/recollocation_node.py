@@ -10,8 +10,6 @@ parameter ``command_source.node``): currents of any other source are ignored and
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -19,9 +17,8 @@ from rclpy.node import Node
 from amb_interfaces.msg import CoilCurrents, Displacement
 from amb_observer.recollocation import build_recollocation
 from amb_plant import ros_io
-from amb_plant.command_source import DEFAULT_NODE, CommandSource, PublisherNodes
 from amb_plant.rigid_rotor import BEARING_AXES
-from amb_plant.validation import InputRejected, check_axis_signal
+from amb_plant.validation import InputRejected
 
 
 class RecollocationNode(Node):
@@ -38,24 +35,17 @@ class RecollocationNode(Node):
             self, "wait_for_currents", True,
             "observer in lockstep: hold sample k until the currents of sample k-1 are heard")
         self.rejections = ros_io.RejectionLog(self)
-        self.command_source = CommandSource(
-            self.config.section("command_source")["release_after"],
-            ros_io.declare(self, "command_source.node", DEFAULT_NODE,
-                           "the controller node whose currents the observer uses",
-                           read_only=True))
-        self.currents_publishers: PublisherNodes | None = None
         self.processed = 0
         self.pub = self.create_publisher(Displacement, ros_io.TOPIC_COLLOCATED, ros_io.BENCH_QOS)
         self.pub_diag = self.create_publisher(
             ros_io.DiagnosticArray, ros_io.TOPIC_DIAGNOSTICS, 10)
         self.create_subscription(Displacement, ros_io.TOPIC_DISPLACEMENT, self.on_displacement,
                                  ros_io.BENCH_QOS)
-        if self.recollocation.mode == "observer":  # static mapping needs no input u
-            sub = self.create_subscription(CoilCurrents, ros_io.TOPIC_CURRENTS,
-                                           self.on_currents, ros_io.BENCH_QOS)
-            self.currents_publishers = PublisherNodes(
-                sub.get_publisher_count,
-                lambda: self.get_publishers_info_by_topic(ros_io.TOPIC_CURRENTS))
+        self.currents_input = ros_io.CurrentsInput(  # the static mapping needs no input u
+            self, self.config, self.on_currents, self.rejections,
+            "the controller node whose currents the observer uses",
+            subscribe=self.recollocation.mode == "observer")
+        self.command_source = self.currents_input.source
         self.create_timer(1.0, self.publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"{self.recollocation.mode} recollocation, "
@@ -77,14 +67,9 @@ class RecollocationNode(Node):
         self.processed += 1
 
     def on_currents(self, msg: CoilCurrents) -> None:
-        try:
-            currents = check_axis_signal(msg.axes, msg.current, BEARING_AXES, "currents")
-        except InputRejected as error:
-            self.rejections.reject(ros_io.TOPIC_CURRENTS, error)
-            return
-        if not self.currents_publishers.accept(self.command_source, msg.header.frame_id,
-                                               time.monotonic()):
-            return  # not the plant's command source: counted in command_source.ignored
+        currents = self.currents_input.read(msg, BEARING_AXES)
+        if currents is None:
+            return  # rejected, or not the plant's command source (counted either way)
         self.currents = currents
         self.currents_sample = msg.sample
         if self.pending is not None and self.pending.sample == msg.sample + 1:

@@ -19,10 +19,9 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 
 from amb_interfaces.msg import CoilCurrents, PlantState
 from amb_plant import ros_io
-from amb_plant.command_source import DEFAULT_NODE, CommandSource, PublisherNodes
 from amb_plant.rigid_rotor import BEARING_AXES, SENSOR_AXES
 from amb_plant.simulator import PlantDiverged, PlantSimulator
-from amb_plant.validation import InputRejected, check_axis_signal
+from amb_plant.validation import InputRejected
 
 
 def parse_impulses(items: list[str]) -> dict[str, float]:
@@ -101,10 +100,6 @@ class PlantNode(Node):
         self.lockstep_timeouts = 0
         self.late_samples = 0
         self.rejections = ros_io.RejectionLog(self)
-        self.command_source = CommandSource(  # one publisher only (amb_plant.command_source)
-            self.config.section("command_source")["release_after"],
-            d(self, "command_source.node", DEFAULT_NODE, "the controller node whose currents "
-              "are applied (bare name: any namespace; empty: any node)", read_only=True))
 
         self.pub_displacement = self.create_publisher(
             ros_io.Displacement, ros_io.TOPIC_DISPLACEMENT, ros_io.BENCH_QOS)
@@ -112,11 +107,10 @@ class PlantNode(Node):
         self.pub_clock = self.create_publisher(ClockMsg, "/clock", 10)
         self.pub_diag = self.create_publisher(
             ros_io.DiagnosticArray, ros_io.TOPIC_DIAGNOSTICS, 10)
-        self.sub_currents = self.create_subscription(
-            CoilCurrents, ros_io.TOPIC_CURRENTS, self.on_currents, ros_io.BENCH_QOS)
-        self.currents_publishers = PublisherNodes(
-            self.sub_currents.get_publisher_count,
-            lambda: self.get_publishers_info_by_topic(ros_io.TOPIC_CURRENTS))
+        self.currents_input = ros_io.CurrentsInput(  # one publisher only (command_source)
+            self, self.config, self.on_currents, self.rejections, "the controller node whose "
+            "currents are applied (bare name: any namespace; empty: any node)", log_ignored=True)
+        self.command_source = self.currents_input.source
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         if self.mode == "lockstep":
             self.create_timer(0.02, self.lockstep_watch, clock=wall)
@@ -130,7 +124,7 @@ class PlantNode(Node):
     # --- lockstep ---------------------------------------------------------------------------
     def graph_ready(self) -> bool:
         return (self.pub_displacement.get_subscription_count() > 0
-                and self.sub_currents.get_publisher_count() > 0
+                and self.currents_input.subscription.get_publisher_count() > 0
                 and self.pub_state.get_subscription_count()
                 >= max(self.min_state_subscribers, len(self.state_readers))
                 and self.named_readers_present())
@@ -173,18 +167,8 @@ class PlantNode(Node):
             self.publish_sample()  # start-up: a late-joining hop may have missed sample 0
 
     def on_currents(self, msg: CoilCurrents) -> None:
-        try:
-            currents = check_axis_signal(msg.axes, msg.current, BEARING_AXES, "currents")
-        except InputRejected as error:
-            self.rejections.reject(ros_io.TOPIC_CURRENTS, error)
-            return
-        source = self.command_source
-        if not self.currents_publishers.accept(source, msg.header.frame_id, time.monotonic()):
-            self.get_logger().error(
-                f"command source on {ros_io.TOPIC_CURRENTS}: ignoring "
-                f"{msg.header.frame_id or '(anonymous)'} "
-                f"({source.reasons.get(msg.header.frame_id)}), applying "
-                f"{source.active or '(none)'}", throttle_duration_sec=1.0)
+        currents = self.currents_input.read(msg, BEARING_AXES)
+        if currents is None:
             return
         if self.mode == "realtime":
             self.currents, self.answered = currents, msg.sample
@@ -275,14 +259,14 @@ class PlantNode(Node):
         self.pub_diag.publish(ros_io.diagnostics_msg(self, level, message, {
             "diverged": "" if diverged is None else str(diverged),
             "command_source": source.active or "",
-            "currents_publishers": self.sub_currents.get_publisher_count(),
+            "currents_publishers": self.currents_input.subscription.get_publisher_count(),
             "command_source_conflict": source.conflict,
             "ignored_currents": source.ignored_total,
             "ignored_sources": ",".join(name or "(anonymous)" for name in source.ignored),
             "ignored_reasons": source.report(),
             "unverified_currents": source.unverified,
             "currents_publisher_endpoints": ",".join(
-                f"{node}#{gid}" for node, gid in self.currents_publishers(time.monotonic())),
+                f"{node}#{gid}" for node, gid in self.currents_input.publishers(time.monotonic())),
             "command_source_changes": source.changes,
             "sample": self.sim.sample,
             "lockstep_timeouts": self.lockstep_timeouts,

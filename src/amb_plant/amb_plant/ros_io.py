@@ -6,6 +6,7 @@ This is the thin rclpy layer; the models and algorithms live in the core modules
 from __future__ import annotations
 
 import gc
+import time
 from collections import Counter
 from collections.abc import Sequence
 
@@ -21,6 +22,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from amb_interfaces.msg import CoilCurrents, Displacement
+from amb_plant.command_source import DEFAULT_NODE, CommandSource, PublisherNodes
 from amb_plant.config import BenchConfig, load_config
 from amb_plant.validation import InputRejected, check_axis_signal, check_vector
 
@@ -113,6 +115,49 @@ class RejectionLog:
     @property
     def total(self) -> int:
         return sum(self.counts.values())
+
+
+class CurrentsInput:
+    """A node's ``/amb/currents`` input: checked currents of the single command source only.
+
+    ``source`` (amb_plant.command_source.CommandSource, parameter ``command_source.node``)
+    decides among the topic's publishers, ``publishers`` lists them from the graph; a
+    malformed message is rejected into ``rejections``.  ``subscribe=False``: the parameter
+    and the (idle) source only, for a node that needs no currents in its present mode.
+    """
+
+    def __init__(self, node: Node, config: BenchConfig, callback, rejections: RejectionLog,
+                 node_description: str, log_ignored: bool = False,
+                 subscribe: bool = True) -> None:
+        self.node, self.rejections, self.log_ignored = node, rejections, log_ignored
+        self.source = CommandSource(
+            config.section("command_source")["release_after"],
+            declare(node, "command_source.node", DEFAULT_NODE, node_description,
+                    read_only=True))
+        if not subscribe:
+            return
+        self.subscription = node.create_subscription(
+            CoilCurrents, TOPIC_CURRENTS, callback, BENCH_QOS)
+        self.publishers = PublisherNodes(
+            self.subscription.get_publisher_count,
+            lambda: node.get_publishers_info_by_topic(TOPIC_CURRENTS))
+
+    def read(self, msg: CoilCurrents, axes: Sequence[str]) -> np.ndarray | None:
+        """The message's currents, or None (rejected, or not from the command source)."""
+        try:
+            currents = check_axis_signal(msg.axes, msg.current, axes, "currents")
+        except InputRejected as error:
+            self.rejections.reject(TOPIC_CURRENTS, error)
+            return None
+        if self.publishers.accept(self.source, msg.header.frame_id, time.monotonic()):
+            return currents
+        if self.log_ignored:
+            self.node.get_logger().error(
+                f"command source on {TOPIC_CURRENTS}: ignoring "
+                f"{msg.header.frame_id or '(anonymous)'} "
+                f"({self.source.reasons.get(msg.header.frame_id)}), applying "
+                f"{self.source.active or '(none)'}", throttle_duration_sec=1.0)
+        return None
 
 
 def diagnostics_msg(node: Node, level: int, message: str, values: dict) -> DiagnosticArray:
