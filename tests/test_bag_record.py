@@ -154,3 +154,55 @@ def test_external_recorder_does_not_start_amb_run(tmp_path):
     assert seen, output
     assert set(seen) <= set(recorded)
     assert all(seen[k] == recorded[k] for k in seen)
+
+
+def test_recorder_stopping_at_until_sample_keeps_a_late_message(tmp_path):
+    """recorder_node with ``until_sample``: after the last watched sample it keeps recording
+    what is still on its way (here a /amb/currents message sent 50 ms later) and then ends
+    by itself with code 0."""
+    import rclpy
+    import yaml
+    from rclpy.context import Context
+
+    from amb_bench.graph import executable
+    from amb_plant import ros_io
+
+    domain = random.randint(101, 200)
+    folder = tmp_path / "until"
+    params = tmp_path / "params.yaml"
+    params.write_text(yaml.safe_dump({"recorder_node": {"ros__parameters": {
+        "output": str(folder), "topics": ["/amb/displacement", "/amb/currents"],
+        "until_sample": 4, "sample_topics": ["/amb/displacement"]}}}))
+    recorder = subprocess.Popen([executable("amb_bench", "recorder_node"), "--ros-args",
+                                 "--params-file", str(params)], env=graph_environment(domain),
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    context = Context()
+    rclpy.init(context=context, domain_id=domain)
+    axes = ["x_a", "x_b", "y_a", "y_b"]
+    try:
+        node = rclpy.create_node("until_publisher", context=context)
+        pub_d = node.create_publisher(ros_io.Displacement, ros_io.TOPIC_DISPLACEMENT,
+                                      ros_io.BENCH_QOS)
+        pub_i = node.create_publisher(ros_io.CoilCurrents, ros_io.TOPIC_CURRENTS, ros_io.BENCH_QOS)
+        deadline = time.monotonic() + 30
+        while pub_d.get_subscription_count() == 0 or pub_i.get_subscription_count() == 0:
+            assert time.monotonic() < deadline, "recorder_node did not subscribe"
+            time.sleep(0.05)
+        time.sleep(0.5)
+        for k in range(5):
+            pub_d.publish(ros_io.displacement_msg(k, ros_io.stamp(k, 100_000), axes,
+                                                  np.zeros(4), None))
+        time.sleep(0.05)  # the recorder has seen sample 4 of its only sample topic
+        pub_i.publish(ros_io.currents_msg(4, ros_io.stamp(4, 100_000), axes, np.ones(4)))
+        output, _ = recorder.communicate(timeout=30)  # ends by itself, no SIGINT
+        node.destroy_node()
+    finally:
+        if recorder.poll() is None:
+            recorder.kill()
+            recorder.communicate()
+        context.try_shutdown()
+    print(output)
+    assert recorder.returncode == 0
+    bag = open_bag(folder)
+    assert [m.sample for m in bag.iter_topic("/amb/displacement")] == list(range(5))
+    assert [m.sample for m in bag.iter_topic("/amb/currents")] == [4]

@@ -111,6 +111,19 @@ def test_excitation_in_the_node_graph_gives_the_same_estimate(tmp_path, domain_i
     assert len(want) >= 20 and error.max() < TOLERANCE
 
 
+def test_amb_run_record_waits_for_the_excitation_of_the_last_sample():
+    """The recorder of ``amb run --record`` stops once every per-sample topic delivered the
+    last sample: /amb/excitation is one of them only when the excitation is on."""
+    from amb_bench.bag.graph_recording import recorder_parameters
+
+    def watched(overrides):
+        config = load_config("rigid_seed000", overrides)
+        return recorder_parameters(config, overrides, "bag", 600)["sample_topics"]
+
+    assert "/amb/excitation" in watched(OVERRIDES)
+    assert "/amb/excitation" not in watched([])
+
+
 def test_reference_bag_resolves_the_peak_and_reports_the_dense_model_peak():
     """bags/sensitivity_x_a: period 0.1 s gives lines every 10 Hz; the estimated peak is within
     0.05 dB of the model's true peak (found here on a 0.05 Hz grid by the matrix formula),

@@ -23,6 +23,8 @@ def recorder_parameters(config: BenchConfig, overrides: Sequence[str], output: s
     sample_topics = ["/amb/displacement", "/amb/currents", "/amb/state"]
     if config.controller.input == "collocated":
         sample_topics.append("/amb/displacement_collocated")
+    if config.section("excitation").get("type", "none") != "none":
+        sample_topics.append("/amb/excitation")  # controller_node publishes it each sample
     params = {"config": config.source, "output": str(output),
               "topics": list(topics or DEFAULT_TOPICS), "until_sample": int(last_sample),
               "sample_topics": sample_topics}

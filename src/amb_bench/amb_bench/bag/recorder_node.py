@@ -204,13 +204,36 @@ class RecorderNode(Node):
         super().destroy_node()
 
 
+DRAIN_QUIET = 0.2  # [s] after until_sample: stop once no message came for this long
+DRAIN_MAX = 2.0  # [s] ... or after this long at most
+
+
 def spin_recorder(node: RecorderNode, executor, duration: float | None = None) -> None:
-    """Spin until SIGINT, ``until_sample`` reached, or ``duration`` wall seconds."""
+    """Spin until SIGINT, ``until_sample`` reached, or ``duration`` wall seconds.
+
+    After ``until_sample`` the recorder drains what is still on its way (the last sample's
+    messages of the topics it does not watch, e.g. /amb/controller_status) until no message
+    came for DRAIN_QUIET seconds, DRAIN_MAX at most.
+    """
     end = None if duration is None else time.monotonic() + duration
     while rclpy.ok(context=node.context) and not node.done:
         executor.spin_once(timeout_sec=0.1)
         if end is not None and time.monotonic() > end:
-            break
+            return
+    if node.done:
+        drain(node, executor)
+
+
+def drain(node: RecorderNode, executor) -> None:
+    """Spin until the message count stood still for DRAIN_QUIET s (DRAIN_MAX s at most)."""
+    stop = time.monotonic() + DRAIN_MAX
+    count, quiet_since = node.writer.message_count, time.monotonic()
+    while rclpy.ok(context=node.context) and time.monotonic() < stop:
+        executor.spin_once(timeout_sec=0.05)
+        if node.writer.message_count != count:
+            count, quiet_since = node.writer.message_count, time.monotonic()
+        elif time.monotonic() - quiet_since > DRAIN_QUIET:
+            return
 
 
 def main(args: list[str] | None = None) -> None:
