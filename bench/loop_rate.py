@@ -8,6 +8,10 @@ processes (three hops, no work), all with the same message (Displacement, 4 axes
 positions and velocities) and the same executor as the nodes (rclpy's EventsExecutor),
 measured in the same run, and their ratios.  Target: loop / ping-pong >= 0.6.
 
+The raw ring is the lean ring with relays that pass the serialized bytes on (``raw=True``:
+no conversion to and from Python messages): the fastest any three-process loop of rclpy
+can go here, so ``raw ring / ping-pong`` bounds what the bench loop can reach.
+
     python bench/loop_rate.py [--steps 3000] [--round-trips 3000]
 """
 
@@ -50,12 +54,14 @@ def message(k: int) -> Displacement:
                         velocity=[0.0, 0.0, 0.0, 1e-3])
 
 
-def relay(domain_id: int, source: str, target: str) -> None:
-    """Child process: republish every message of ``source`` on ``target``."""
+def relay(domain_id: int, source: str, target: str, raw: bool = False) -> None:
+    """Child process: republish every message of ``source`` on ``target`` (``raw``: the
+    serialized bytes as received, without conversion to a Python message)."""
     rclpy.init(domain_id=domain_id)  # default context: SIGINT ends the spin
     node = rclpy.create_node("bench_relay_" + source.strip("/").replace("/", "_"))
     publisher = node.create_publisher(Displacement, target, ros_io.BENCH_QOS)
-    node.create_subscription(Displacement, source, publisher.publish, ros_io.BENCH_QOS)
+    node.create_subscription(Displacement, source, publisher.publish, ros_io.BENCH_QOS,
+                             raw=raw)
     executor = EventsExecutor()  # the executor the bench nodes use
     executor.add_node(node)
     gc.freeze()  # as the bench nodes do (amb_plant.ros_io.run_node)
@@ -66,17 +72,20 @@ def relay(domain_id: int, source: str, target: str) -> None:
         pass
 
 
-def relay_ring(processes: int, round_trips: int, domain_id: int) -> tuple[float, float]:
+def relay_ring(processes: int, round_trips: int, domain_id: int,
+               raw: bool = False) -> tuple[float, float]:
     """Loops per second and median loop time [s] through a ring of ``processes`` processes.
 
     This process publishes on /bench/t0; processes - 1 relay processes pass each message on
     (/bench/t0 -> /bench/t1 -> ...), and the last topic comes back here.  Two processes is
-    the plain ping-pong; three is a lean ring with the hops of the bench loop.
+    the plain ping-pong; three is a lean ring with the hops of the bench loop.  ``raw``:
+    relays that pass the serialized bytes on.
     """
     topics = [f"/bench/t{i}" for i in range(processes)]
     env = graph_environment(domain_id)
-    children = [subprocess.Popen([sys.executable, __file__, "--relay", str(domain_id), a, b],
-                                 env=env) for a, b in zip(topics[:-1], topics[1:], strict=True)]
+    children = [subprocess.Popen([sys.executable, __file__, "--relay", str(domain_id), a, b]
+                                 + (["raw"] if raw else []), env=env)
+                for a, b in zip(topics[:-1], topics[1:], strict=True)]
     context = Context()
     rclpy.init(context=context, domain_id=domain_id)
     node = rclpy.create_node("bench_driver", context=context)
@@ -152,8 +161,8 @@ def bare_loop(steps: int, domain_id: int, timeout: float = 600.0) -> float:
 
 
 def main() -> None:
-    if len(sys.argv) == 5 and sys.argv[1] == "--relay":
-        relay(int(sys.argv[2]), sys.argv[3], sys.argv[4])
+    if len(sys.argv) in (5, 6) and sys.argv[1] == "--relay":
+        relay(int(sys.argv[2]), sys.argv[3], sys.argv[4], raw=sys.argv[5:] == ["raw"])
         return
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=3000)
@@ -167,24 +176,30 @@ def main() -> None:
     for r in range(args.rounds):
         rate_pp, median_pp = relay_ring(2, args.round_trips, domain)
         rate_ring, median_ring = relay_ring(3, args.round_trips, domain + 1)
+        rate_raw, _ = relay_ring(3, args.round_trips, domain + 4, raw=True)
         rate_loop = bare_loop(args.steps, domain + 2)
-        rows.append((rate_pp, rate_ring, rate_loop))
+        rows.append((rate_pp, rate_ring, rate_loop, rate_raw))
         print(f"round {r + 1}: ping-pong {rate_pp:6.0f} round trips/s (median {median_pp * 1e6:.0f}"
               f" us), lean ring {rate_ring:6.0f} loops/s (median {median_ring * 1e6:.0f} us), "
-              f"bench loop {rate_loop:6.0f} steps/s: loop / ping-pong {rate_loop / rate_pp:.2f}")
+              f"raw ring {rate_raw:6.0f} loops/s, bench loop {rate_loop:6.0f} steps/s: "
+              f"loop / ping-pong {rate_loop / rate_pp:.2f}")
     rate_run = closed_loop(args.steps, domain + 3)
-    rate_pp, rate_ring, rate_loop = (statistics.median(c) for c in zip(*rows, strict=True))
-    ratio = statistics.median(loop / pp for pp, _, loop in rows)
+    rate_pp, rate_ring, rate_loop, rate_raw = (statistics.median(c)
+                                               for c in zip(*rows, strict=True))
+    ratio = statistics.median(loop / pp for pp, _, loop, _ in rows)
     print(f"median of {args.rounds} interleaved rounds:")
     print(f"ping-pong (2 processes, 2 hops):          {rate_pp:8.0f} round trips/s")
     print(f"lean relay ring (3 processes, 3 hops):    {rate_ring:8.0f} loops/s")
+    print(f"raw relay ring (3 processes, bytes only):  {rate_raw:7.0f} loops/s")
     print(f"lockstep bench loop (3 processes, 3 hops): {rate_loop:7.0f} steps/s")
     print(f"amb run (3 processes + collector):        {rate_run:8.0f} steps/s (one run)")
     print(f"ratio loop / ping-pong:                   {ratio:8.2f} (target >= 0.6)")
     print(f"ratio lean ring / ping-pong:              "
-          f"{statistics.median(ring / pp for pp, ring, _ in rows):8.2f}")
+          f"{statistics.median(ring / pp for pp, ring, _, _ in rows):8.2f}")
+    print(f"ratio raw ring / ping-pong (the bound):   "
+          f"{statistics.median(raw / pp for pp, _, _, raw in rows):8.2f}")
     print(f"ratio loop / lean ring:                   "
-          f"{statistics.median(loop / ring for _, ring, loop in rows):8.2f}")
+          f"{statistics.median(loop / ring for _, ring, loop, _ in rows):8.2f}")
     print(f"ratio amb run / ping-pong:                {rate_run / rate_pp:8.2f}")
 
 
