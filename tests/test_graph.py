@@ -134,3 +134,21 @@ def test_observer_in_the_loop_stabilizes_a_sensor_across_the_nodal_point(process
     peak, tail = np.max(np.abs(x_a)), np.max(np.abs(x_a[-100:]))
     print(f"observer in the loop: peak x_a {peak:.3e} m, last 10 ms {tail:.3e} m")
     assert tail < 0.05 * peak
+
+
+def test_diverging_plant_ends_the_run_at_once_with_its_reason(domain_id):
+    """No touchdown rings and a destabilizing PD (k_p = 8000 A/m < k_s / k_i = 16000 A/m):
+    the plant stops at PlantDiverged (x_a grows as e^{208 t}, 1 m in about 0.02 s); the
+    runner reads it from /diagnostics and ends the run then, not at its timeout."""
+    import time
+
+    from amb_bench.graph import GraphError
+    from amb_plant.config import load_config
+
+    overrides = ["touchdown.clearance=null", "controller.k_p=8000"]
+    config = load_config("rigid_seed000", overrides)
+    started = time.monotonic()
+    with pytest.raises(GraphError, match=r"plant_node stopped: plant diverged in sample \d+"):
+        run_graph(config, overrides, 0.5, {"x_a": 0.01}, processes=False,
+                  domain_id=domain_id, timeout=120)
+    assert time.monotonic() - started < 60

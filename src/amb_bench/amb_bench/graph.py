@@ -82,6 +82,7 @@ class RunCollector(Node):
             ControllerStatus, ros_io.TOPIC_CONTROLLER_STATUS,
             lambda m: self.controller_status.append((m.sample, m.active_controller)), qos)
         self.scheduled_refused: list[dict] = []  # refused scheduled switches (sent at once)
+        self.plant_stopped: str | None = None  # plant_node's PlantDiverged message
         self.create_subscription(ros_io.DiagnosticArray, ros_io.TOPIC_DIAGNOSTICS,
                                  self.on_diagnostics, 10)
 
@@ -91,6 +92,10 @@ class RunCollector(Node):
                 for kv in status.values:
                     if kv.key == "scheduled_refused":
                         self.scheduled_refused = json.loads(kv.value)
+            elif status.name.endswith("/plant_node"):
+                for kv in status.values:
+                    if kv.key == "diverged" and kv.value:
+                        self.plant_stopped = kv.value  # the run cannot complete
 
     def connect(self) -> None:
         """Subscribe /amb/state once the other topics are matched.
@@ -326,6 +331,8 @@ def spin_until_complete(executor: EventsExecutor, collector: RunCollector,
             if child.poll() is not None:
                 raise GraphError(f"{name} exited with code {child.returncode} before the run "
                                  "completed")
+        if collector.plant_stopped is not None:
+            raise GraphError(f"plant_node stopped: {collector.plant_stopped}")
         if time.monotonic() > deadline:
             raise GraphError(
                 f"run incomplete after {timeout} s: last sample {last_sample}, received up to "
