@@ -1,4 +1,8 @@
-"""Lean MCAP record I/O for the recorder's hot path (MCAP spec v0, uncompressed chunks).
+"""Lean MCAP record I/O for the recorder's hot path (MCAP spec v0).
+
+Written chunks are uncompressed; read chunks may be uncompressed, ``zstd`` or ``lz4`` (the
+compressions of the MCAP spec, e.g. rosbag2's ``--storage-preset-profile zstd_fast``),
+decompressed by the ``zstandard`` and ``lz4`` packages.
 
 ``mcap``'s Writer/StreamReader build a record object per message; here a message is one
 ``struct.pack`` into the chunk buffer and one ``unpack_from`` when read, which makes the
@@ -278,16 +282,42 @@ def read_file(path: Path) -> Contents:
     return contents
 
 
+def _decompress(compression: str, records, size: int, where: str):
+    """The chunk's records, uncompressed (``size`` bytes as the chunk says)."""
+    if not compression:
+        return records
+    try:
+        if compression == "zstd":
+            import zstandard
+
+            out = zstandard.ZstdDecompressor().decompress(bytes(records), max_output_size=size)
+        elif compression == "lz4":
+            import lz4.frame
+
+            out = lz4.frame.decompress(bytes(records))
+        else:
+            raise McapFormatError(f"{where}: unknown chunk compression {compression!r} "
+                                  "(MCAP knows '', 'zstd' and 'lz4')")
+    except (RuntimeError, ValueError) as error:  # zstandard.ZstdError is a RuntimeError
+        if isinstance(error, McapFormatError):
+            raise
+        raise McapFormatError(f"{where}: {compression} data does not decompress ({error})") \
+            from error
+    if len(out) != size:
+        raise McapFormatError(f"{where}: {compression} data gives {len(out)} bytes, the chunk "
+                              f"says {size}")
+    return out
+
+
 def _read_chunk(data, body: int, end: int, contents: Contents) -> None:
     _, _, size, crc = struct.unpack_from("<QQQI", data, body)
     compression, pos = _read_string(data, body + 28)
-    if compression:
-        raise McapFormatError(f"chunk compression {compression!r} is not supported here")
     (length,) = struct.unpack_from("<Q", data, pos)
     pos += 8
-    records = data[pos:pos + length]
-    if length != size or pos + length > end:
-        raise McapFormatError(f"chunk at byte {body - 9} has inconsistent sizes")
+    where = f"chunk at byte {body - 9}"
+    if pos + length > end or (not compression and length != size):
+        raise McapFormatError(f"{where} has inconsistent sizes")
+    records = _decompress(compression, data[pos:pos + length], size, where)
     if crc and zlib.crc32(records) != crc:
         raise McapFormatError(f"chunk at byte {body - 9}: CRC mismatch (corrupted data)")
     p, stop = 0, len(records)

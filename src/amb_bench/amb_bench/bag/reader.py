@@ -87,7 +87,14 @@ class Bag:
 
 def mcap_path(path: str | os.PathLike) -> tuple[Path, Path | None]:
     """(the .mcap file, the bag folder or None) of a folder or file argument."""
-    path = Path(path)
+    file, folder = _mcap_path(Path(path))
+    if file.suffix in (".zstd", ".lz4"):  # rosbag2 --compression-mode file
+        raise BagError(f"{file}: a whole-file compressed bag (rosbag2 --compression-mode file)"
+                       f" is not read here; decompress it first (e.g. zstd -d)")
+    return file, folder
+
+
+def _mcap_path(path: Path) -> tuple[Path, Path | None]:
     if path.is_dir():
         meta = path / "metadata.yaml"
         if meta.is_file():

@@ -1,0 +1,96 @@
+"""Bags whose MCAP chunks are zstd or lz4 compressed (rosbag2's ``zstd_fast`` preset).
+
+Each reference bag is written again by the ``mcap`` library's own Writer (independent of
+amb_bench's writer) with compressed chunks; amb_bench's reader must give the same messages
+and ``amb assess`` the same report.  A damaged compressed chunk is refused by name.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+from mcap.writer import CompressionType, Writer
+
+from amb_bench.bag.assess import assess
+from amb_bench.bag.reader import BagError, open_bag
+
+BAGS = Path(__file__).resolve().parents[1] / "bags"
+SOURCE = BAGS / "impulse_standstill"
+
+
+def rewrite(source: Path, target: Path, compression: CompressionType,
+            chunk_size: int = 64 * 1024) -> Path:
+    """The bag folder ``source`` copied to ``target`` with its .mcap rewritten by mcap."""
+    target.mkdir()
+    shutil.copy(source / "metadata.yaml", target / "metadata.yaml")
+    (mcap_file,) = source.glob("*.mcap")
+    with open(mcap_file, "rb") as f_in, open(target / mcap_file.name, "wb") as f_out:
+        reader = make_reader(f_in)
+        writer = Writer(f_out, chunk_size=chunk_size, compression=compression)
+        writer.start(profile=reader.get_header().profile, library="test_bag_compressed")
+        schemas, channels = {}, {}
+        for schema, channel, message in reader.iter_messages(log_time_order=False):
+            if schema.id not in schemas:
+                schemas[schema.id] = writer.register_schema(schema.name, schema.encoding,
+                                                            schema.data)
+            if channel.id not in channels:
+                channels[channel.id] = writer.register_channel(
+                    channel.topic, channel.message_encoding, schemas[schema.id],
+                    dict(channel.metadata))
+            writer.add_message(channels[channel.id], message.log_time, message.data,
+                               message.publish_time, message.sequence)
+        for record in reader.iter_metadata():
+            writer.add_metadata(record.name, dict(record.metadata))
+        writer.finish()
+    return target
+
+
+def messages(bag) -> list[tuple[str, int, int, bytes]]:
+    return [(bag.channels[m.channel_id].topic, m.log_time, m.publish_time, bytes(m.data))
+            for m in bag.messages]
+
+
+@pytest.mark.parametrize("compression", [CompressionType.ZSTD, CompressionType.LZ4],
+                         ids=["zstd", "lz4"])
+def test_compressed_chunks_read_as_the_original(tmp_path, compression):
+    original = open_bag(SOURCE)
+    copy = open_bag(rewrite(SOURCE, tmp_path / "bag", compression))
+    with open(next((tmp_path / "bag").glob("*.mcap")), "rb") as f:
+        chunks = [c for c in make_reader(f).get_summary().chunk_indexes]
+    assert len(chunks) > 3 and {c.compression for c in chunks} == {compression.name.lower()}
+    assert sum(c.compressed_size for c in chunks) < 0.8 * sum(c.uncompressed_size
+                                                            for c in chunks)
+    assert messages(copy) == messages(original) and len(original.messages) > 1000
+    assert copy.run_info == original.run_info
+    got, want = assess(copy), assess(original)
+    assert got.pop("bag") != want.pop("bag")  # the folders differ, nothing else
+    assert json.dumps(got, sort_keys=True, default=str) == \
+        json.dumps(want, sort_keys=True, default=str)
+
+
+def test_damaged_compressed_chunk_is_refused_by_name(tmp_path):
+    folder = rewrite(SOURCE, tmp_path / "bag", CompressionType.ZSTD)
+    (mcap_file,) = folder.glob("*.mcap")
+    with open(mcap_file, "rb") as f:
+        first = make_reader(f).get_summary().chunk_indexes[0]
+    data = bytearray(mcap_file.read_bytes())
+    middle = first.chunk_start_offset + first.chunk_length // 2
+    data[middle:middle + 16] = bytes(16)  # zeros inside the zstd frame
+    mcap_file.write_bytes(bytes(data))
+    with pytest.raises(BagError, match=r"chunk at byte \d+: (zstd data|CRC mismatch)"):
+        open_bag(folder)
+
+
+def test_whole_file_compressed_bag_is_refused_with_what_to_do(tmp_path):
+    folder = tmp_path / "file_compressed"
+    folder.mkdir()
+    meta = (SOURCE / "metadata.yaml").read_text()
+    (mcap_file,) = SOURCE.glob("*.mcap")
+    (folder / "metadata.yaml").write_text(meta.replace(mcap_file.name, mcap_file.name + ".zstd"))
+    (folder / (mcap_file.name + ".zstd")).write_bytes(b"\x28\xb5\x2f\xfd")  # zstd magic
+    with pytest.raises(BagError, match=r"whole-file compressed bag .* decompress it first"):
+        open_bag(folder)
