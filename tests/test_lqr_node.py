@@ -185,7 +185,8 @@ def test_amb_run_reports_the_refusal():
 
 
 @pytest.mark.parametrize(("override", "words"), [
-    ("controller.type=lqg", "controller.type: must be one of ['pd', 'lqr', 'smc']"),
+    ("controller.type=lqg",
+     "controller.type: must be one of the installed controllers ['lqr', 'pd', 'smc']"),
     ("controller.r=0", "controller.r: must be > 0"),
     ("controller.q_position=-1", "controller.q_position: must be > 0"),
     ("controller.q_velocity=-1", "controller.q_velocity: must be >= 0"),

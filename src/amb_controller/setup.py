@@ -21,5 +21,11 @@ setup(
         'console_scripts': [
             'controller_node = amb_controller.controller_node:main',
         ],
+        # controller.type -> factory(config) -> controller (amb_controller.registry)
+        'amb_controller.controllers': [
+            'pd = amb_controller.pd:DecentralizedPD',
+            'lqr = amb_controller.registry:lqr_controller',
+            'smc = amb_controller.smc:SlidingModeController',
+        ],
     },
 )

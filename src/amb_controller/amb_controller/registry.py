@@ -36,22 +36,26 @@ nothing else:
 Construction: ``Class(config)`` from a validated ``BenchConfig``; raise ``ValueError`` naming
 the config key for a config it cannot control (e.g. an unstable sampled loop).
 
-Adding a controller: the class, one entry ``CONTROLLERS["name"] = Class`` (any callable
-``config -> controller``) here, and the name in ``amb_plant.config.CONTROLLER_TYPES``.
+Adding a controller: the class, and one entry point ``name = module:Class`` (any callable
+``config -> controller``) in the group ``amb_controller.controllers`` of a package's
+setup.py (amb_controller's own lists pd, lqr and smc), then ``colcon build``.  The config
+checks ``controller.type`` against the installed names on load (package metadata, no
+import); ``CONTROLLERS`` loads them when this module is imported.  A controller with config
+keys of its own also adds them to ``amb_plant.config.SCHEMA``.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from importlib.metadata import entry_points
 from typing import Protocol
 
 import numpy as np
 
 from amb_controller.lqr import LQRController
-from amb_controller.pd import ControlOutput, DecentralizedPD
-from amb_controller.smc import SlidingModeController
+from amb_controller.pd import ControlOutput
 from amb_observer.recollocation import build_recollocation
-from amb_plant.config import BenchConfig
+from amb_plant.config import CONTROLLER_GROUP, BenchConfig
 
 
 class Controller(Protocol):
@@ -69,7 +73,7 @@ class Controller(Protocol):
     def discrete_system(self, measured_velocity: bool) -> tuple[np.ndarray, ...]: ...
 
 
-def _lqr(config: BenchConfig) -> LQRController:
+def lqr_controller(config: BenchConfig) -> LQRController:
     """``lqr``: refuses the recollocation observer as its collocated input."""
     if config.controller.input == "collocated" and \
             build_recollocation(config).mode == "observer":
@@ -80,12 +84,14 @@ def _lqr(config: BenchConfig) -> LQRController:
     return LQRController(config)
 
 
+def installed_controllers() -> dict[str, Callable[[BenchConfig], Controller]]:
+    """controller.type -> factory, from the installed entry points (sorted by name)."""
+    found = {ep.name: ep for ep in entry_points(group=CONTROLLER_GROUP)}
+    return {name: found[name].load() for name in sorted(found)}
+
+
 #: controller.type -> factory(config) -> Controller
-CONTROLLERS: dict[str, Callable[[BenchConfig], Controller]] = {
-    "pd": DecentralizedPD,
-    "lqr": _lqr,
-    "smc": SlidingModeController,
-}
+CONTROLLERS: dict[str, Callable[[BenchConfig], Controller]] = installed_controllers()
 
 
 def build_controller(config: BenchConfig) -> Controller:

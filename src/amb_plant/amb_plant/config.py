@@ -103,7 +103,26 @@ RIGID = ("rigid_rotor",)
 FLEXIBLE = ("flexible_beam",)
 GEOMETRIC = ("rigid_rotor", "flexible_beam")  # models with axial plane positions
 BENCH = ("rigid_rotor", "flexible_beam", "matrices")  # models with the four bench axes
-CONTROLLER_TYPES = ("pd", "lqr", "smc")
+#: entry-point group of the controller types (amb_controller's setup.py: one entry each)
+CONTROLLER_GROUP = "amb_controller.controllers"
+
+
+def controller_types() -> tuple[str, ...]:
+    """The installed controller types: names in the CONTROLLER_GROUP entry points (package
+    metadata only, nothing is imported), sorted."""
+    from importlib.metadata import entry_points
+
+    return tuple(sorted({ep.name for ep in entry_points(group=CONTROLLER_GROUP)}))
+
+
+def _controller_type(value: str) -> str | None:
+    """One of the installed types; anything when none is installed (no amb_controller)."""
+    types = controller_types()
+    if not types or value in types:
+        return None
+    return f"must be one of the installed controllers {list(types)}, got {value!r}"
+
+
 CONTROLLER_INPUTS = ("collocated", "raw")
 
 SCHEMA: dict[str, Field] = {
@@ -119,7 +138,7 @@ SCHEMA: dict[str, Field] = {
     "sensors.positions": Field("floats", length=2, check=_distinct, models=GEOMETRIC),
     "sensors.velocity": Field("bool", required=False, default=True, models=BENCH),
     "controller.type": Field("str", required=False, default="pd",
-                             check=_one_of(*CONTROLLER_TYPES)),
+                             check=_controller_type),
     "controller.input": Field("str", required=False, default="collocated",
                               check=_one_of(*CONTROLLER_INPUTS)),
     "controller.k_p": Field("float", required=False, check=_positive),

@@ -1,0 +1,85 @@
+"""A controller from another distribution: one class and one entry point, nothing else.
+
+A throw-away package (a module and a ``.dist-info`` with one line in ``entry_points.txt``,
+group ``amb_controller.controllers``) is put on PYTHONPATH of a fresh interpreter: the config
+accepts its ``controller.type``, the registry builds it, and the switching host switches to
+it through the stability interlock.  Without it on the path, the same name is refused on
+load.  Run in subprocesses because the registry reads the entry points once, on import.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+
+PLUGIN = '''
+from amb_controller.pd import DecentralizedPD
+
+
+class StiffPD(DecentralizedPD):
+    """PD with 1.25 times the config's k_p and k_d."""
+
+    name = "stiff_pd"
+
+    def __init__(self, config, n_axes=4):
+        super().__init__(config, n_axes)
+        self.k_p, self.k_d = 1.25 * self.k_p, 1.25 * self.k_d
+'''
+
+PROBE = textwrap.dedent('''
+    import json
+    import numpy as np
+    from amb_plant.config import load_config
+    from amb_controller.registry import CONTROLLERS, build_controller
+    from amb_controller.switching import ControllerHost
+
+    config = load_config("rigid_seed000", ["controller.type=stiff_pd"])
+    controller = build_controller(config)
+    x, v = np.array([1e-5, -2e-5, 0.0, 3e-6]), np.array([1e-3, 0.0, -2e-3, 0.0])
+    host = ControllerHost(load_config("rigid_seed000"))
+    report = host.switch("stiff_pd")
+    print(json.dumps({"registered": sorted(CONTROLLERS), "type": type(controller).__name__,
+                      "k_p": controller.k_p, "k_d": controller.k_d,
+                      "currents": controller.update(x, v).currents.tolist(),
+                      "switched": report.ok, "active": host.name}))
+''')
+
+
+def run_probe(extra_path: str | None) -> subprocess.CompletedProcess:
+    env = dict(os.environ)
+    if extra_path:
+        env["PYTHONPATH"] = os.pathsep.join([extra_path, env.get("PYTHONPATH", "")])
+    return subprocess.run([sys.executable, "-c", PROBE], capture_output=True, text=True,
+                          env=env, timeout=120)
+
+
+def test_controller_of_another_package_is_one_class_and_one_entry_point(tmp_path):
+    from amb_plant.config import load_config
+
+    (tmp_path / "amb_test_plugin.py").write_text(PLUGIN)
+    info = tmp_path / "amb_test_plugin-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: amb-test-plugin\n"
+                                   "Version: 0.1\n")
+    (info / "entry_points.txt").write_text("[amb_controller.controllers]\n"
+                                           "stiff_pd = amb_test_plugin:StiffPD\n")
+    result = run_probe(str(tmp_path))
+    assert result.returncode == 0, result.stderr[-3000:]
+    got = json.loads(result.stdout.strip().splitlines()[-1])
+    base = load_config("rigid_seed000").controller  # seed 000 §3.1 defaults
+    assert got["registered"] == ["lqr", "pd", "smc", "stiff_pd"]
+    assert got["type"] == "StiffPD" and got["switched"] and got["active"] == "stiff_pd"
+    assert got["k_p"] == 1.25 * base.k_p and got["k_d"] == 1.25 * base.k_d
+    x, v = [1e-5, -2e-5, 0.0, 3e-6], [1e-3, 0.0, -2e-3, 0.0]  # eq. 17 with the scaled gains
+    want = [-(1.25 * base.k_p * xi + 1.25 * base.k_d * vi) for xi, vi in zip(x, v, strict=True)]
+    assert np.allclose(got["currents"], want, rtol=1e-12, atol=0)
+
+    refused = run_probe(None)
+    assert refused.returncode != 0
+    assert "controller.type: must be one of the installed controllers ['lqr', 'pd', 'smc'], " \
+           "got 'stiff_pd'" in refused.stderr
