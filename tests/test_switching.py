@@ -365,3 +365,58 @@ def test_interlock_follows_the_speed_ramp():
     print(f"start: {start.message}\nsample {samples}: {late.message}")
     assert not late.ok and "unstable" in late.message and "3000 rad/s" in late.message
     assert host.name == "pd"
+
+
+OBSERVER = ["recollocation.mode=observer", "rotor.speed=0"]
+
+
+def test_observer_loop_matrix_reproduces_the_running_chain():
+    """plant (ZOH, at 3000 rad/s) -> ObserverRecollocation.apply (designed at standstill) ->
+    PD update -> plant, sample by sample, equals powers of ``observer_loop_matrix`` to 1e-12;
+    the interlock's eigenvalues are those of that matrix."""
+    from amb_controller.lqr import DiscreteController
+    from amb_controller.switching import observer_loop_matrix
+    from amb_plant.rigid_rotor import discretize
+
+    config = load_config("rigid_seed000", OBSERVER)
+    plant = plant_model(config, 3000.0).state_space()
+    phi, gamma = discretize(plant.A, plant.B, config.sample_time)
+    recollocation, controller = build_recollocation(config), build_controller(config)
+    assert recollocation.mode == "observer"
+    matrix = observer_loop_matrix(phi, gamma, plant.C_sensor, recollocation.loop_matrices(),
+                                  DiscreteController(*controller.discrete_system(True),
+                                                     config.sample_time))
+    rng = np.random.default_rng(7)
+    x = np.concatenate([rng.normal(size=4) * 1e-5, rng.normal(size=4) * 1e-3])
+    u_prev, s, error, scale = np.zeros(4), None, 0.0, 0.0
+    for _ in range(400):
+        y = plant.C_sensor @ x
+        z, dz = recollocation.apply(y, None, u_prev)  # the node's call
+        u = controller.update(z, dz).currents
+        assert not controller.update(z, dz).saturated
+        x = phi @ x + gamma @ u
+        if s is None:  # after the observer's first (initializing) sample
+            s = np.concatenate([x, recollocation.observer.w, y, u])
+        else:
+            s = matrix @ s
+            error, scale = max(error, np.max(np.abs(s[:8] - x))), max(scale, np.max(np.abs(x)))
+        u_prev = u
+    print(f"max deviation {error:.2e} of {scale:.2e}")
+    assert error <= 1e-12 * scale
+    got = np.sort_complex(interlock(config, controller, 3000.0).eigenvalues)
+    assert np.allclose(got, np.sort_complex(np.linalg.eigvals(matrix)), rtol=0, atol=1e-12)
+
+
+def test_slow_observer_refuses_a_switch_the_static_map_would_allow():
+    """Observer poles at -2..-5 1/s: the loop's slowest mode decays at 2 1/s, below the
+    margin of 5 1/s, so a PD -> PD (k_p x 1.1) switch is refused; with the static map (eq.
+    14, exact for the rigid rotor) the same request is accepted."""
+    slow = [*OBSERVER, "recollocation.observer_poles=[-2, -3, -4, -5]"]
+    k_p = 1.1 * load_config("rigid_seed000").controller.k_p
+    observed = ControllerHost(load_config("rigid_seed000", slow))
+    report = observed.switch("pd", {"k_p": str(k_p)})
+    print(report.message)
+    assert not report.ok and observed.active.k_p != k_p
+    assert "(decay rate 2 1/s < switching.min_stability_margin 5 1/s)" in report.message
+    static = ControllerHost(load_config("rigid_seed000", ["recollocation.mode=static"]))
+    assert static.switch("pd", {"k_p": str(k_p)}).ok and static.active.k_p == k_p

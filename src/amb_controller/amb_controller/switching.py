@@ -9,8 +9,9 @@ active controller; ``ControllerHost.switch`` builds the candidate from a copy of
    (``plant_model(config, speed)``; the speed of the ``speed_ramp.*`` profile at the present
    sample, ``ControllerHost.sample``, which the controller node sets from each measurement:
    the same ``SpeedProfile`` the simulator runs, so it equals ``/amb/state`` rotor_speed;
-   ZOH at ``sample_time``, measurement of ``lqr.bench_measurement``) with the candidate as a
-   discrete LTI system
+   ZOH at ``sample_time``, measurement of ``lqr.bench_measurement``, or with the
+   recollocation observer and its own dynamics in between, ``observer_loop_matrix``) with
+   the candidate as a discrete LTI system
    (``discrete_system``: its estimator, filters and integrators included) and refuses when
    the spectral radius rho = max |z| of the closed loop (``lqr.closed_loop_eigenvalues``)
    leaves a stability margin, the slowest decay rate sigma = -ln(rho) / T [1/s] (the
@@ -47,6 +48,7 @@ from amb_controller.lqr import (
 )
 from amb_controller.pd import ControlOutput, DecentralizedPD
 from amb_controller.registry import Controller, build_controller
+from amb_observer.recollocation import ObserverRecollocation, build_recollocation
 from amb_plant.config import SCHEMA, BenchConfig, ConfigError, replace_keys
 from amb_plant.disturbance import SpeedProfile
 from amb_plant.models import plant_model
@@ -113,15 +115,59 @@ def candidate_config(config: BenchConfig, controller: str,
 
 
 def interlock(config: BenchConfig, controller: Controller, speed: float) -> Interlock:
-    """Eigenvalues of the sampled loop: ZOH plant at ``speed`` with the controller (LTI)."""
+    """Eigenvalues of the sampled loop: ZOH plant at ``speed`` with the controller (LTI).
+
+    With the recollocation observer between sensors and controller (``controller.input``
+    collocated, ``recollocation.mode`` observer or auto resolving to it) the loop includes
+    the observer's own dynamics (``observer_loop_matrix``), else the static map (eq. 14).
+    """
     plant = plant_model(config, speed).state_space()
     phi, gamma = discretize(plant.A, plant.B, config.sample_time)
-    c_y = bench_measurement(config, plant)[0]
-    a_c, b_c, c_c, d_c = controller.discrete_system(config.sensors.velocity)
-    system = DiscreteController(a_c, b_c, c_c, d_c, config.sample_time)
-    eigenvalues = closed_loop_eigenvalues(phi, gamma, c_y, system)
+    recollocation = build_recollocation(config) if config.controller.input == "collocated" \
+        else None
+    if isinstance(recollocation, ObserverRecollocation):
+        # the observer always publishes velocities: the controller uses them
+        a_c, b_c, c_c, d_c = controller.discrete_system(True)
+        system = DiscreteController(a_c, b_c, c_c, d_c, config.sample_time)
+        matrix = observer_loop_matrix(phi, gamma, plant.C_sensor,
+                                      recollocation.loop_matrices(), system)
+        eigenvalues = np.linalg.eigvals(matrix)
+    else:
+        c_y = bench_measurement(config, plant)[0]
+        a_c, b_c, c_c, d_c = controller.discrete_system(config.sensors.velocity)
+        system = DiscreteController(a_c, b_c, c_c, d_c, config.sample_time)
+        eigenvalues = closed_loop_eigenvalues(phi, gamma, c_y, system)
     return Interlock(speed, config.sample_time, eigenvalues,
                      float(np.max(np.abs(eigenvalues))))
+
+
+def observer_loop_matrix(phi: np.ndarray, gamma: np.ndarray, c_sensor: np.ndarray,
+                         observer: Mapping[str, np.ndarray],
+                         controller: DiscreteController) -> np.ndarray:
+    """Transition matrix of plant -> recollocation observer -> controller -> plant.
+
+    State s_k = [x_k; w_(k-1); y_(k-1); u_(k-1); xc_k] (plant, observer, the sensor sample
+    and the currents it remembers, controller).  Sample k: y_k = C_s x_k, the observer
+    (``ObserverRecollocation.loop_matrices``) gives w_k and v_k = [z_k; dz_k], the controller
+    u_k = C_c xc_k + D_c v_k, xc_(k+1) = A_c xc_k + B_c v_k, and x_(k+1) = Phi x_k + Gamma u_k.
+    """
+    o, c = observer, controller
+    sizes = [phi.shape[0], o["Phi"].shape[0], c_sensor.shape[0], gamma.shape[1], c.a.shape[0]]
+    offsets = np.cumsum([0, *sizes])
+    x, w, y, u, xc = range(5)  # the blocks of s_k
+
+    def block(index: int, matrix: np.ndarray) -> np.ndarray:
+        """Rows acting on block ``index`` of s_k only."""
+        out = np.zeros((matrix.shape[0], offsets[-1]))
+        out[:, offsets[index]:offsets[index + 1]] = matrix
+        return out
+
+    w_k = block(x, o["G_dy"] @ c_sensor) + block(w, o["Phi"]) + block(y, o["G_prev"]) \
+        + block(u, o["G_u"])
+    v_k = o["C_w"] @ w_k + block(x, o["D_y"] @ c_sensor)
+    u_k = c.d @ v_k + block(xc, c.c)
+    return np.vstack([block(x, phi) + gamma @ u_k, w_k, block(x, c_sensor), u_k,
+                      block(xc, c.a) + c.b @ v_k])
 
 
 def initialize(controller: Controller, position: np.ndarray, velocity: np.ndarray | None,

@@ -43,6 +43,25 @@ class ObserverRecollocation:
         self.velocity_map = np.hstack([np.zeros((4, n)), ss.C_actuator[:, :n]])
         self.plane_matrix = self.result.P_11
 
+    def loop_matrices(self) -> dict[str, np.ndarray]:
+        """The observer as the linear map the loop sees (after its first sample):
+
+        w_k = Phi w_(k-1) + G_prev y_(k-1) + G_u u_(k-1) + G_dy y_k  (eq. 75, w = x_o2 - L y)
+        [z_k; dz_k] = C_w w_k + D_y y_k  (eq. 67 for z; dz from T_o^-1 [y; x_o2_hat]),
+
+        y: sensor-plane positions, u: the currents held over [k-1, k).  Keys: Phi, G_prev,
+        G_u, G_dy, C_w, D_y.
+        """
+        o, r = self.observer, self.observer.recollocation
+        m = o.m
+        t_inv = np.linalg.inv(r.T_o)
+        velocity_w = self.velocity_map @ t_inv[:, m:]  # dz = V T_o^-1 [y; w + L y]
+        return {"Phi": o.Phi, "G_prev": o.Gamma_y - o.Gamma_dy, "G_u": o.Gamma_u,
+                "G_dy": o.Gamma_dy,
+                "C_w": np.vstack([r.P_12, velocity_w]),
+                "D_y": np.vstack([r.P_11 + r.P_12 @ o.L,
+                                  self.velocity_map @ t_inv[:, :m] + velocity_w @ o.L])}
+
     def apply(self, position: np.ndarray, velocity: np.ndarray | None,
               currents: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(z, dz/dt) at sample k from y_k and the currents held since sample k-1."""
