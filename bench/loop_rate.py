@@ -10,7 +10,9 @@ measured in the same run, and their ratios.  Target: loop / ping-pong >= 0.6.
 
 The raw ring is the lean ring with relays that pass the serialized bytes on (``raw=True``:
 no conversion to and from Python messages): the fastest any three-process loop of rclpy
-can go here, so ``raw ring / ping-pong`` bounds what the bench loop can reach.
+can go here, so ``raw ring / ping-pong`` bounds what the bench loop can reach.  The work
+ring's relays do the least a bench node must: read positions and velocities out of the CDR
+bytes (numpy views at their offsets), check them finite, two 4x4 products, write the bytes.
 
     python bench/loop_rate.py [--steps 3000] [--round-trips 3000]
 """
@@ -29,6 +31,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException
@@ -54,14 +57,32 @@ def message(k: int) -> Displacement:
                         velocity=[0.0, 0.0, 0.0, 1e-3])
 
 
-def relay(domain_id: int, source: str, target: str, raw: bool = False) -> None:
-    """Child process: republish every message of ``source`` on ``target`` (``raw``: the
-    serialized bytes as received, without conversion to a Python message)."""
+RELAYS = ("lean", "raw", "work")
+P_WORK = 1.01 * np.eye(4)  # the recollocation's product, near identity
+
+
+def minimal_work(publisher):
+    """A raw callback doing the least a bench node does (message(): 4 positions, then a
+    count, then 4 velocities at the end of the CDR bytes)."""
+    def work(data: bytes) -> None:
+        end = len(data)
+        x = np.frombuffer(data, dtype="<f8", count=4, offset=end - 72)
+        v = np.frombuffer(data, dtype="<f8", count=4, offset=end - 32)
+        if np.isfinite(x).all() and np.isfinite(v).all():
+            publisher.publish(data[:end - 72] + (P_WORK @ x).tobytes() + data[end - 40:end - 32]
+                              + (P_WORK @ v).tobytes())
+    return work
+
+
+def relay(domain_id: int, source: str, target: str, mode: str = "lean") -> None:
+    """Child process: republish every message of ``source`` on ``target``.  ``mode`` lean:
+    as a Python message; raw: the serialized bytes as received; work: minimal_work."""
     rclpy.init(domain_id=domain_id)  # default context: SIGINT ends the spin
     node = rclpy.create_node("bench_relay_" + source.strip("/").replace("/", "_"))
     publisher = node.create_publisher(Displacement, target, ros_io.BENCH_QOS)
-    node.create_subscription(Displacement, source, publisher.publish, ros_io.BENCH_QOS,
-                             raw=raw)
+    callback = minimal_work(publisher) if mode == "work" else publisher.publish
+    node.create_subscription(Displacement, source, callback, ros_io.BENCH_QOS,
+                             raw=mode != "lean")
     executor = EventsExecutor()  # the executor the bench nodes use
     executor.add_node(node)
     gc.freeze()  # as the bench nodes do (amb_plant.ros_io.run_node)
@@ -73,18 +94,18 @@ def relay(domain_id: int, source: str, target: str, raw: bool = False) -> None:
 
 
 def relay_ring(processes: int, round_trips: int, domain_id: int,
-               raw: bool = False) -> tuple[float, float]:
+               mode: str = "lean") -> tuple[float, float]:
     """Loops per second and median loop time [s] through a ring of ``processes`` processes.
 
     This process publishes on /bench/t0; processes - 1 relay processes pass each message on
     (/bench/t0 -> /bench/t1 -> ...), and the last topic comes back here.  Two processes is
-    the plain ping-pong; three is a lean ring with the hops of the bench loop.  ``raw``:
-    relays that pass the serialized bytes on.
+    the plain ping-pong; three is a lean ring with the hops of the bench loop.  ``mode``:
+    the relays' (``relay``).
     """
     topics = [f"/bench/t{i}" for i in range(processes)]
     env = graph_environment(domain_id)
     children = [subprocess.Popen([sys.executable, __file__, "--relay", str(domain_id), a, b]
-                                 + (["raw"] if raw else []), env=env)
+                                 + [mode], env=env)
                 for a, b in zip(topics[:-1], topics[1:], strict=True)]
     context = Context()
     rclpy.init(context=context, domain_id=domain_id)
@@ -161,8 +182,8 @@ def bare_loop(steps: int, domain_id: int, timeout: float = 600.0) -> float:
 
 
 def main() -> None:
-    if len(sys.argv) in (5, 6) and sys.argv[1] == "--relay":
-        relay(int(sys.argv[2]), sys.argv[3], sys.argv[4], raw=sys.argv[5:] == ["raw"])
+    if len(sys.argv) == 6 and sys.argv[1] == "--relay" and sys.argv[5] in RELAYS:
+        relay(int(sys.argv[2]), sys.argv[3], sys.argv[4], sys.argv[5])
         return
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=3000)
@@ -176,30 +197,35 @@ def main() -> None:
     for r in range(args.rounds):
         rate_pp, median_pp = relay_ring(2, args.round_trips, domain)
         rate_ring, median_ring = relay_ring(3, args.round_trips, domain + 1)
-        rate_raw, _ = relay_ring(3, args.round_trips, domain + 4, raw=True)
+        rate_raw, _ = relay_ring(3, args.round_trips, domain + 4, mode="raw")
+        rate_work, _ = relay_ring(3, args.round_trips, domain + 5, mode="work")
         rate_loop = bare_loop(args.steps, domain + 2)
-        rows.append((rate_pp, rate_ring, rate_loop, rate_raw))
+        rows.append((rate_pp, rate_ring, rate_loop, rate_raw, rate_work))
         print(f"round {r + 1}: ping-pong {rate_pp:6.0f} round trips/s (median {median_pp * 1e6:.0f}"
               f" us), lean ring {rate_ring:6.0f} loops/s (median {median_ring * 1e6:.0f} us), "
-              f"raw ring {rate_raw:6.0f} loops/s, bench loop {rate_loop:6.0f} steps/s: "
-              f"loop / ping-pong {rate_loop / rate_pp:.2f}")
+              f"raw ring {rate_raw:6.0f}, work ring {rate_work:6.0f} loops/s, bench loop "
+              f"{rate_loop:6.0f} steps/s: loop / ping-pong {rate_loop / rate_pp:.2f}")
     rate_run = closed_loop(args.steps, domain + 3)
-    rate_pp, rate_ring, rate_loop, rate_raw = (statistics.median(c)
-                                               for c in zip(*rows, strict=True))
-    ratio = statistics.median(loop / pp for pp, _, loop, _ in rows)
+    rate_pp, rate_ring, rate_loop, rate_raw, rate_work = (statistics.median(c)
+                                                          for c in zip(*rows, strict=True))
+
+    def ratio_of(index: int) -> float:
+        return statistics.median(row[index] / row[0] for row in rows)
+
+    ratio = ratio_of(2)
     print(f"median of {args.rounds} interleaved rounds:")
     print(f"ping-pong (2 processes, 2 hops):          {rate_pp:8.0f} round trips/s")
     print(f"lean relay ring (3 processes, 3 hops):    {rate_ring:8.0f} loops/s")
     print(f"raw relay ring (3 processes, bytes only):  {rate_raw:7.0f} loops/s")
+    print(f"work ring (3 processes, least node work): {rate_work:8.0f} loops/s")
     print(f"lockstep bench loop (3 processes, 3 hops): {rate_loop:7.0f} steps/s")
     print(f"amb run (3 processes + collector):        {rate_run:8.0f} steps/s (one run)")
     print(f"ratio loop / ping-pong:                   {ratio:8.2f} (target >= 0.6)")
-    print(f"ratio lean ring / ping-pong:              "
-          f"{statistics.median(ring / pp for pp, ring, _, _ in rows):8.2f}")
-    print(f"ratio raw ring / ping-pong (the bound):   "
-          f"{statistics.median(raw / pp for pp, _, _, raw in rows):8.2f}")
+    print(f"ratio lean ring / ping-pong:              {ratio_of(1):8.2f}")
+    print(f"ratio raw ring / ping-pong (the bound):   {ratio_of(3):8.2f}")
+    print(f"ratio work ring / ping-pong:              {ratio_of(4):8.2f}")
     print(f"ratio loop / lean ring:                   "
-          f"{statistics.median(loop / ring for _, ring, loop, _ in rows):8.2f}")
+          f"{statistics.median(row[2] / row[1] for row in rows):8.2f}")
     print(f"ratio amb run / ping-pong:                {rate_run / rate_pp:8.2f}")
 
 
