@@ -114,18 +114,32 @@ def candidate_config(config: BenchConfig, controller: str,
     return replace_keys(config, values)
 
 
+def loop_recollocation(config: BenchConfig) -> ObserverRecollocation | None:
+    """The recollocation observer between sensors and controller, if there is one
+    (``controller.input`` collocated, ``recollocation.mode`` observer or auto resolving to
+    it); None for the static map or raw input."""
+    if config.controller.input != "collocated":
+        return None
+    recollocation = build_recollocation(config)
+    return recollocation if isinstance(recollocation, ObserverRecollocation) else None
+
+
 def interlock(config: BenchConfig, controller: Controller, speed: float) -> Interlock:
     """Eigenvalues of the sampled loop: ZOH plant at ``speed`` with the controller (LTI).
 
-    With the recollocation observer between sensors and controller (``controller.input``
-    collocated, ``recollocation.mode`` observer or auto resolving to it) the loop includes
-    the observer's own dynamics (``observer_loop_matrix``), else the static map (eq. 14).
+    With the recollocation observer between sensors and controller the loop includes the
+    observer's own dynamics (``observer_loop_matrix``), else the static map (eq. 14).
     """
+    return loop_interlock(config, controller, speed, loop_recollocation(config))
+
+
+def loop_interlock(config: BenchConfig, controller: Controller, speed: float,
+                   recollocation: ObserverRecollocation | None) -> Interlock:
+    """``interlock`` with ``loop_recollocation(config)`` given (a switch changes only
+    controller.* keys, so the host builds it once)."""
     plant = plant_model(config, speed).state_space()
     phi, gamma = discretize(plant.A, plant.B, config.sample_time)
-    recollocation = build_recollocation(config) if config.controller.input == "collocated" \
-        else None
-    if isinstance(recollocation, ObserverRecollocation):
+    if recollocation is not None:
         # the observer always publishes velocities: the controller uses them
         a_c, b_c, c_c, d_c = controller.discrete_system(True)
         system = DiscreteController(a_c, b_c, c_c, d_c, config.sample_time)
@@ -230,6 +244,7 @@ class ControllerHost:
         self.settings = SwitchSettings.from_config(config)
         self.active = build_controller(config) if controller is None else controller
         self.active_config = config
+        self.recollocation = loop_recollocation(config)  # switches change controller.* only
         self.profile = SpeedProfile.from_config(config.rotor.speed, config.section("speed_ramp"))
         self.sample = 0  # the present sample: the interlock closes the loop at its speed
         n = self.active.n_axes
@@ -296,7 +311,7 @@ class ControllerHost:
         config = candidate_config(self.active_config, name, parameters)
         candidate = build_controller(config)
         speed = self.speed
-        check = interlock(config, candidate, speed)
+        check = loop_interlock(config, candidate, speed, self.recollocation)
         wanted = self.settings.min_stability_margin
         if check.margin < wanted:
             raise SwitchRefused(

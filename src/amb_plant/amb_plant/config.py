@@ -9,6 +9,7 @@ Overrides use the same dotted keys with YAML values (``rotor.speed=3000``).
 from __future__ import annotations
 
 import copy
+import functools
 import importlib
 import math
 from collections.abc import Callable, Iterable, Mapping
@@ -107,9 +108,11 @@ BENCH = ("rigid_rotor", "flexible_beam", "matrices")  # models with the four ben
 CONTROLLER_GROUP = "amb_controller.controllers"
 
 
+@functools.cache
 def controller_types() -> tuple[str, ...]:
     """The installed controller types: names in the CONTROLLER_GROUP entry points (package
-    metadata only, nothing is imported), sorted."""
+    metadata only, nothing is imported), sorted; read once per process (a scan of sys.path
+    takes about 6 ms)."""
     from importlib.metadata import entry_points
 
     return tuple(sorted({ep.name for ep in entry_points(group=CONTROLLER_GROUP)}))
