@@ -72,16 +72,29 @@ def test_compressed_chunks_read_as_the_original(tmp_path, compression):
         json.dumps(want, sort_keys=True, default=str)
 
 
-def test_damaged_compressed_chunk_is_refused_by_name(tmp_path):
-    folder = rewrite(SOURCE, tmp_path / "bag", CompressionType.ZSTD)
+@pytest.mark.parametrize("compression", [CompressionType.ZSTD, CompressionType.LZ4],
+                         ids=["zstd", "lz4"])
+@pytest.mark.parametrize("where", ["frame_header", "middle"])
+def test_damaged_compressed_chunk_is_refused_by_name(tmp_path, compression, where):
+    """Zeros over the compressed frame's header (magic number: it does not decompress) or
+    inside its data (it decompresses to other bytes: CRC mismatch) give one BagError naming
+    the chunk, never a traceback of the decompressor."""
+    folder = rewrite(SOURCE, tmp_path / "bag", compression)
     (mcap_file,) = folder.glob("*.mcap")
     with open(mcap_file, "rb") as f:
         first = make_reader(f).get_summary().chunk_indexes[0]
     data = bytearray(mcap_file.read_bytes())
-    middle = first.chunk_start_offset + first.chunk_length // 2
-    data[middle:middle + 16] = bytes(16)  # zeros inside the zstd frame
+    # chunk record: opcode, length, start, end, size, crc, compression string, records length
+    frame = first.chunk_start_offset + 1 + 8 + 8 + 8 + 8 + 4 + 4 + len(
+        compression.name.lower()) + 8
+    start = frame if where == "frame_header" else first.chunk_start_offset + \
+        first.chunk_length // 2
+    data[start:start + 8] = bytes(8)
     mcap_file.write_bytes(bytes(data))
-    with pytest.raises(BagError, match=r"chunk at byte \d+: (zstd data|CRC mismatch)"):
+    expected = {"frame_header": rf"{compression.name.lower()} data does not decompress",
+                "middle": rf"({compression.name.lower()} data|CRC mismatch)"}[where]
+    with pytest.raises(BagError, match=rf"chunk at byte {first.chunk_start_offset}: "
+                                       rf"{expected}"):
         open_bag(folder)
 
 
@@ -92,5 +105,8 @@ def test_whole_file_compressed_bag_is_refused_with_what_to_do(tmp_path):
     (mcap_file,) = SOURCE.glob("*.mcap")
     (folder / "metadata.yaml").write_text(meta.replace(mcap_file.name, mcap_file.name + ".zstd"))
     (folder / (mcap_file.name + ".zstd")).write_bytes(b"\x28\xb5\x2f\xfd")  # zstd magic
+    with pytest.raises(BagError, match=r"whole-file compressed bag .* decompress it first"):
+        open_bag(folder)
+    (folder / "metadata.yaml").unlink()  # a bare folder with the compressed file only
     with pytest.raises(BagError, match=r"whole-file compressed bag .* decompress it first"):
         open_bag(folder)

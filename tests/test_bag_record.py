@@ -172,7 +172,8 @@ def test_recorder_stopping_at_until_sample_keeps_a_late_message(tmp_path):
     params = tmp_path / "params.yaml"
     params.write_text(yaml.safe_dump({"recorder_node": {"ros__parameters": {
         "output": str(folder), "topics": ["/amb/displacement", "/amb/currents"],
-        "until_sample": 4, "sample_topics": ["/amb/displacement"]}}}))
+        "until_sample": 4, "sample_topics": ["/amb/displacement"],
+        "drain_quiet": 1.0}}}))  # the late message comes after 0.05 s: margin for a busy box
     recorder = subprocess.Popen([executable("amb_bench", "recorder_node"), "--ros-args",
                                  "--params-file", str(params)], env=graph_environment(domain),
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -194,7 +195,9 @@ def test_recorder_stopping_at_until_sample_keeps_a_late_message(tmp_path):
                                                   np.zeros(4), None))
         time.sleep(0.05)  # the recorder has seen sample 4 of its only sample topic
         pub_i.publish(ros_io.currents_msg(4, ros_io.stamp(4, 100_000), axes, np.ones(4)))
+        sent = time.monotonic()
         output, _ = recorder.communicate(timeout=30)  # ends by itself, no SIGINT
+        waited = time.monotonic() - sent
         node.destroy_node()
     finally:
         if recorder.poll() is None:
@@ -203,6 +206,7 @@ def test_recorder_stopping_at_until_sample_keeps_a_late_message(tmp_path):
         context.try_shutdown()
     print(output)
     assert recorder.returncode == 0
+    assert 1.0 <= waited < 10.0  # the quiet second, then closing the bag; not a hang
     bag = open_bag(folder)
     assert [m.sample for m in bag.iter_topic("/amb/displacement")] == list(range(5))
     assert [m.sample for m in bag.iter_topic("/amb/currents")] == [4]

@@ -35,7 +35,7 @@ PROBE = textwrap.dedent('''
     import json
     import numpy as np
     from amb_plant.config import load_config
-    from amb_controller.registry import CONTROLLERS, build_controller
+    from amb_controller.registry import CONTROLLERS, UNAVAILABLE, build_controller
     from amb_controller.switching import ControllerHost
 
     config = load_config("rigid_seed000", ["controller.type=stiff_pd"])
@@ -43,7 +43,13 @@ PROBE = textwrap.dedent('''
     x, v = np.array([1e-5, -2e-5, 0.0, 3e-6]), np.array([1e-3, 0.0, -2e-3, 0.0])
     host = ControllerHost(load_config("rigid_seed000"))
     report = host.switch("stiff_pd")
+    try:
+        build_controller(load_config("rigid_seed000", ["controller.type=broken_pd"]))
+        broken = "built"
+    except ValueError as error:
+        broken = str(error)
     print(json.dumps({"registered": sorted(CONTROLLERS), "type": type(controller).__name__,
+                      "unavailable": sorted(UNAVAILABLE), "broken": broken,
                       "k_p": controller.k_p, "k_d": controller.k_d,
                       "currents": controller.update(x, v).currents.tolist(),
                       "switched": report.ok, "active": host.name}))
@@ -53,7 +59,7 @@ PROBE = textwrap.dedent('''
 def run_probe(extra_path: str | None) -> subprocess.CompletedProcess:
     env = dict(os.environ)
     if extra_path:
-        env["PYTHONPATH"] = os.pathsep.join([extra_path, env.get("PYTHONPATH", "")])
+        env["PYTHONPATH"] = os.pathsep.join(p for p in [extra_path, env.get("PYTHONPATH")] if p)
     return subprocess.run([sys.executable, "-c", PROBE], capture_output=True, text=True,
                           env=env, timeout=120)
 
@@ -67,12 +73,17 @@ def test_controller_of_another_package_is_one_class_and_one_entry_point(tmp_path
     (info / "METADATA").write_text("Metadata-Version: 2.1\nName: amb-test-plugin\n"
                                    "Version: 0.1\n")
     (info / "entry_points.txt").write_text("[amb_controller.controllers]\n"
-                                           "stiff_pd = amb_test_plugin:StiffPD\n")
+                                           "stiff_pd = amb_test_plugin:StiffPD\n"
+                                           "broken_pd = amb_no_such_module:PD\n")
     result = run_probe(str(tmp_path))
     assert result.returncode == 0, result.stderr[-3000:]
     got = json.loads(result.stdout.strip().splitlines()[-1])
     base = load_config("rigid_seed000").controller  # seed 000 §3.1 defaults
     assert got["registered"] == ["lqr", "pd", "smc", "stiff_pd"]
+    # a plugin that does not import is unavailable, by name, and breaks nothing else
+    assert got["unavailable"] == ["broken_pd"]
+    assert "controller.type: 'broken_pd' is not available (amb_no_such_module:PD does not " \
+           "load (ModuleNotFoundError" in got["broken"]
     assert got["type"] == "StiffPD" and got["switched"] and got["active"] == "stiff_pd"
     assert got["k_p"] == 1.25 * base.k_p and got["k_d"] == 1.25 * base.k_d
     x, v = [1e-5, -2e-5, 0.0, 3e-6], [1e-3, 0.0, -2e-3, 0.0]  # eq. 17 with the scaled gains

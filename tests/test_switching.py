@@ -392,8 +392,9 @@ def test_observer_loop_matrix_reproduces_the_running_chain():
     for _ in range(400):
         y = plant.C_sensor @ x
         z, dz = recollocation.apply(y, None, u_prev)  # the node's call
-        u = controller.update(z, dz).currents
-        assert not controller.update(z, dz).saturated
+        output = controller.update(z, dz)
+        u = output.currents
+        assert not output.saturated
         x = phi @ x + gamma @ u
         if s is None:  # after the observer's first (initializing) sample
             s = np.concatenate([x, recollocation.observer.w, y, u])
@@ -420,3 +421,39 @@ def test_slow_observer_refuses_a_switch_the_static_map_would_allow():
     assert "(decay rate 2 1/s < switching.min_stability_margin 5 1/s)" in report.message
     static = ControllerHost(load_config("rigid_seed000", ["recollocation.mode=static"]))
     assert static.switch("pd", {"k_p": str(k_p)}).ok and static.active.k_p == k_p
+
+
+def test_interlock_closes_the_observer_loop_as_smc_runs_it_without_measured_velocities():
+    """smc with sensors.velocity false ignores the observer's velocities and differences
+    positions: the interlock's decay rate equals the one of the running chain (plant ->
+    ObserverRecollocation.apply -> smc update, 3000 samples, slowest mode from the last 1000)
+    to 1 %; the loop with the observer's velocities fed in (what smc does not do) is off."""
+    from amb_controller.lqr import DiscreteController
+    from amb_controller.switching import observer_loop_matrix
+    from amb_plant.rigid_rotor import discretize
+
+    config = load_config("rigid_seed000", ["recollocation.mode=observer",
+                                           "sensors.velocity=false", "controller.type=smc"])
+    plant = plant_model(config).state_space()
+    phi, gamma = discretize(plant.A, plant.B, config.sample_time)
+    recollocation, controller = build_recollocation(config), build_controller(config)
+    assert not controller.measured_velocity
+    x = np.zeros(8)
+    x[:4] = np.random.default_rng(3).normal(size=4) * 1e-7
+    u_prev, peaks = np.zeros(4), []
+    for _ in range(3000):
+        z, dz = recollocation.apply(plant.C_sensor @ x, None, u_prev)
+        u_prev = controller.update(z, dz).currents
+        x = phi @ x + gamma @ u_prev
+        peaks.append(np.max(np.abs(x)))
+    simulated = -math.log(peaks[2999] / peaks[1999]) / (1000 * config.sample_time)
+    check = interlock(config, build_controller(config), config.rotor.speed)
+    with_velocities = DiscreteController(*build_controller(config).discrete_system(True),
+                                         config.sample_time)
+    wrong = np.max(np.abs(np.linalg.eigvals(observer_loop_matrix(
+        phi, gamma, plant.C_sensor, recollocation.loop_matrices(), with_velocities))))
+    wrong_rate = -math.log(wrong) / config.sample_time
+    print(f"decay rate: interlock {check.decay_rate:.2f}, simulated {simulated:.2f}, "
+          f"with the observer's velocities {wrong_rate:.2f} 1/s")
+    assert check.decay_rate == pytest.approx(simulated, rel=0.01)
+    assert abs(wrong_rate - simulated) > 0.05 * simulated

@@ -29,6 +29,10 @@ nothing else:
     current applied (by the controller handing over) so that the next output continues that
     current; without it ``amb_controller.switching.initialize`` uses its built-in rule for
     ``pd`` and ``lqr`` and ``reset()`` otherwise.
+``measured_velocity: bool`` (optional, default true)
+    false when ``update`` ignores the velocities it is given and differences positions
+    instead (``smc`` with ``sensors.velocity`` false); the switch interlock then closes the
+    loop with positions only when an observer supplies velocities.
 ``diagnostics() -> dict`` (optional)
     the controller's own counters, added as key/values to the node's /diagnostics (e.g.
     ``smc``: ``negative_coil_samples``).
@@ -40,7 +44,9 @@ Adding a controller: the class, and one entry point ``name = module:Class`` (any
 ``config -> controller``) in the group ``amb_controller.controllers`` of a package's
 setup.py (amb_controller's own lists pd, lqr and smc), then ``colcon build``.  The config
 checks ``controller.type`` against the installed names on load (package metadata, no
-import); ``CONTROLLERS`` loads them when this module is imported.  A controller with config
+import); ``CONTROLLERS`` loads them when this module is imported, and a name whose module
+does not import (or that two entry points claim) is in ``UNAVAILABLE`` with the reason,
+which ``build_controller`` gives.  A controller with config
 keys of its own also adds them to ``amb_plant.config.SCHEMA``.
 """
 
@@ -84,14 +90,29 @@ def lqr_controller(config: BenchConfig) -> LQRController:
     return LQRController(config)
 
 
-def installed_controllers() -> dict[str, Callable[[BenchConfig], Controller]]:
-    """controller.type -> factory, from the installed entry points (sorted by name)."""
-    found = {ep.name: ep for ep in entry_points(group=CONTROLLER_GROUP)}
-    return {name: found[name].load() for name in sorted(found)}
+def installed_controllers() -> tuple[dict[str, Callable[[BenchConfig], Controller]],
+                                     dict[str, str]]:
+    """(controller.type -> factory, controller.type -> why it is not available) from the
+    installed entry points, sorted by name.  A name given by two entry points, or one whose
+    module does not import, is unavailable (with the reason) instead of breaking the rest."""
+    by_name: dict[str, list] = {}
+    for ep in entry_points(group=CONTROLLER_GROUP):
+        by_name.setdefault(ep.name, []).append(ep)
+    loaded, broken = {}, {}
+    for name in sorted(by_name):
+        points = by_name[name]
+        if len({ep.value for ep in points}) > 1:
+            broken[name] = f"two entry points claim it ({', '.join(ep.value for ep in points)})"
+            continue
+        try:
+            loaded[name] = points[0].load()
+        except Exception as error:  # noqa: BLE001 - a plugin's import error, reported by name
+            broken[name] = f"{points[0].value} does not load ({type(error).__name__}: {error})"
+    return loaded, broken
 
 
-#: controller.type -> factory(config) -> Controller
-CONTROLLERS: dict[str, Callable[[BenchConfig], Controller]] = installed_controllers()
+#: controller.type -> factory(config) -> Controller; UNAVAILABLE: name -> reason
+CONTROLLERS, UNAVAILABLE = installed_controllers()
 
 
 def build_controller(config: BenchConfig) -> Controller:
@@ -101,8 +122,11 @@ def build_controller(config: BenchConfig) -> Controller:
     closed loop would not be stable, or if it would get its collocated input from the
     recollocation observer (``recollocation.mode`` observer, or auto resolving to it).
     """
-    factory = CONTROLLERS.get(config.controller.type)
+    name = config.controller.type
+    factory = CONTROLLERS.get(name)
     if factory is None:
-        raise ValueError(f"controller.type: {config.controller.type!r} is not available "
-                         f"(registered: {', '.join(CONTROLLERS)})")
+        reason = UNAVAILABLE.get(name) or (
+            f"registered: {', '.join(CONTROLLERS)}" if CONTROLLERS else
+            f"no entry points in {CONTROLLER_GROUP}: is the workspace built (colcon build)?")
+        raise ValueError(f"controller.type: {name!r} is not available ({reason})")
     return factory(config)

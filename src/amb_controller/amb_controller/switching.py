@@ -140,11 +140,16 @@ def loop_interlock(config: BenchConfig, controller: Controller, speed: float,
     plant = plant_model(config, speed).state_space()
     phi, gamma = discretize(plant.A, plant.B, config.sample_time)
     if recollocation is not None:
-        # the observer always publishes velocities: the controller uses them
-        a_c, b_c, c_c, d_c = controller.discrete_system(True)
+        # the observer always publishes velocities; a controller with measured_velocity
+        # false (smc with sensors.velocity false) ignores them and differences positions
+        uses_velocity = getattr(controller, "measured_velocity", True)
+        a_c, b_c, c_c, d_c = controller.discrete_system(uses_velocity)
         system = DiscreteController(a_c, b_c, c_c, d_c, config.sample_time)
-        matrix = observer_loop_matrix(phi, gamma, plant.C_sensor,
-                                      recollocation.loop_matrices(), system)
+        observer = recollocation.loop_matrices()
+        if not uses_velocity:  # its input: the positions z only
+            n_z = len(recollocation.output_axes)
+            observer = {**observer, "C_w": observer["C_w"][:n_z], "D_y": observer["D_y"][:n_z]}
+        matrix = observer_loop_matrix(phi, gamma, plant.C_sensor, observer, system)
         eigenvalues = np.linalg.eigvals(matrix)
     else:
         c_y = bench_measurement(config, plant)[0]

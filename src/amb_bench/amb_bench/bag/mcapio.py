@@ -286,23 +286,25 @@ def _decompress(compression: str, records, size: int, where: str):
     """The chunk's records, uncompressed (``size`` bytes as the chunk says)."""
     if not compression:
         return records
+    if compression not in ("zstd", "lz4"):
+        raise McapFormatError(f"{where}: unknown chunk compression {compression!r} "
+                              "(MCAP knows '', 'zstd' and 'lz4')")
     try:
         if compression == "zstd":
             import zstandard
 
             out = zstandard.ZstdDecompressor().decompress(bytes(records), max_output_size=size)
-        elif compression == "lz4":
+        else:
             import lz4.frame
 
             out = lz4.frame.decompress(bytes(records))
-        else:
-            raise McapFormatError(f"{where}: unknown chunk compression {compression!r} "
-                                  "(MCAP knows '', 'zstd' and 'lz4')")
-    except (RuntimeError, ValueError) as error:  # zstandard.ZstdError is a RuntimeError
-        if isinstance(error, McapFormatError):
-            raise
-        raise McapFormatError(f"{where}: {compression} data does not decompress ({error})") \
-            from error
+    except ImportError as error:
+        raise McapFormatError(f"{where}: {compression} chunks need the "
+                              f"{'zstandard' if compression == 'zstd' else 'lz4'} package "
+                              f"({error})") from None
+    except Exception as error:  # noqa: BLE001 - zstandard.ZstdError derives from Exception
+        raise McapFormatError(f"{where}: {compression} data does not decompress "
+                              f"({type(error).__name__}: {error})") from None
     if len(out) != size:
         raise McapFormatError(f"{where}: {compression} data gives {len(out)} bytes, the chunk "
                               f"says {size}")
@@ -319,7 +321,7 @@ def _read_chunk(data, body: int, end: int, contents: Contents) -> None:
         raise McapFormatError(f"{where} has inconsistent sizes")
     records = _decompress(compression, data[pos:pos + length], size, where)
     if crc and zlib.crc32(records) != crc:
-        raise McapFormatError(f"chunk at byte {body - 9}: CRC mismatch (corrupted data)")
+        raise McapFormatError(f"{where}: CRC mismatch (corrupted data)")
     p, stop = 0, len(records)
     messages = contents.messages
     while p < stop:

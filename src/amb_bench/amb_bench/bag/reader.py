@@ -103,7 +103,8 @@ def _mcap_path(path: Path) -> tuple[Path, Path | None]:
             if len(files) != 1:
                 raise BagError(f"{meta}: expected one file in relative_file_paths, got {files}")
             return path / files[0], path
-        found = sorted(path.glob("*.mcap"))
+        found = sorted(path.glob("*.mcap")) or sorted(path.glob("*.mcap.zstd")) \
+            or sorted(path.glob("*.mcap.lz4"))
         if len(found) != 1:
             raise BagError(f"{path}: no metadata.yaml and not exactly one .mcap file in it")
         return found[0], None

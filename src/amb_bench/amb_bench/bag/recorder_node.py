@@ -18,7 +18,8 @@ types of the bench topics are known, others are discovered), ``config`` / ``over
 so that a plant that waits for its /amb/state readers starts only when the recorder is
 ready),
 ``until_sample`` with ``sample_topics`` (stop by itself once each of these topics has
-delivered that sample index; -1: run until SIGINT), ``discovery_timeout`` [s].  SIGINT (or
+delivered that sample index, after ``drain_quiet`` [s, 0.1] without a message, 2 s at most;
+-1: run until SIGINT), ``discovery_timeout`` [s].  SIGINT (or
 reaching ``until_sample``) closes the bag: summary, metadata.yaml; the message counts per
 topic are logged and published on ``/diagnostics``.
 """
@@ -41,6 +42,7 @@ from amb_bench.bag.writer import DEFAULT_CHUNK_SIZE, BagError, BagWriter
 from amb_plant import ros_io
 
 DEFAULT_TOPICS = list(TOPIC_TYPES)
+DRAIN_MAX = 2.0  # [s] the drain after until_sample ends after this long at most
 
 
 def message_class(type_name: str):
@@ -94,6 +96,13 @@ class RecorderNode(Node):
             "watches them"))
         self.discovery_timeout = d(self, "discovery_timeout", 10.0,
                                    "wall seconds to wait for the type of an unknown topic")
+        # below the controller watchdog's 0.25 s, whose safe output would keep a drain busy
+        self.drain_quiet = d(self, "drain_quiet", 0.1,
+                             "after until_sample: wall seconds without a message that end "
+                             "the recording (2 s at most)")
+        if not 0.0 < self.drain_quiet <= DRAIN_MAX:
+            raise ValueError(f"drain_quiet: must be in (0, {DRAIN_MAX}] s, got "
+                             f"{self.drain_quiet}")
         self.writer = BagWriter(self.output, run_info(config, recorder="recorder_node"),
                                 chunk_size=chunk_size)
         self.subscriptions_by_topic: dict[str, object] = {}
@@ -204,16 +213,12 @@ class RecorderNode(Node):
         super().destroy_node()
 
 
-DRAIN_QUIET = 0.2  # [s] after until_sample: stop once no message came for this long
-DRAIN_MAX = 2.0  # [s] ... or after this long at most
-
-
 def spin_recorder(node: RecorderNode, executor, duration: float | None = None) -> None:
     """Spin until SIGINT, ``until_sample`` reached, or ``duration`` wall seconds.
 
     After ``until_sample`` the recorder drains what is still on its way (the last sample's
     messages of the topics it does not watch, e.g. /amb/controller_status) until no message
-    came for DRAIN_QUIET seconds, DRAIN_MAX at most.
+    came for ``drain_quiet`` seconds, DRAIN_MAX at most.
     """
     end = None if duration is None else time.monotonic() + duration
     while rclpy.ok(context=node.context) and not node.done:
@@ -225,14 +230,14 @@ def spin_recorder(node: RecorderNode, executor, duration: float | None = None) -
 
 
 def drain(node: RecorderNode, executor) -> None:
-    """Spin until the message count stood still for DRAIN_QUIET s (DRAIN_MAX s at most)."""
+    """Spin until the message count stood still for ``drain_quiet`` s (DRAIN_MAX at most)."""
     stop = time.monotonic() + DRAIN_MAX
     count, quiet_since = node.writer.message_count, time.monotonic()
     while rclpy.ok(context=node.context) and time.monotonic() < stop:
         executor.spin_once(timeout_sec=0.05)
         if node.writer.message_count != count:
             count, quiet_since = node.writer.message_count, time.monotonic()
-        elif time.monotonic() - quiet_since > DRAIN_QUIET:
+        elif time.monotonic() - quiet_since > node.drain_quiet:
             return
 
 
