@@ -21,13 +21,14 @@ recorder receives them), log time = sample time.  Measured in one run:
 Targets: write and read at least as fast as rosbags and the mcap library; memory growth
 < 10 MB.
 
-    python bench/bag_io.py [--messages 200000] [--memory-messages 1000000]
+    python bench/bag_io.py [--messages 200000] [--memory-messages 1000000] [--rounds 3]
 """
 
 from __future__ import annotations
 
 import argparse
 import gc
+import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -187,21 +188,33 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--messages", type=int, default=200_000)
     parser.add_argument("--memory-messages", type=int, default=1_000_000)
+    parser.add_argument("--rounds", type=int, default=3)
     args = parser.parse_args()
     messages = sample_messages(args.messages)
     size_mb = sum(len(d) for _, _, d, _ in messages) / 1e6
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        w_ours = write_recorder(messages, tmp / "ours")
-        w_rosbags = write_rosbags(messages, tmp / "rosbags")
-        w_mcap = write_mcap(messages, tmp / "mcap")
-        r_ours, n_ours = read_recorder(tmp / "ours")
-        r_rosbags, n_rosbags = read_rosbags(tmp / "ours")
-        r_mcap, n_mcap = read_mcap(tmp / "ours")
+        times: dict[str, list[float]] = {}
+        counts: dict[str, int] = {}
+        for round_ in range(args.rounds):  # interleaved: the shared machine's load drifts
+            for name, write in (("w_ours", write_recorder), ("w_rosbags", write_rosbags),
+                                ("w_mcap", write_mcap)):
+                folder = tmp / f"{name}_{round_}"
+                times.setdefault(name, []).append(write(messages, folder))
+            ours = tmp / f"w_ours_{round_}"
+            for name, read in (("r_ours", read_recorder), ("r_rosbags", read_rosbags),
+                               ("r_mcap", read_mcap)):
+                seconds, counts[name] = read(ours)  # each reads the recorder path's bag
+                times.setdefault(name, []).append(seconds)
+        w_ours, w_rosbags, w_mcap, r_ours, r_rosbags, r_mcap = (
+            statistics.median(times[k]) for k in ("w_ours", "w_rosbags", "w_mcap", "r_ours",
+                                                  "r_rosbags", "r_mcap"))
+        n_ours, n_rosbags, n_mcap = counts["r_ours"], counts["r_rosbags"], counts["r_mcap"]
         assert n_ours == n_rosbags == n_mcap == len(messages)
-        assert read_mcap(tmp / "mcap")[1] == len(messages)
+        assert read_mcap(tmp / "w_mcap_0")[1] == len(messages)
         print(f"{len(messages)} messages, {size_mb:.1f} MB of CDR data "
-              f"({size_mb * 1e6 / len(messages):.0f} B/message)")
+              f"({size_mb * 1e6 / len(messages):.0f} B/message); medians of {args.rounds} "
+              "interleaved rounds")
         print(f"{'':<34}{'messages/s':>14}{'MB/s':>10}")
         for name, seconds in (("write: recorder path (BagWriter)", w_ours),
                               ("write: rosbags Writer", w_rosbags),

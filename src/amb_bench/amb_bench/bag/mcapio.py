@@ -323,13 +323,13 @@ def _read_chunk(data, body: int, end: int, contents: Contents) -> None:
     if crc and zlib.crc32(records) != crc:
         raise McapFormatError(f"{where}: CRC mismatch (corrupted data)")
     p, stop = 0, len(records)
-    messages = contents.messages
+    append, header, new = contents.messages.append, _MESSAGE.unpack_from, tuple.__new__
     while p < stop:
-        opcode, n = _RECORD.unpack_from(records, p)
-        if opcode == OP_MESSAGE:
-            channel, _, log_time, publish_time = _MESSAGE_BODY.unpack_from(records, p + 9)
-            messages.append(Message(channel, log_time, publish_time, records[p + 31:p + 9 + n]))
+        if records[p] == OP_MESSAGE:  # the hot loop: one unpack, a tuple built in C
+            _, n, channel, _, log_time, publish_time = header(records, p)
+            append(new(Message, (channel, log_time, publish_time, records[p + 31:p + 9 + n])))
         else:
+            opcode, n = _RECORD.unpack_from(records, p)
             _read_inner(records, opcode, p + 9, n, contents)
         p += 9 + n
     if p != stop:
