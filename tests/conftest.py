@@ -23,3 +23,12 @@ def seed000():
 def domain_id() -> int:
     """A fresh ROS domain per DDS test, away from the default 0."""
     return random.randint(101, 200)
+
+
+@pytest.fixture
+def ros_graph(domain_id):
+    """A RosGraph (tests/ros_graph.py) on a fresh domain, SingleThreadedExecutor."""
+    from ros_graph import RosGraph
+
+    with RosGraph(domain_id) as graph:
+        yield graph

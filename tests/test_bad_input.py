@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import math
-import time
 
 import pytest
 import rclpy
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
+from ros_graph import spin_until
 
 from amb_interfaces.msg import CoilCurrents, Displacement
 
@@ -30,30 +28,8 @@ REASON = {"nan": "nan", "inf": "nan", "short": "length", "velocity_length": "len
 
 
 @pytest.fixture
-def graph(domain_id):
-    context = Context()
-    rclpy.init(context=context, domain_id=domain_id)
-    executor = SingleThreadedExecutor(context=context)
-    nodes = []
-
-    def add(node):
-        nodes.append(node)
-        executor.add_node(node)
-        return node
-
-    yield context, executor, add
-    for node in nodes:
-        executor.remove_node(node)
-        node.destroy_node()
-    executor.shutdown()
-    context.try_shutdown()
-
-
-def spin_until(executor, condition, timeout=10.0):
-    deadline = time.monotonic() + timeout
-    while not condition() and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.02)
-    return condition()
+def graph(ros_graph):
+    return ros_graph.context, ros_graph.executor, ros_graph.add
 
 
 def wait_matched(executor, publisher, timeout=10.0):

@@ -8,10 +8,9 @@ import numpy as np
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
+from ros_graph import RosGraph, spin_until
 
 from amb_interfaces.msg import CoilCurrents, Displacement
 from amb_plant.command_source import CommandSource, claim
@@ -65,25 +64,16 @@ def test_claims_are_checked_against_the_graph():
     assert CommandSource(1.0).selected("/bench/controller_node")
 
 
-def spin_until(executor, condition, timeout=10.0):
-    deadline = time.monotonic() + timeout
-    while not condition() and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.02)
-    return condition()
-
-
 def test_plant_applies_one_source_and_reports_the_other(domain_id):
     from amb_plant.plant_node import PlantNode
 
-    context = Context()
-    rclpy.init(context=context, domain_id=domain_id)
-    executor = SingleThreadedExecutor(context=context)
-    plant = PlantNode(context=context)
-    probe = rclpy.create_node("controller_node", context=context)  # the selected node's name
-    nodes = [plant, probe]
-    try:
+    with RosGraph(domain_id) as graph:
+        context, executor = graph.context, graph.executor
+        plant = PlantNode(context=context)
+        probe = rclpy.create_node("controller_node", context=context)  # the selected node's name
+        nodes = [plant, probe]
         for n in nodes:
-            executor.add_node(n)
+            graph.add(n)
         first = probe.create_publisher(CoilCurrents, "/amb/currents", 10)
         second = probe.create_publisher(CoilCurrents, "/amb/currents", 10)
         diagnostics = []
@@ -125,12 +115,6 @@ def test_plant_applies_one_source_and_reports_the_other(domain_id):
         assert values["currents_publishers"] == "2" and values["ignored_sources"] == "/rogue#b"
         assert "not a publisher here" in values["ignored_reasons"]
         assert values["ignored_currents"] == "1"
-    finally:
-        for n in nodes:
-            executor.remove_node(n)
-            n.destroy_node()
-        executor.shutdown()
-        context.try_shutdown()
 
 
 def test_rogue_publisher_does_not_change_the_trajectory(domain_id):
@@ -143,25 +127,23 @@ def test_rogue_publisher_does_not_change_the_trajectory(domain_id):
     duration, impulses = 0.03, {"x_a": 0.01}
     last = round(duration / config.sample_time)
     params = node_parameters(config, ["rotor.speed=1000"], duration, impulses, "lockstep")
-    context = Context()
-    rclpy.init(context=context, domain_id=domain_id)
-    executor = EventsExecutor(context=context)
-    collector = RunCollector(context=context)
-    nodes = [collector, *in_process_nodes(params, context)]
-    rogue = rclpy.create_node("rogue", context=context)
-    nodes.append(rogue)
-    rogue_pub = rogue.create_publisher(CoilCurrents, "/amb/currents", 100)
-    sent = []
+    with RosGraph(domain_id, EventsExecutor) as graph:
+        context, executor = graph.context, graph.executor
+        collector = RunCollector(context=context)
+        nodes = [collector, *in_process_nodes(params, context)]
+        rogue = rclpy.create_node("rogue", context=context)
+        nodes.append(rogue)
+        rogue_pub = rogue.create_publisher(CoilCurrents, "/amb/currents", 100)
+        sent = []
 
-    def answer(msg: Displacement) -> None:
-        if msg.sample >= 50:
-            rogue_pub.publish(CoilCurrents(sample=msg.sample, axes=BEARING, current=[3.0] * 4))
-            sent.append(msg.sample)
+        def answer(msg: Displacement) -> None:
+            if msg.sample >= 50:
+                rogue_pub.publish(CoilCurrents(sample=msg.sample, axes=BEARING, current=[3.0] * 4))
+                sent.append(msg.sample)
 
-    rogue.create_subscription(Displacement, "/amb/displacement", answer, 100)
-    try:
+        rogue.create_subscription(Displacement, "/amb/displacement", answer, 100)
         for n in nodes:
-            executor.add_node(n)
+            graph.add(n)
         deadline = time.monotonic() + 60
         while not collector.complete(last) and time.monotonic() < deadline:
             collector.connect()
@@ -169,12 +151,6 @@ def test_rogue_publisher_does_not_change_the_trajectory(domain_id):
         trajectory = collector.trajectory(config, last)
         plant = nodes[1]
         ignored = plant.command_source.ignored_total
-    finally:
-        for n in nodes:
-            executor.remove_node(n)
-            n.destroy_node()
-        executor.shutdown()
-        context.try_shutdown()
     library = simulate(config, duration, impulses)
     error = np.max(np.abs(trajectory.state - library.state))
     print(f"rogue sent {len(sent)} answers, plant ignored {ignored}; state deviation from the "
@@ -190,17 +166,13 @@ def test_recollocation_rejects_malformed_currents(domain_id):
 
     from amb_observer.recollocation_node import RecollocationNode
 
-    context = Context()
-    rclpy.init(context=context, domain_id=domain_id)
-    executor = SingleThreadedExecutor(context=context)
-    from rclpy.parameter import Parameter
-
-    node = RecollocationNode(context=context, parameter_overrides=[Parameter(
-        "overrides", Parameter.Type.STRING_ARRAY, ["recollocation.mode=observer"])])
-    probe = rclpy.create_node("probe", context=context)
-    try:
+    with RosGraph(domain_id) as graph:
+        context, executor = graph.context, graph.executor
+        node = RecollocationNode(context=context, parameter_overrides=[Parameter(
+            "overrides", Parameter.Type.STRING_ARRAY, ["recollocation.mode=observer"])])
+        probe = rclpy.create_node("probe", context=context)
         for n in (node, probe):
-            executor.add_node(n)
+            graph.add(n)
         pub = probe.create_publisher(CoilCurrents, "/amb/currents", 10)
         assert spin_until(executor, lambda: pub.get_subscription_count() > 0)
         bad = {"nan": dict(axes=BEARING, current=[math.nan, 0.0, 0.0, 0.0]),
@@ -215,12 +187,6 @@ def test_recollocation_rejects_malformed_currents(domain_id):
               f"{dict(node.rejections.counts)}")
         assert dict(node.rejections.counts) == {"nan": 2, "length": 2, "axes": 1}
         assert np.array_equal(node.currents, np.zeros(4))
-    finally:
-        for n in (node, probe):
-            executor.remove_node(n)
-            n.destroy_node()
-        executor.shutdown()
-        context.try_shutdown()
 
 
 @pytest.mark.parametrize("claim_kind", ["copied name", "own name"])
@@ -238,30 +204,28 @@ def test_rogue_started_before_the_controller_is_ignored(domain_id, claim_kind):
     duration, impulses = 0.02, {"x_a": 0.01}
     last = round(duration / config.sample_time)
     params = node_parameters(config, ["rotor.speed=1000"], duration, impulses, "lockstep")
-    context = Context()
-    rclpy.init(context=context, domain_id=domain_id)
-    executor = EventsExecutor(context=context)
-    collector = RunCollector(context=context)
-    plant, recollocation, controller = in_process_nodes(params, context)
-    controller.destroy_node()  # started below, after the rogue
-    rogue = rclpy.create_node("rogue", context=context)
-    rogue_pub = rogue.create_publisher(CoilCurrents, "/amb/currents", 100)
-    frame_id = "/controller_node#0123456789abcdef" if claim_kind == "copied name" \
-        else own_claim(rogue, "/amb/currents")
-    assert frame_id  # a local publisher is listed at once
-    sent = []
+    with RosGraph(domain_id, EventsExecutor) as graph:
+        context, executor = graph.context, graph.executor
+        collector = RunCollector(context=context)
+        plant, recollocation, controller = in_process_nodes(params, context)
+        controller.destroy_node()  # started below, after the rogue
+        rogue = rclpy.create_node("rogue", context=context)
+        rogue_pub = rogue.create_publisher(CoilCurrents, "/amb/currents", 100)
+        frame_id = "/controller_node#0123456789abcdef" if claim_kind == "copied name" \
+            else own_claim(rogue, "/amb/currents")
+        assert frame_id  # a local publisher is listed at once
+        sent = []
 
-    def answer(msg: Displacement) -> None:
-        reply = CoilCurrents(sample=msg.sample, axes=BEARING, current=[3.0] * 4)
-        reply.header.frame_id = frame_id
-        rogue_pub.publish(reply)
-        sent.append(msg.sample)
+        def answer(msg: Displacement) -> None:
+            reply = CoilCurrents(sample=msg.sample, axes=BEARING, current=[3.0] * 4)
+            reply.header.frame_id = frame_id
+            rogue_pub.publish(reply)
+            sent.append(msg.sample)
 
-    rogue.create_subscription(Displacement, "/amb/displacement", answer, 100)
-    nodes = [collector, plant, recollocation, rogue]
-    try:
+        rogue.create_subscription(Displacement, "/amb/displacement", answer, 100)
+        nodes = [collector, plant, recollocation, rogue]
         for n in nodes:
-            executor.add_node(n)
+            graph.add(n)
         deadline = time.monotonic() + 1.5
         while time.monotonic() < deadline:  # the rogue alone
             collector.connect()
@@ -272,7 +236,7 @@ def test_rogue_started_before_the_controller_is_ignored(domain_id, claim_kind):
             Parameter(k, Parameter.Type.STRING_ARRAY, v) if isinstance(v, list)
             else Parameter(k, value=v) for k, v in params["controller_node"].items()])
         nodes.append(controller)
-        executor.add_node(controller)
+        graph.add(controller)
         deadline = time.monotonic() + 60
         while not collector.complete(last) and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
@@ -281,12 +245,6 @@ def test_rogue_started_before_the_controller_is_ignored(domain_id, claim_kind):
         reason = source.reasons.get(frame_id, "")
         ignored, active = source.ignored[frame_id], source.active
         assert active == controller.source
-    finally:
-        for n in nodes:
-            executor.remove_node(n)
-            n.destroy_node()
-        executor.shutdown()
-        context.try_shutdown()
     library = simulate(config, duration, impulses)
     error = np.max(np.abs(trajectory.state - library.state))
     print(f"{claim_kind}: rogue sent {len(sent)} answers ({before} before the controller), "
@@ -302,15 +260,13 @@ def test_observer_uses_the_command_source_only(domain_id):
     plant does: a rogue with a made-up claim and an anonymous one beside the controller."""
     from amb_observer.recollocation_node import RecollocationNode
 
-    context = Context()
-    rclpy.init(context=context, domain_id=domain_id)
-    executor = SingleThreadedExecutor(context=context)
-    node = RecollocationNode(context=context, parameter_overrides=[Parameter(
-        "overrides", Parameter.Type.STRING_ARRAY, ["recollocation.mode=observer"])])
-    probe = rclpy.create_node("controller_node", context=context)
-    try:
+    with RosGraph(domain_id) as graph:
+        context, executor = graph.context, graph.executor
+        node = RecollocationNode(context=context, parameter_overrides=[Parameter(
+            "overrides", Parameter.Type.STRING_ARRAY, ["recollocation.mode=observer"])])
+        probe = rclpy.create_node("controller_node", context=context)
         for n in (node, probe):
-            executor.add_node(n)
+            graph.add(n)
         pub = probe.create_publisher(CoilCurrents, "/amb/currents", 10)
         other = probe.create_publisher(CoilCurrents, "/amb/currents", 10)
         assert spin_until(executor, lambda: pub.get_subscription_count() > 0
@@ -329,9 +285,3 @@ def test_observer_uses_the_command_source_only(domain_id):
         assert spin_until(executor, lambda: node.command_source.ignored_total == 2)
         print(f"observer input: {node.command_source.report()}")
         assert node.currents_sample == 1 and node.currents.tolist() == [0.1, 0.0, 0.0, 0.0]
-    finally:
-        for n in (node, probe):
-            executor.remove_node(n)
-            n.destroy_node()
-        executor.shutdown()
-        context.try_shutdown()

@@ -78,25 +78,22 @@ def test_missing_answer_is_reported_after_the_timeout(domain_id):
     import time
 
     import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
+    from ros_graph import RosGraph
 
     from amb_interfaces.msg import CoilCurrents, Displacement
     from amb_plant.plant_node import PlantNode
 
-    context = Context()
-    rclpy.init(context=context, domain_id=domain_id)
-    executor = SingleThreadedExecutor(context=context)
-    plant = PlantNode(context=context, parameter_overrides=[
-        Parameter("lockstep_timeout", value=0.3)])
-    silent = rclpy.create_node("silent_controller", context=context)
-    received = []
-    silent.create_subscription(Displacement, "/amb/displacement", received.append, 10)
-    silent.create_publisher(CoilCurrents, "/amb/currents", 10)  # connected, never answers
-    for node in (plant, silent):
-        executor.add_node(node)
-    try:
+    with RosGraph(domain_id) as graph:
+        context, executor = graph.context, graph.executor
+        plant = PlantNode(context=context, parameter_overrides=[
+            Parameter("lockstep_timeout", value=0.3)])
+        silent = rclpy.create_node("silent_controller", context=context)
+        received = []
+        silent.create_subscription(Displacement, "/amb/displacement", received.append, 10)
+        silent.create_publisher(CoilCurrents, "/amb/currents", 10)  # connected, never answers
+        for node in (plant, silent):
+            graph.add(node)
         deadline = time.monotonic() + 10
         while plant.lockstep_timeouts < 2 and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
@@ -104,12 +101,6 @@ def test_missing_answer_is_reported_after_the_timeout(domain_id):
         assert plant.lockstep_timeouts >= 2
         assert plant.sim.sample == 0
         assert len(received) >= 3 and {m.sample for m in received} == {0}
-    finally:
-        for node in (plant, silent):
-            executor.remove_node(node)
-            node.destroy_node()
-        executor.shutdown()
-        context.try_shutdown()
 
 
 @pytest.mark.parametrize("processes", [False, True], ids=["one_executor", "three_processes"])

@@ -503,55 +503,34 @@ def test_negative_coil_currents_are_counted_per_sample(currents):
 def test_node_publishes_negative_coil_samples_in_diagnostics(domain_id):
     """controller_node with smc: /diagnostics carries negative_coil_samples, equal to the
     published answers whose currents need a negative coil current."""
-    import time
-
-    import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
+    from ros_graph import RosGraph, spin_until
 
     from amb_controller.controller_node import ControllerNode
     from amb_interfaces.msg import CoilCurrents, Displacement
 
-    context = Context()
-    rclpy.init(context=context, domain_id=domain_id)
-    executor = SingleThreadedExecutor(context=context)
-    node = ControllerNode(context=context, parameter_overrides=[
-        Parameter("config", Parameter.Type.STRING, "flexible_seed002"),
-        Parameter("overrides", Parameter.Type.STRING_ARRAY, SMC_GRAPH)])
-    probe = rclpy.create_node("probe", context=context)
-    answers, diagnostics = [], []
-    probe.create_subscription(CoilCurrents, "/amb/currents", answers.append, 100)
-    probe.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, 100)
-    pub = probe.create_publisher(Displacement, node.topic, 100)
-    for n in (node, probe):
-        executor.add_node(n)
-
-    def spin_until(condition, timeout=10.0):
-        deadline = time.monotonic() + timeout
-        while not condition() and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.02)
-        return condition()
-
-    try:
-        assert spin_until(lambda: pub.get_subscription_count() > 0
+    with RosGraph(domain_id) as graph:
+        executor = graph.executor
+        node = graph.add(ControllerNode(context=graph.context, parameter_overrides=[
+            Parameter("config", Parameter.Type.STRING, "flexible_seed002"),
+            Parameter("overrides", Parameter.Type.STRING_ARRAY, SMC_GRAPH)]))
+        probe = graph.create_node("probe")
+        answers, diagnostics = [], []
+        probe.create_subscription(CoilCurrents, "/amb/currents", answers.append, 100)
+        probe.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, 100)
+        pub = probe.create_publisher(Displacement, node.topic, 100)
+        assert spin_until(executor, lambda: pub.get_subscription_count() > 0
                           and probe.count_publishers("/amb/currents") > 0)
         rng = np.random.default_rng(4)
         for k in range(40):
             pub.publish(Displacement(sample=k, axes=list(node.axes),
                                      position=(rng.normal(size=4) * 3e-5).tolist(),
                                      velocity=(rng.normal(size=4) * 3e-2).tolist()))
-        assert spin_until(lambda: len(answers) == 40)
+        assert spin_until(executor, lambda: len(answers) == 40)
         node.publish_diagnostics()
-        assert spin_until(lambda: any(s.name == "/controller_node" for d in diagnostics
-                                      for s in d.status))
-    finally:
-        for n in (node, probe):
-            executor.remove_node(n)
-            n.destroy_node()
-        executor.shutdown()
-        context.try_shutdown()
+        assert spin_until(executor, lambda: any(s.name == "/controller_node" for d in diagnostics
+                                                for s in d.status))
     values = {kv.key: kv.value for d in diagnostics for s in d.status for kv in s.values}
     i0, ib2 = coil_biases(load_config("flexible_seed002").section("magnets"))
     want = sum(bool(np.any(np.array(a.current) > i0) or np.any(ib2 + np.array(a.current) < 0))

@@ -9,10 +9,7 @@ import time
 import control
 import numpy as np
 import pytest
-import rclpy
 from diagnostic_msgs.msg import KeyValue
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
 from amb_controller.registry import CONTROLLERS, build_controller
@@ -223,23 +220,12 @@ def test_step_bound_refuses_without_transfer_term():
 
 
 @pytest.fixture
-def node_graph(domain_id):
+def node_graph(ros_graph):
     from amb_controller.controller_node import ControllerNode
 
-    context = Context()
-    rclpy.init(context=context, domain_id=domain_id)
-    executor = SingleThreadedExecutor(context=context)
-    node = ControllerNode(context=context, parameter_overrides=[
-        Parameter("overrides", Parameter.Type.STRING_ARRAY, SPEED)])
-    probe = rclpy.create_node("probe", context=context)
-    executor.add_node(node)
-    executor.add_node(probe)
-    yield node, probe, executor
-    for n in (node, probe):
-        executor.remove_node(n)
-        n.destroy_node()
-    executor.shutdown()
-    context.try_shutdown()
+    node = ros_graph.add(ControllerNode(context=ros_graph.context, parameter_overrides=[
+        Parameter("overrides", Parameter.Type.STRING_ARRAY, SPEED)]))
+    return node, ros_graph.create_node("probe"), ros_graph.executor
 
 
 def call(executor, client, controller, parameters):

@@ -137,31 +137,28 @@ def test_plant_node_publishes_touchdown_on_amb_state(domain_id):
     """plant_node with touchdown rings, answered with zero currents: /amb/state reports the
     contact flag and the event count, and the model's coordinate names."""
     import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
+    from ros_graph import RosGraph
 
     from amb_interfaces.msg import CoilCurrents, Displacement, PlantState
     from amb_plant.plant_node import PlantNode
 
-    context = Context()
-    rclpy.init(context=context, domain_id=domain_id)
-    executor = SingleThreadedExecutor(context=context)
-    plant = PlantNode(context=context, parameter_overrides=[
-        Parameter("overrides", value=["touchdown.clearance=2.5e-4"]),
-        Parameter("impulses", value=["x_a=0.01"])])
-    probe = rclpy.create_node("probe", context=context)
-    states: list[PlantState] = []
-    currents = probe.create_publisher(CoilCurrents, "/amb/currents", 10)
+    with RosGraph(domain_id) as graph:
+        context, executor = graph.context, graph.executor
+        plant = PlantNode(context=context, parameter_overrides=[
+            Parameter("overrides", value=["touchdown.clearance=2.5e-4"]),
+            Parameter("impulses", value=["x_a=0.01"])])
+        probe = rclpy.create_node("probe", context=context)
+        states: list[PlantState] = []
+        currents = probe.create_publisher(CoilCurrents, "/amb/currents", 10)
 
-    def answer(msg: Displacement) -> None:
-        currents.publish(CoilCurrents(sample=msg.sample, axes=["x_a", "x_b", "y_a", "y_b"],
-                                      current=[0.0] * 4))
-    probe.create_subscription(Displacement, "/amb/displacement", answer, 10)
-    probe.create_subscription(PlantState, "/amb/state", states.append, 10)
-    for node in (plant, probe):
-        executor.add_node(node)
-    try:
+        def answer(msg: Displacement) -> None:
+            currents.publish(CoilCurrents(sample=msg.sample, axes=["x_a", "x_b", "y_a", "y_b"],
+                                          current=[0.0] * 4))
+        probe.create_subscription(Displacement, "/amb/displacement", answer, 10)
+        probe.create_subscription(PlantState, "/amb/state", states.append, 10)
+        for node in (plant, probe):
+            graph.add(node)
         deadline = time.monotonic() + 30.0
         while plant.sim.sample < 400 and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.02)
@@ -174,12 +171,6 @@ def test_plant_node_publishes_touchdown_on_amb_state(domain_id):
         assert last.touchdown_events == plant.sim.touchdown_events or \
             last.sample < plant.sim.sample
         assert not states[0].touchdown and states[0].touchdown_events == 0
-    finally:
-        for node in (plant, probe):
-            executor.remove_node(node)
-            node.destroy_node()
-        executor.shutdown()
-        context.try_shutdown()
 
 
 def test_plant_node_stops_on_divergence_without_publishing_nan(domain_id):
@@ -187,32 +178,29 @@ def test_plant_node_stops_on_divergence_without_publishing_nan(domain_id):
     /diagnostics (key ``diverged``), stops stepping and every published value stays finite."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
+    from ros_graph import RosGraph
 
     from amb_interfaces.msg import CoilCurrents, Displacement
     from amb_plant.plant_node import PlantNode
 
-    context = Context()
-    rclpy.init(context=context, domain_id=domain_id)
-    executor = SingleThreadedExecutor(context=context)
-    plant = PlantNode(context=context, parameter_overrides=[
-        Parameter("overrides", value=["touchdown.clearance=null"])])
-    probe = rclpy.create_node("probe", context=context)
-    samples: list[Displacement] = []
-    diagnostics: list[DiagnosticArray] = []
-    currents = probe.create_publisher(CoilCurrents, "/amb/currents", 10)
+    with RosGraph(domain_id) as graph:
+        context, executor = graph.context, graph.executor
+        plant = PlantNode(context=context, parameter_overrides=[
+            Parameter("overrides", value=["touchdown.clearance=null"])])
+        probe = rclpy.create_node("probe", context=context)
+        samples: list[Displacement] = []
+        diagnostics: list[DiagnosticArray] = []
+        currents = probe.create_publisher(CoilCurrents, "/amb/currents", 10)
 
-    def answer(msg: Displacement) -> None:
-        samples.append(msg)
-        currents.publish(CoilCurrents(sample=msg.sample, axes=["x_a", "x_b", "y_a", "y_b"],
-                                      current=[1e3] * 4))
-    probe.create_subscription(Displacement, "/amb/displacement", answer, 10)
-    probe.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, 10)
-    for node in (plant, probe):
-        executor.add_node(node)
-    try:
+        def answer(msg: Displacement) -> None:
+            samples.append(msg)
+            currents.publish(CoilCurrents(sample=msg.sample, axes=["x_a", "x_b", "y_a", "y_b"],
+                                          current=[1e3] * 4))
+        probe.create_subscription(Displacement, "/amb/displacement", answer, 10)
+        probe.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, 10)
+        for node in (plant, probe):
+            graph.add(node)
         deadline = time.monotonic() + 30.0
         while plant.sim.diverged is None and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.02)
@@ -230,12 +218,6 @@ def test_plant_node_stops_on_divergence_without_publishing_nan(domain_id):
         values = {kv.key: kv.value for kv in errors[-1].values}
         assert values["diverged"].startswith("plant diverged in sample 45")
         assert "diverged" in errors[-1].message
-    finally:
-        for node in (plant, probe):
-            executor.remove_node(node)
-            node.destroy_node()
-        executor.shutdown()
-        context.try_shutdown()
 
 
 def test_rings_at_configured_planes():

@@ -6,11 +6,9 @@ import time
 
 import numpy as np
 import pytest
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
+from ros_graph import spin_until
 
 from amb_controller.watchdog import Watchdog
 from amb_interfaces.msg import CoilCurrents, ControllerStatus, Displacement
@@ -38,31 +36,13 @@ def test_trip_and_recovery_are_counted():
 
 
 @pytest.fixture
-def controller(domain_id):
+def controller(ros_graph):
     from amb_controller.controller_node import ControllerNode
 
-    context = Context()
-    rclpy.init(context=context, domain_id=domain_id)
-    executor = SingleThreadedExecutor(context=context)
-    node = ControllerNode(context=context, parameter_overrides=[Parameter(
-        "overrides", Parameter.Type.STRING_ARRAY,
-        ["watchdog.min_timeout=0.2", "watchdog.safe_current=[0.1, 0.0, -0.1, 0.0]"])])
-    probe = rclpy.create_node("probe", context=context)
-    for n in (node, probe):
-        executor.add_node(n)
-    yield node, probe, executor
-    for n in (node, probe):
-        executor.remove_node(n)
-        n.destroy_node()
-    executor.shutdown()
-    context.try_shutdown()
-
-
-def spin_until(executor, condition, timeout=10.0):
-    deadline = time.monotonic() + timeout
-    while not condition() and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.02)
-    return condition()
+    node = ros_graph.add(ControllerNode(context=ros_graph.context, parameter_overrides=[
+        Parameter("overrides", Parameter.Type.STRING_ARRAY,
+                  ["watchdog.min_timeout=0.2", "watchdog.safe_current=[0.1, 0.0, -0.1, 0.0]"])]))
+    return node, ros_graph.create_node("probe"), ros_graph.executor
 
 
 def test_node_outputs_safe_current_reports_error_and_recovers(controller):
