@@ -46,7 +46,7 @@ def rss_mb() -> float:
 def sample_messages(count: int) -> list[tuple[str, str, bytes, int]]:
     from rclpy.serialization import serialize_message
 
-    from amb_interfaces.msg import CoilCurrents, Displacement, PlantState
+    from amb_interfaces.msg import PlantState
     from amb_plant import ros_io
 
     rng = np.random.default_rng(0)
@@ -69,7 +69,6 @@ def sample_messages(count: int) -> list[tuple[str, str, bytes, int]]:
             out.append(("/amb/state", "amb_interfaces/msg/PlantState", msg))
     return [(t, ty, serialize_message(m), (i // 3) * 100_000) for i, (t, ty, m) in
             enumerate(out)]
-    _ = (CoilCurrents, Displacement)
 
 
 def write_recorder(messages, folder: Path) -> float:

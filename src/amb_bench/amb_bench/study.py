@@ -85,6 +85,7 @@ class SmcStudy:
             raise ConfigError("unbalance.mass: the study needs an unbalance (unbalance.mass and "
                               "unbalance.eccentricity, or --unbalance-force)")
         self._plants: dict[float, smc.ReducedPlant] = {}
+        self._points: dict[tuple[float, float], StudyPoint] = {}  # the grid, lambda_for again
 
     def force_at(self, speed: float) -> float:
         """F(Omega) = rho e Omega^2 [N] at speed [rad/s]."""
@@ -100,7 +101,15 @@ class SmcStudy:
                                 self.force_at(speed), speed, self.eta)
 
     def point(self, speed: float, lam: float) -> StudyPoint:
-        """Eqs. (30)-(36) at one speed [rad/s] and lambda [rad/s]; K'_G = lambda I (k/phi)."""
+        """Eqs. (30)-(36) at one speed [rad/s] and lambda [rad/s]; K'_G = lambda I (k/phi).
+
+        Computed once per (speed, lambda): the grid and lambda_for's search share them."""
+        key = (speed, lam)
+        if key not in self._points:
+            self._points[key] = self._point(speed, lam)
+        return self._points[key]
+
+    def _point(self, speed: float, lam: float) -> StudyPoint:
         design = self.design(speed, lam)
         m = smc.N_OUTPUTS
         unit = smc.SlidingModeGains(np.full(m, lam), np.ones(m), None, np.zeros(m), 0.0, speed)

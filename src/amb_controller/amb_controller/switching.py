@@ -139,12 +139,12 @@ def loop_interlock(config: BenchConfig, controller: Controller, speed: float,
     controller.* keys, so the host builds it once)."""
     plant = plant_model(config, speed).state_space()
     phi, gamma = discretize(plant.A, plant.B, config.sample_time)
+    # the observer always publishes velocities; a controller with measured_velocity false
+    # (smc with sensors.velocity false) ignores them and differences positions
+    uses_velocity = getattr(controller, "measured_velocity", True) if recollocation \
+        is not None else config.sensors.velocity
+    system = DiscreteController(*controller.discrete_system(uses_velocity), config.sample_time)
     if recollocation is not None:
-        # the observer always publishes velocities; a controller with measured_velocity
-        # false (smc with sensors.velocity false) ignores them and differences positions
-        uses_velocity = getattr(controller, "measured_velocity", True)
-        a_c, b_c, c_c, d_c = controller.discrete_system(uses_velocity)
-        system = DiscreteController(a_c, b_c, c_c, d_c, config.sample_time)
         observer = recollocation.loop_matrices()
         if not uses_velocity:  # its input: the positions z only
             n_z = len(recollocation.output_axes)
@@ -153,8 +153,6 @@ def loop_interlock(config: BenchConfig, controller: Controller, speed: float,
         eigenvalues = np.linalg.eigvals(matrix)
     else:
         c_y = bench_measurement(config, plant)[0]
-        a_c, b_c, c_c, d_c = controller.discrete_system(config.sensors.velocity)
-        system = DiscreteController(a_c, b_c, c_c, d_c, config.sample_time)
         eigenvalues = closed_loop_eigenvalues(phi, gamma, c_y, system)
     return Interlock(speed, config.sample_time, eigenvalues,
                      float(np.max(np.abs(eigenvalues))))

@@ -34,11 +34,6 @@ from typing import Any
 DEFAULT_NODE = "controller_node"
 
 
-def claimed_node(source: str) -> str:
-    """The fully qualified node name a source claims (``""``: anonymous)."""
-    return source.partition("#")[0]
-
-
 def claim(node: str, gid: bytes | Sequence[int]) -> str:
     """The frame_id of a publisher: its node's fully qualified name and endpoint gid."""
     return f"{node}#{bytes(gid).hex()}"

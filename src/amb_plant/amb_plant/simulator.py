@@ -183,12 +183,10 @@ class PlantSimulator:
         if self.nonlinear:
             m = self.magnets
             self.gap_min = (1.0 - GAP_FRACTION) * m.air_gap
-            self.h8 = np.concatenate([np.full(4, m.constant), np.full(4, -m.constant)])
             self.bias8 = np.concatenate([m.bias_top, np.full(4, m.bias_bottom)])
         magnet_rows = 16 if self.amplifier.dynamic else 8  # gaps (+ coil currents) at midpoint
         self.held = np.zeros((8 + magnet_rows if self.nonlinear else 0)
                              + (4 if self.unbalance.active else 0))
-        self.u = np.zeros(len(BEARING_AXES))
         self._xa, self._x_view, self._previous = None, None, None
         self._discretize(self.profile.speed(0.5 * self.h))
 
@@ -354,7 +352,6 @@ class PlantSimulator:
         else:  # a new or externally changed state: no history to extrapolate from
             xa, previous = np.concatenate([x, [1.0], u]), None
         xa[n + 1:] = u
-        self.u = u
         rows = 16 if dynamic else 8  # magnet rows of the kernel, twice (1.5 g, 0.5 g)
         top = n + 5
         for j in range(self.substeps):

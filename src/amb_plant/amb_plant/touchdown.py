@@ -59,11 +59,6 @@ class TouchdownBearings:
             values["positions"] = tuple(values["positions"])
         return cls(**values)
 
-    def radii(self, y: np.ndarray) -> list[float]:
-        """Radial displacement per plane [m] from ``[x_a, x_b, y_a, y_b]``."""
-        y = y.tolist()
-        return [math.hypot(y[ix], y[iy]) for ix, iy in PLANES]
-
     def contact_forces(self, y_free: np.ndarray, v_free: np.ndarray, g_y: np.ndarray,
                        g_v: np.ndarray, speed: float, normal_guess: list[float] | None = None
                        ) -> tuple[np.ndarray, list[bool], list[float]]:

@@ -183,7 +183,8 @@ class RecorderNode(Node):
             if watch:
                 sample = deserialize_message(data, cls).sample
                 self.last_sample[topic] = max(self.last_sample.get(topic, -1), sample)
-                self.check_done()
+                if sample >= self.until_sample:  # only then can every topic be done
+                    self.check_done()
 
         self.subscriptions_by_topic[topic] = self.create_subscription(
             cls, topic, on_message, qos, raw=True)
