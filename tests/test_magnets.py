@@ -80,14 +80,17 @@ def test_force_agrees_near_centre_and_departs_away_from_it(pairs):
 
 
 def test_nonlinear_incremental_current_inverts_the_force_law(pairs):
-    """(A.6-A.9) give the current that produces a force; near the centre it is the linear one."""
+    """(A.6-A.9) give the current that produces a force; near the centre it is the linear one.
+    (amb_controller.coil_currents.nonlinear_increment, the one implementation.)"""
+    from amb_controller.coil_currents import nonlinear_increment
+
     rng = np.random.default_rng(3)
     forces = rng.uniform(-20, 20, 4)
     x = rng.uniform(-0.3, 0.3, 4) * H_0
-    current = pairs.incremental_current(forces, x)
+    current = nonlinear_increment(pairs, forces, x)[0]
     np.testing.assert_allclose(pairs.force(current, x), forces, rtol=1e-10, atol=1e-10)
     linear = 1.0 / pairs.current_stiffness  # (A.3) at x = 0
-    small = pairs.incremental_current(np.full(4, 0.1), np.zeros(4))
+    small = nonlinear_increment(pairs, np.full(4, 0.1), np.zeros(4))[0]
     np.testing.assert_allclose(small, 0.1 * linear, rtol=1e-3)
 
 

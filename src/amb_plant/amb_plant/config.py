@@ -581,10 +581,9 @@ def _check_plant_physics(values: Mapping[str, Any]) -> None:
                            values["rotor.speed"])
     if rate != 0 and target is None:
         raise ConfigError("speed_ramp.target: missing (speed_ramp.rate is not 0)")
-    if rate != 0 and (target - speed) * rate < 0:
-        raise ConfigError(f"speed_ramp.rate: {rate} rad/s^2 points away from speed_ramp.target "
-                          f"{target} rad/s (rotor.speed {speed} rad/s); the sign must be that "
-                          f"of target - speed")
+    from amb_plant.disturbance import SpeedProfile  # imports this module
+
+    SpeedProfile(speed, rate, target)  # refuses a ramp that points away from its target
     clearance, gap = values["touchdown.clearance"], values["magnets.air_gap"]
     if clearance is not None and gap is not None and clearance >= 0.95 * gap:
         raise ConfigError(f"touchdown.clearance: must be < 0.95 magnets.air_gap = "

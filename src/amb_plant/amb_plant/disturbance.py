@@ -33,8 +33,8 @@ class SpeedProfile:
         if self.rate != 0 and self.target is not None \
                 and (self.target - self.initial) * self.rate < 0:
             raise ConfigError(f"speed_ramp.rate: {self.rate} rad/s^2 points away from "
-                              f"speed_ramp.target {self.target} rad/s (speed {self.initial} "
-                              f"rad/s)")
+                              f"speed_ramp.target {self.target} rad/s (rotor.speed "
+                              f"{self.initial} rad/s); the sign must be that of target - speed")
 
     @classmethod
     def from_config(cls, speed: float, ramp: Mapping[str, Any]) -> SpeedProfile:

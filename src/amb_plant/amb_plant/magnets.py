@@ -79,18 +79,6 @@ class MagnetBearings:
         return (self.force(currents, displacements) - self.current_stiffness * currents
                 - self.position_stiffness * displacements)
 
-    def incremental_current(self, forces: np.ndarray, displacements: np.ndarray) -> np.ndarray:
-        """Control current i [A] that makes the force ``forces`` at ``displacements``
-        (eqs. A.6-A.9, the root of a_1 i^2 + a_2 i + a_3 = 0 in the form
-        ``-2 a_3 / (a_2 + sqrt(a_2^2 - 4 a_1 a_3))``, exact also at x = 0 where a_1 = 0)."""
-        top = self.constant / (self.air_gap - displacements)**2
-        bottom = self.constant / (self.air_gap + displacements)**2
-        a_1 = top - bottom  # (A.7)
-        a_2 = 2.0 * (top * self.bias_top + bottom * self.bias_bottom)  # (A.8)
-        a_3 = (top * self.bias_top**2 - bottom * self.bias_bottom**2
-               - self.weight - forces)  # (A.9)
-        return -2.0 * a_3 / (a_2 + np.sqrt(a_2 * a_2 - 4.0 * a_1 * a_3))
-
 
 def magnet_bearings(magnets: Mapping[str, Any]) -> MagnetBearings:
     """Build the four pairs from a validated ``magnets`` config section."""
