@@ -24,6 +24,7 @@ from amb_controller.lqr import LQRController, bench_measurement
 from amb_controller.registry import build_controller
 from amb_plant.config import ConfigError, load_config
 from amb_plant.rigid_rotor import RigidRotorModel
+from amb_plant.spectra import match_spectra
 
 LQR = ["controller.type=lqr"]
 IMPULSE = {"x_a": 0.01}  # [N s]
@@ -94,8 +95,9 @@ def test_estimator_poles_are_placed():
         "controller.estimator=luenberger", f"controller.estimator_poles={poles}"])
     c = build_controller(config)
     error_dynamics = c.ad - c.estimator_gain @ c.cy @ c.ad
-    np.testing.assert_allclose(np.sort(np.linalg.eigvals(error_dynamics).real),
-                               np.sort(np.exp(np.array(poles) * config.sample_time)), rtol=1e-8)
+    wanted, placed = match_spectra(np.exp(np.array(poles) * config.sample_time),
+                                   np.linalg.eigvals(error_dynamics))
+    np.testing.assert_allclose(placed.real, wanted.real, rtol=1e-8)
 
 
 @pytest.mark.parametrize("integral", [False, True])

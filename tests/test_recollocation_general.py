@@ -19,6 +19,7 @@ from amb_observer.canonical import (
 from amb_observer.reduced_observer import ReducedOrderObserver
 from amb_observer.static_recollocation import StaticRecollocation
 from amb_plant.rigid_rotor import RigidRotorModel, discretize
+from amb_plant.spectra import match_spectra
 from amb_plant.validation import InputRejected
 
 XZ = [0, 1, 4, 5]  # states x, beta, dx/dt, dbeta/dt of the xz plane
@@ -161,9 +162,9 @@ def test_two_mass_model_equals_seed001():
                         [15000, -25000, 5, -8]])
     np.testing.assert_allclose(a, printed)
     np.testing.assert_allclose(b.ravel(), [0, 0, 0.5, 0])
-    eig = np.sort_complex(np.linalg.eigvals(a))
-    table2 = np.sort_complex([-4.863636 + 173.1367j, -4.863636 - 173.1367j,
-                              -0.386363 + 49.9985j, -0.386363 - 49.9985j])
+    table2, eig = match_spectra([-4.863636 + 173.1367j, -4.863636 - 173.1367j,
+                                 -0.386363 + 49.9985j, -0.386363 - 49.9985j],
+                                np.linalg.eigvals(a))
     np.testing.assert_allclose(eig, table2, rtol=1e-6)
 
 
@@ -207,8 +208,8 @@ POLE_SETS = [[-400.0, -800.0, -1200.0], [-400.0, -600.0 + 400.0j, -600.0 - 400.0
 @pytest.mark.parametrize("poles", POLE_SETS, ids=["real", "complex"])
 def test_two_mass_estimate_converges_at_the_observer_rate(poles):
     times, errors, truth, obs = simulate(poles)
-    np.testing.assert_allclose(np.sort_complex(np.log(np.linalg.eigvals(obs.F)) / SAMPLE_TIME),
-                               np.sort_complex(np.asarray(poles, dtype=complex)), rtol=1e-6)
+    wanted, placed = match_spectra(poles, np.log(np.linalg.eigvals(obs.F)) / SAMPLE_TIME)
+    np.testing.assert_allclose(placed, wanted, rtol=1e-6)
     rate = max(np.real(poles))
     tau = -1.0 / rate
     e0 = abs(errors[0])

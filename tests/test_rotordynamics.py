@@ -12,6 +12,7 @@ from amb_bench import rotordynamics as rd
 from amb_bench.analysis import continuous_closed_loop
 from amb_bench.cli import main
 from amb_plant.config import load_config
+from amb_plant.spectra import match_spectra
 
 RPM = 2.0 * math.pi / 60.0
 PAPER_CRITICAL = 6963 * RPM  # seed 002: first open-loop critical speed [rad/s]
@@ -90,7 +91,8 @@ def test_pd_support_eigenvalues_are_the_closed_loop_ones(seed000):
     for speed in (0.0, 1500.0):
         ours = rd.eigenvalues_at(seed000, speed, "pd")
         loop = np.linalg.eigvals(continuous_closed_loop(seed000, speed))
-        assert np.sort_complex(ours) == pytest.approx(np.sort_complex(loop), rel=1e-9)
+        expected, got = match_spectra(loop, ours)
+        assert got == pytest.approx(expected, rel=1e-9)
 
 
 def test_rigid_rotor_natural_frequencies_on_pd_springs(seed000):

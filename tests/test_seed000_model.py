@@ -10,6 +10,7 @@ from amb_bench.analysis import continuous_closed_loop, max_real_part, sensor_bor
 from amb_observer.static_recollocation import recollocation_matrix
 from amb_plant.config import load_config
 from amb_plant.rigid_rotor import RigidRotorModel, discretize
+from amb_plant.spectra import match_spectra
 
 XZ = [0, 1, 4, 5]  # states x, beta, dx/dt, dbeta/dt of the xz plane
 SPEEDS = np.linspace(0.0, 3000.0, 31)
@@ -55,8 +56,8 @@ def test_open_loop_poles_are_roots_of_eq16(seed000):
     """
     a, b = A_POS, B_POS
     delta = [M * I_X, 0, -(2 * I_X + M * (a**2 + b**2)) * K_S, 0, L**2 * K_S**2]
-    poles = np.sort_complex(np.linalg.eigvals(RigidRotorModel(seed000).state_space().A))
-    expected = np.sort_complex(np.repeat(np.roots(delta), 2))  # xz and yz planes
+    poles = np.linalg.eigvals(RigidRotorModel(seed000).state_space().A)
+    expected, poles = match_spectra(np.repeat(np.roots(delta), 2), poles)  # xz and yz planes
     np.testing.assert_allclose(poles, expected, rtol=1e-9)
 
 
@@ -112,8 +113,8 @@ def test_closed_loop_poles_are_roots_of_eqs35_36():
         + (d + c) * K_I**2 * kp * kp * L,
     ]
     poles = np.linalg.eigvals(continuous_closed_loop(config, 0.0)[np.ix_(XZ, XZ)])
-    np.testing.assert_allclose(np.sort_complex(poles), np.sort_complex(np.roots(coefficients)),
-                               rtol=1e-8)
+    expected, poles = match_spectra(np.roots(coefficients), poles)
+    np.testing.assert_allclose(poles, expected, rtol=1e-8)
 
 
 def test_default_gains_of_section_3_1(seed000):

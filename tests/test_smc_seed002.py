@@ -18,6 +18,7 @@ from scipy.integrate import solve_ivp
 
 from amb_controller import smc
 from amb_plant.config import builtin_names, load_config
+from amb_plant.spectra import match_spectra
 
 RPM = 2.0 * np.pi / 60.0
 CRITICAL = 6963.0 * RPM  # [rad/s], the paper's first open-loop critical speed
@@ -145,9 +146,8 @@ def test_eigenvalues_of_a_sys_are_its_blocks(synthetic):
     system = smc.steady_state_system(design, gains)
     np.testing.assert_allclose(np.diag(system.K_prime), LAMBDA, rtol=1e-12)  # k_i/phi_i = lambda
     blocks = smc.stability_blocks(design, system)
-    union = np.sort_complex(np.concatenate([blocks["A_tilde"], blocks["A_estimator"],
-                                            blocks["minus_K_prime"]]))
-    got = np.sort_complex(blocks["A_sys"])
+    union, got = match_spectra(np.concatenate([blocks["A_tilde"], blocks["A_estimator"],
+                                               blocks["minus_K_prime"]]), blocks["A_sys"])
     # -lambda is a multiple eigenvalue (A~ + B~ P_bar C* A and -K'_G): computed to ~1e-5
     assert np.max(np.abs(got - union)) < 1e-4 * np.max(np.abs(union))
     assert np.max(got.real) < 0

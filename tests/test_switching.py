@@ -20,6 +20,7 @@ from amb_plant.config import load_config
 from amb_plant.models import plant_model
 from amb_plant.rigid_rotor import both_planes
 from amb_plant.simulator import PlantSimulator
+from amb_plant.spectra import same_spectrum
 
 SPEED = ["rotor.speed=1000"]
 
@@ -47,8 +48,7 @@ def test_interlock_eigenvalues_equal_python_control(controller):
           f"{radius:.12f}, margin (decay rate) {check.margin:.1f} 1/s")
     assert len(check.eigenvalues) == len(reference)
     assert abs(check.spectral_radius - radius) < 1e-9
-    assert np.allclose(np.sort_complex(check.eigenvalues), np.sort_complex(reference),
-                       atol=1e-8)
+    assert same_spectrum(reference, check.eigenvalues, rtol=0, atol=1e-8)
 
 
 def closed_loop(host: ControllerHost, config, samples: int, plant: PlantSimulator,
@@ -390,8 +390,8 @@ def test_observer_loop_matrix_reproduces_the_running_chain():
         u_prev = u
     print(f"max deviation {error:.2e} of {scale:.2e}")
     assert error <= 1e-12 * scale
-    got = np.sort_complex(interlock(config, controller, 3000.0).eigenvalues)
-    assert np.allclose(got, np.sort_complex(np.linalg.eigvals(matrix)), rtol=0, atol=1e-12)
+    got = interlock(config, controller, 3000.0).eigenvalues
+    assert same_spectrum(np.linalg.eigvals(matrix), got, rtol=0, atol=1e-12)
 
 
 def test_slow_observer_refuses_a_switch_the_static_map_would_allow():

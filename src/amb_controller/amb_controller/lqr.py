@@ -77,6 +77,7 @@ from amb_plant.rigid_rotor import (
     discretize,
     plane_transformation,
 )
+from amb_plant.spectra import spectra_distance
 from amb_plant.validation import InputRejected, check_vector
 
 # ---------------------------------------------------------------------------------------------
@@ -592,8 +593,7 @@ class LQRController:
         except Exception as exc:  # noqa: BLE001
             raise ValueError(f"controller.estimator_poles: cannot place {list(poles)} with "
                              f"{cy.shape[0]} measured signals ({exc})") from None
-        placed = np.sort_complex(np.linalg.eigvals(ad - gain @ cy @ ad))
-        if np.max(np.abs(placed - np.sort_complex(z.astype(complex)))) > 1e-6:
+        if spectra_distance(z, np.linalg.eigvals(ad - gain @ cy @ ad)) > 1e-6:
             raise ValueError(f"controller.estimator_poles: placing {list(poles)} is "
                              "numerically inaccurate; choose distinct, less extreme poles")
         return gain

@@ -54,6 +54,7 @@ from scipy.signal import place_poles
 
 from amb_observer.canonical import RecollocationError, RecollocationResult
 from amb_plant.rigid_rotor import discretize
+from amb_plant.spectra import match_spectra
 from amb_plant.validation import check_vector
 
 INITIAL_STATES = ("least_squares", "zero")
@@ -86,8 +87,7 @@ def observer_gain(a_22: np.ndarray, a_12: np.ndarray, poles: Sequence[complex],
         raise RecollocationError(f"observer poles {poles.tolist()}: pole placement failed "
                                  f"({exc})") from None
     gain = placed.gain_matrix.T
-    achieved = np.sort_complex(np.linalg.eigvals(a_22 - gain @ a_12))
-    wanted = np.sort_complex(poles.astype(complex))
+    wanted, achieved = match_spectra(poles, np.linalg.eigvals(a_22 - gain @ a_12))
     if not np.allclose(achieved, wanted, rtol=1e-6, atol=1e-9 * np.abs(wanted).max()):
         raise RecollocationError(f"observer poles {wanted.tolist()}: placement reached only "
                                  f"{achieved.tolist()} (ill-conditioned A_22, A_12)")
