@@ -2,7 +2,8 @@
 #
 #   make setup   .venv with requirements.txt (pinned by constraints.txt); stamp-guarded
 #   make build   colcon build --symlink-install of src/ against the venv prefix
-#   make test    setup + build, then pytest tests src and ruff check .
+#   make test    setup + build, then pytest tests src and ruff check . (the full suite, as CI)
+#   make test-fast  the tests marked neither graph (DDS, subprocesses) nor slow, and ruff
 #   make demo    setup + build, then a short `amb run --record` and `amb assess` of its bag
 #   make bench   setup + build, then each bench/*.py with the workspace sourced
 #   make clean   remove build/ install/ log/ (keeps .venv); make distclean also removes .venv
@@ -47,12 +48,12 @@ BENCH_ARGS ?=
 DEMO_BAG ?= $(ROOT)/log/demo_bag
 DEMO_CMD ?= amb run rigid_seed000 --duration 0.1 --impulse x_a=0.01 --record $(DEMO_BAG)
 
-.PHONY: all setup build rebuild test pytest lint demo bench clean distclean constraints help
+.PHONY: all setup build rebuild test test-fast pytest lint demo bench clean distclean constraints help
 
 all: build
 
 help:
-	@sed -n '2,13p' $(firstword $(MAKEFILE_LIST)) | sed 's/^# \{0,1\}//'
+	@sed -n '2,14p' $(firstword $(MAKEFILE_LIST)) | sed 's/^# \{0,1\}//'
 
 # ---------------------------------------------------------------- setup ----
 setup: $(SETUP_STAMP) $(VENV_LOCAL_SETUP_SH)
@@ -140,6 +141,12 @@ FORCE:
 test: build
 	rc=0; \
 	( $(WS_ENV) pytest tests src ) || rc=$$?; \
+	( $(VENV_ENV) ruff check . ) || { r=$$?; [[ $$rc -ne 0 ]] || rc=$$r; }; \
+	exit $$rc
+
+test-fast: build
+	rc=0; \
+	( $(WS_ENV) pytest -m "not graph and not slow" tests ) || rc=$$?; \
 	( $(VENV_ENV) ruff check . ) || { r=$$?; [[ $$rc -ne 0 ]] || rc=$$r; }; \
 	exit $$rc
 

@@ -11,6 +11,8 @@ from ros_graph import spin_until
 
 from amb_interfaces.msg import CoilCurrents, Displacement
 
+pytestmark = pytest.mark.graph
+
 GOOD_SENSOR = dict(axes=["x_c", "x_d", "y_c", "y_d"], position=[1e-6, 0.0, 0.0, 0.0])
 GOOD_BEARING = dict(axes=["x_a", "x_b", "y_a", "y_b"], position=[1e-6, 0.0, 0.0, 0.0])
 

@@ -33,6 +33,7 @@ def zone_by_hand(peak, clearance):
     return "A" if ratio < 0.3 else "B" if ratio < 0.4 else "C" if ratio < 0.5 else "D"
 
 
+@pytest.mark.graph
 @pytest.mark.parametrize("clearance", [1.0e-5, 8.0e-6, 6.0e-6, 5.0e-6])
 def test_impulse_figures_equal_the_simulation(tmp_path, clearance):
     overrides = [f"assessment.clearance={clearance}"]
@@ -54,6 +55,7 @@ def test_impulse_figures_equal_the_simulation(tmp_path, clearance):
     assert result["sensor_axes"]["x_c"]["settling_time"] > 0.01  # an impulse response decays
 
 
+@pytest.mark.graph
 def test_saturation_time_equals_clipped_samples(tmp_path):
     config = load_config("rigid_seed000")
     impulses = {"x_a": 0.6}
@@ -113,6 +115,7 @@ def test_lost_repeated_late_samples_and_touchdown(tmp_path):
     assert result["touchdown"] == {"events": 3, "samples_in_contact": 10}
 
 
+@pytest.mark.slow
 def test_assess_command_json_and_plots(tmp_path, capsys):
     assert main(["assess", str(BAGS / "sensitivity_x_a"), "--json", "--plots",
                  str(tmp_path / "plots")]) == 0

@@ -67,6 +67,7 @@ def test_damaged_bag_gives_a_clear_error(good_bag, tmp_path, how, capsys):
         print(err.strip())
 
 
+@pytest.mark.graph
 def test_damaged_bag_from_the_command_line_has_no_traceback(good_bag, tmp_path):
     folder = damaged_copy(good_bag, tmp_path, "truncated")
     done = subprocess.run(["amb", "assess", str(folder)], capture_output=True, text=True,
@@ -100,6 +101,7 @@ def complete_chunk_messages(path: Path) -> tuple[int, int]:
     return chunks, messages
 
 
+@pytest.mark.graph
 def test_recovery_after_sigkill_saves_every_complete_chunk(tmp_path):
     import rclpy
     from rclpy.context import Context

@@ -116,6 +116,7 @@ def test_scenario_bags_open_in_rosbags(scenario_bags):
         assert counts["/amb/state"] == counts["/amb/currents"] > 100
 
 
+@pytest.mark.graph
 def test_dds_recording_has_every_sample_and_equals_the_collector(dds_bag):
     folder, run = dds_bag
     counts = check_with_rosbags(folder)
@@ -136,6 +137,7 @@ def test_dds_recording_has_every_sample_and_equals_the_collector(dds_bag):
     assert np.array_equal(recorded, run.trajectory.state)  # the same doubles the collector got
 
 
+@pytest.mark.graph
 def test_type_hash_equals_the_one_rmw_reports(domain_id):
     """rosbag2 stores the endpoint's type hash; the recorder's table gives the same."""
     import rclpy

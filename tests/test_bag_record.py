@@ -8,9 +8,12 @@ import subprocess
 import time
 
 import numpy as np
+import pytest
 
 from amb_bench.bag.reader import open_bag
 from amb_bench.graph import graph_environment
+
+pytestmark = pytest.mark.graph
 
 
 def test_amb_record_until_sigint_keeps_every_message(tmp_path):

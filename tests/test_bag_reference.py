@@ -38,6 +38,7 @@ def test_every_reference_bag_has_a_scenario():
         assert name in SCENARIOS and name == folder.name and f"`{name}`" in readme
 
 
+@pytest.mark.graph
 @pytest.mark.parametrize("folder", BAGS, ids=[p.name for p in BAGS])
 def test_scenario_reproduces_its_reference_bag(folder, tmp_path):
     reference = open_bag(folder)

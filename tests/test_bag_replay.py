@@ -24,6 +24,7 @@ def pd_bag(tmp_path_factory):
     return folder
 
 
+@pytest.mark.graph
 def test_lqr_through_recorded_pd_run(pd_bag, tmp_path):
     original = open_bag(pd_bag)
     replay_through(original, "controller=lqr", tmp_path / "lqr")
@@ -47,6 +48,7 @@ def test_replay_through_bad_spec_is_a_clear_error(pd_bag, tmp_path, capsys):
     assert "--through" in capsys.readouterr().err
 
 
+@pytest.mark.graph
 def test_lockstep_replay_over_dds_delivers_every_message(pd_bag, tmp_path):
     import rclpy
     from rclpy.context import Context
@@ -100,6 +102,7 @@ def test_lockstep_replay_over_dds_delivers_every_message(pd_bag, tmp_path):
         assert received == sent + sent  # both plays, every message, in order
 
 
+@pytest.mark.graph
 def test_static_observer_through_reproduces_the_recorded_collocated_signals(pd_bag, tmp_path):
     original = open_bag(pd_bag)
     replay_through(original, "observer=static", tmp_path / "static")
@@ -126,6 +129,7 @@ def copy_bag(source, target, keep_info: bool = True, receive_lag: int = 0) -> No
     writer.close()
 
 
+@pytest.mark.graph
 def test_through_answers_at_the_replayed_publish_times(pd_bag, tmp_path):
     """Receive times 250 us (2.5 samples) after the publish times, as a loaded recorder gets
     them: the answers carry the inputs' publish times, so assess counts no late answer (the
@@ -147,6 +151,7 @@ def test_through_answers_at_the_replayed_publish_times(pd_bag, tmp_path):
         assert (m.log_time, m.publish_time) == inputs[replayed.decode(m).sample]
 
 
+@pytest.mark.graph
 def test_config_option_for_bags_without_a_stored_config(pd_bag, tmp_path, capsys):
     """A bag without custom_data config (ros2 bag record, a real machine): assess and
     replay --through name --config in their error, and with it give the stored-config

@@ -61,6 +61,7 @@ def excitation_run(tmp_path_factory):
     return config, assess(open_bag(folder), keep_curves=True)
 
 
+@pytest.mark.slow
 def test_h1_estimate_equals_model_sensitivity_on_every_axis(excitation_run):
     config, result = excitation_run
     axes = result["sensitivity"]["axes"]
@@ -78,6 +79,7 @@ def test_h1_estimate_equals_model_sensitivity_on_every_axis(excitation_run):
         assert entry["zone"] == zone(float(np.max(np.abs(want))), [3.0, 4.0, 5.0])
 
 
+@pytest.mark.slow
 def test_python_control_model_equals_matrix_formula(excitation_run):
     config, _ = excitation_run
     f = np.array([25.0, 100.0, 400.0, 1500.0])
@@ -93,6 +95,7 @@ def test_zone_limits_are_iso_14839_3_defaults():
     assert np.allclose(20 * np.log10([3.0, 4.0, 5.0]), [9.54, 12.04, 13.98], atol=0.01)
 
 
+@pytest.mark.graph
 def test_excitation_in_the_node_graph_gives_the_same_estimate(tmp_path, domain_id):
     """controller_node adds the excitation; amb run --record; amb assess from the bag."""
     from amb_bench.graph import run_graph
@@ -124,6 +127,7 @@ def test_amb_run_record_waits_for_the_excitation_of_the_last_sample():
     assert "/amb/excitation" not in watched([])
 
 
+@pytest.mark.slow
 def test_reference_bag_resolves_the_peak_and_reports_the_dense_model_peak():
     """bags/sensitivity_x_a: period 0.1 s gives lines every 10 Hz; the estimated peak is within
     0.05 dB of the model's true peak (found here on a 0.05 Hz grid by the matrix formula),
@@ -149,6 +153,7 @@ def test_reference_bag_resolves_the_peak_and_reports_the_dense_model_peak():
     assert entry["warnings"] == []
 
 
+@pytest.mark.graph
 def test_short_period_warns_of_a_peak_at_the_band_edge(tmp_path):
     """period 0.02 s: lines every 50 Hz, the first at 50 Hz holds the estimate's peak although
     the model peaks near 39 Hz (lower): assess warns and reports the dense model peak."""

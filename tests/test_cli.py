@@ -10,8 +10,8 @@ import subprocess
 import numpy as np
 import pytest
 
-AMB = shutil.which("amb")
-pytestmark = pytest.mark.skipif(AMB is None, reason="source install/setup.bash first")
+AMB = shutil.which("amb") or "amb"  # make test builds and sources it; missing = FileNotFoundError
+pytestmark = pytest.mark.graph
 
 
 def amb(*args: str, timeout: float = 180) -> subprocess.CompletedProcess:

@@ -13,12 +13,10 @@ import pytest
 
 from amb_controller import coil_currents as cc
 from amb_controller import smc
-from amb_plant.config import ConfigError, builtin_names, load_config
+from amb_plant.config import ConfigError, load_config
 from amb_plant.magnets import magnet_bearings
 
 RPM = 2.0 * np.pi / 60.0
-SEED002 = "flexible_seed002" in builtin_names()
-pytestmark = pytest.mark.skipif(not SEED002, reason="flexible_seed002 not built yet")
 
 
 @pytest.fixture(scope="module")

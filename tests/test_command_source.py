@@ -64,6 +64,7 @@ def test_claims_are_checked_against_the_graph():
     assert CommandSource(1.0).selected("/bench/controller_node")
 
 
+@pytest.mark.graph
 def test_plant_applies_one_source_and_reports_the_other(domain_id):
     from amb_plant.plant_node import PlantNode
 
@@ -117,6 +118,7 @@ def test_plant_applies_one_source_and_reports_the_other(domain_id):
         assert values["ignored_currents"] == "1"
 
 
+@pytest.mark.graph
 def test_rogue_publisher_does_not_change_the_trajectory(domain_id):
     """A node graph with a rogue answering every sample with 3 A from sample 50 on."""
     from amb_bench.graph import RunCollector, in_process_nodes, node_parameters
@@ -159,6 +161,7 @@ def test_rogue_publisher_does_not_change_the_trajectory(domain_id):
     assert error <= 1e-9 * np.max(np.abs(library.state))
 
 
+@pytest.mark.graph
 def test_recollocation_rejects_malformed_currents(domain_id):
     """The other /amb/currents reader (the observer's input u, observer mode) rejects and
     counts too."""
@@ -189,6 +192,7 @@ def test_recollocation_rejects_malformed_currents(domain_id):
         assert np.array_equal(node.currents, np.zeros(4))
 
 
+@pytest.mark.graph
 @pytest.mark.parametrize("claim_kind", ["copied name", "own name"])
 def test_rogue_started_before_the_controller_is_ignored(domain_id, claim_kind):
     """A rogue answers every sample with 3 A from before the controller starts: claiming the
@@ -255,6 +259,7 @@ def test_rogue_started_before_the_controller_is_ignored(domain_id, claim_kind):
     assert error <= 1e-9 * np.max(np.abs(library.state))
 
 
+@pytest.mark.graph
 def test_observer_uses_the_command_source_only(domain_id):
     """The observer's input u (observer mode) ignores currents of another source as the
     plant does: a rogue with a made-up claim and an anonymous one beside the controller."""

@@ -16,6 +16,9 @@ import sys
 import textwrap
 
 import numpy as np
+import pytest
+
+pytestmark = pytest.mark.graph
 
 PLUGIN = '''
 from amb_controller.pd import DecentralizedPD

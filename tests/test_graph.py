@@ -8,6 +8,8 @@ import pytest
 from amb_bench.graph import run_graph
 from amb_bench.simulation import simulate
 
+pytestmark = pytest.mark.graph
+
 DURATION = 0.03
 IMPULSE = {"x_a": 0.01, "y_b": -0.005}
 OVERRIDES = ["rotor.speed=1500"]

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import subprocess
 
 import control
@@ -121,6 +120,7 @@ def test_integral_action_removes_the_static_offset(integral):
 
 # --- (b) node graph: LQR levitates the seed 000 rotor, settles faster than the default PD ------
 
+@pytest.mark.graph
 @pytest.mark.parametrize("processes", [False, True], ids=["one_executor", "three_processes"])
 def test_graph_lqr_settles_faster_than_pd(processes, domain_id):
     from amb_bench.graph import run_graph
@@ -160,6 +160,7 @@ def test_unstable_loop_is_refused():
     assert build_controller(same).spectral_radius < 1
 
 
+@pytest.mark.graph
 def test_node_refuses_to_start_with_a_clear_message(tmp_path, domain_id):
     from amb_bench.graph import executable, graph_environment
 
@@ -176,7 +177,7 @@ def test_node_refuses_to_start_with_a_clear_message(tmp_path, domain_id):
     assert "not stable" in output and "Traceback" not in output
 
 
-@pytest.mark.skipif(shutil.which("amb") is None, reason="source install/setup.bash first")
+@pytest.mark.graph
 def test_amb_run_reports_the_refusal():
     args = [a for o in WRONG_DIRECTION for a in ("--set", o)]
     result = subprocess.run(["amb", "run", "rigid_seed000", "--duration", "0.01", *args],
@@ -240,7 +241,7 @@ def test_analyze_with_lqr():
     assert np.max(np.abs(np.linalg.eigvals(sampled_closed_loop(pd, 0.0)))) < 1
 
 
-@pytest.mark.skipif(shutil.which("amb") is None, reason="source install/setup.bash first")
+@pytest.mark.graph
 def test_amb_analyze_cli_with_lqr():
     result = subprocess.run(["amb", "analyze", "rigid_seed000", "--set", "controller.type=lqr",
                              "--speeds", "0:3000:4", "--json"], capture_output=True, text=True,

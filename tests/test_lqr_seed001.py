@@ -257,6 +257,7 @@ def _simulated_cost(a, b, gain, q, r, x0, t_end=4.0, dt=2e-5):
     return simpson(integrand, x=t)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", ["seed001_example1", "plain_lqr"])
 def test_lqr_gain_minimises_simulated_cost(case):
     a, b = example1_plant()

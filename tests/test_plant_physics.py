@@ -57,6 +57,7 @@ def test_amplifier_first_order_lag_is_exact_and_limited(seed000):
     np.testing.assert_allclose(sim.state, x, rtol=1e-6, atol=1e-12 * np.abs(x).max())
 
 
+@pytest.mark.slow
 def test_sensor_gain_noise_and_quantization_are_reproducible():
     overrides = ["sensors.gain=1.05", "sensors.noise=1e-6", "sensors.velocity_noise=1e-4",
                  "sensors.quantization=1e-7", "sensors.seed=7"]
@@ -118,6 +119,7 @@ def test_unbalance_force_on_a_free_rigid_rotor():
     ("rigid_seed000", 1e-4, 1e-4),  # measured 3.2e-5, 2.8e-5
     ("flexible_seed002", 5e-4, 2e-4),  # measured 1.3e-4, 5.0e-5
 ])
+@pytest.mark.slow
 def test_speed_ramp_matches_solve_ivp(name, position_tol, velocity_tol):
     """Run-up 0 -> 2000 rad/s at 2e4 rad/s^2 with unbalance (tangential part included) on a
     free rotor (k_s = 0) after a kick: bearing-plane motion against DOP853 rtol 1e-11."""
@@ -244,6 +246,7 @@ def test_nonlinear_magnets_near_centre_equal_the_linear_plant():
     assert gap < 1e-3 * peak
 
 
+@pytest.mark.slow
 def test_nonlinear_magnets_match_solve_ivp():
     """50 um off centre (10 % of the gap) under PD: held-remainder ZOH against DOP853."""
     config = load_config("flexible_seed002", ["unbalance.mass=0", "bearings.law=nonlinear"])

@@ -149,6 +149,7 @@ def test_analyze_rfe_json(capsys):
         np.sort(np.sqrt(np.linalg.eigvals(np.linalg.solve(data["M"], data["K"])))), rel=1e-9)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("kind", "config"), [("campbell", "flexible_seed002"),
                                               ("modes", "flexible_seed002"),
                                               ("modes", "twomass_seed001"),

@@ -66,6 +66,7 @@ def current_steps(currents: np.ndarray, k: int) -> float:
     return float(np.max(np.abs(currents[k] - currents[k - 1])))
 
 
+@pytest.mark.graph
 def test_switches_while_spinning_stay_levitated_and_replay_exactly(domain_id, tmp_path):
     """PD -> LQR -> SMC (when registered) -> refused PD (k_p = 0.9 k_s/k_i) -> PD, 1000 rad/s,
     unbalance 0.01 kg at 1 mm, an impulse between: three processes, then replayed in one
@@ -132,6 +133,7 @@ def test_switches_while_spinning_stay_levitated_and_replay_exactly(domain_id, tm
     assert np.all(np.isfinite(traj.state)) and np.max(position) < 1e-4
 
 
+@pytest.mark.graph
 def test_killed_controller_is_reported_and_a_restarted_one_takes_over(domain_id):
     """Lockstep: SIGKILL the controller; the plant reports the lockstep timeout; a new
     controller process continues the run, which completes levitated."""
@@ -209,6 +211,7 @@ def test_killed_controller_is_reported_and_a_restarted_one_takes_over(domain_id)
     assert np.max(np.abs(trajectory.bearing_position[-200:])) < 1e-4
 
 
+@pytest.mark.graph
 def test_killed_controller_in_realtime_lands_on_touchdown_and_restart_relevitates(domain_id):
     """Realtime at 200 Hz (the soft bearings of test_graph's realtime test) with touchdown
     bearings at 0.2 mm: the plant holds the last currents of a killed controller, the rotor

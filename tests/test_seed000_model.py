@@ -130,6 +130,7 @@ def test_collocated_pd_is_stable_at_every_speed():
     assert worst < 0
 
 
+@pytest.mark.slow
 def test_stability_border_at_delta_0_30():
     """Right sensor moved from its bearing towards the centre: border 0.30 m (Fig. 12: 0.302)."""
     borders = sensor_border_positions(raw_pd(B_POS), 1, SPEEDS)

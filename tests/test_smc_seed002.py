@@ -17,7 +17,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from amb_controller import smc
-from amb_plant.config import builtin_names, load_config
+from amb_plant.config import load_config
 from amb_plant.spectra import match_spectra
 
 RPM = 2.0 * np.pi / 60.0
@@ -26,8 +26,6 @@ LAMBDA, ETA, UNBALANCE, INITIAL = 1000.0, 0.5, 9.52, 2.01e-4  # seed 002, Table 
 K_V_PAPER = np.array([42.81, 32.69, 42.81, 32.69])  # [N/kg]
 TABLE_II = np.array([2.01e-4, 8.34e-12, 6.59e-5, 5.92e-12, 6.81e-5, 9.41e-5,
                      5.91e-2, 5.16e-9, 4.39e-2, 3.91e-9, 4.49e-2, 5.89e-2])  # analytical
-SEED002 = "flexible_seed002" in builtin_names()
-needs_seed002 = pytest.mark.skipif(not SEED002, reason="flexible_seed002 not built yet")
 
 
 def synthetic_plant(speed: float = 500.0) -> smc.ReducedPlant:
@@ -67,6 +65,7 @@ def synthetic():
 
 # --- (a) library on the synthetic rotor ---------------------------------------------------
 
+@pytest.mark.slow
 def test_error_bound_integral_matches_solve_ivp(synthetic):
     """The closed-form forced part of eq. (28) is the largest error over the unbalance phase.
 
@@ -103,6 +102,7 @@ def random_runs(design, gains, initial, speed, count, duration, seed, points):
     return ratio
 
 
+@pytest.mark.slow
 def test_synthetic_bound_holds_for_every_phase_and_initial_state(synthetic):
     """Eq. (28) bounds |X - X^| for random unbalance phases and random X0 within the bound on
     all 12 states."""
@@ -222,7 +222,7 @@ def seed002():
     return design, gains, run
 
 
-@needs_seed002
+@pytest.mark.slow
 def test_table_ii_simulated_error_below_analytic_bound(seed002):
     """Every simulated |X - X^|_i <= its bound (28) (relative slack 1e-6: solve_ivp's rtol)."""
     _, gains, run = seed002
@@ -234,7 +234,7 @@ def test_table_ii_simulated_error_below_analytic_bound(seed002):
     assert np.all(simulated <= gains.error.peak * (1 + 1e-6))
 
 
-@needs_seed002
+@pytest.mark.slow
 def test_table_ii_bound_holds_for_every_unbalance_phase(seed002):
     """|X - X^| <= bound (28) for random unbalance phases of the 9.52 N and random X0 within
     the state-1 bound; the bound is tight (some state reaches > 85 % of it).  These runs
@@ -246,7 +246,7 @@ def test_table_ii_bound_holds_for_every_unbalance_phase(seed002):
     assert np.max(ratio) > 0.85
 
 
-@needs_seed002
+@pytest.mark.slow
 def test_gain_vector_against_paper(seed002):
     """K_v of eq. (27) against the paper's [42.81 32.69 42.81 32.69] N/kg, axis by axis.
 
@@ -268,7 +268,7 @@ def test_gain_vector_against_paper(seed002):
     assert np.all(np.abs(deviation) <= 0.55)
 
 
-@needs_seed002
+@pytest.mark.slow
 def test_s1_enters_boundary_layer_and_outputs_obey_eq_29(seed002):
     _, gains, run = seed002
     reach = smc.reaching_time(run, gains.phi)
@@ -281,7 +281,7 @@ def test_s1_enters_boundary_layer_and_outputs_obey_eq_29(seed002):
     assert np.all(peak <= 2 * gains.phi / LAMBDA)
 
 
-@needs_seed002
+@pytest.mark.slow
 def test_harmonic_steady_state_equals_simulation(seed002):
     design, gains, run = seed002
     system = smc.steady_state_system(design, gains)
@@ -296,7 +296,6 @@ def test_harmonic_steady_state_equals_simulation(seed002):
     assert want[4] == pytest.approx(9.55e-5, rel=0.1)  # disk: within 10 % of the paper
 
 
-@needs_seed002
 def test_table_iii_closed_loop_eigenvalues():
     """Eigenvalues of A~ at 5750 rpm, lambda 1000, against Table III.
 
@@ -321,7 +320,6 @@ SMC_GRAPH = ["controller.type=smc", "controller.input=raw", "unbalance.mass=0",
              f"smc.unbalance_bound={UNBALANCE}", f"smc.initial_state_bound=[{INITIAL}]"]
 
 
-@needs_seed002
 def test_bench_controller_levitates_flexible_rotor():
     from amb_bench.simulation import simulate, summarize
     from amb_controller.registry import build_controller
@@ -335,7 +333,7 @@ def test_bench_controller_levitates_flexible_rotor():
     assert summary["stable"] and summary["saturated_samples"] == 0
 
 
-@needs_seed002
+@pytest.mark.graph
 def test_graph_smc_on_flexible_rotor(domain_id):
     from amb_bench.graph import run_graph
     from amb_bench.simulation import simulate
@@ -356,7 +354,6 @@ def test_graph_smc_on_flexible_rotor(domain_id):
     assert np.all(final < 0.5 * np.max(peak))
 
 
-@needs_seed002
 @pytest.mark.parametrize("velocity", [True, False], ids=["measured_velocity", "difference"])
 def test_discrete_system_is_the_law_inside_the_layer(velocity):
     """discrete_system() (used by the analysis and the switch interlock) reproduces update()."""
@@ -383,7 +380,6 @@ def test_discrete_system_is_the_law_inside_the_layer(velocity):
     assert worst <= 1e-12 * peak
 
 
-@needs_seed002
 def test_paper_sample_time_is_refused():
     """The printed 0.004 s (lambda T = 4, two samples per period at 6963 rpm) cannot work."""
     from amb_controller.registry import build_controller
@@ -394,7 +390,7 @@ def test_paper_sample_time_is_refused():
         build_controller(config)
 
 
-@needs_seed002
+@pytest.mark.slow
 @pytest.mark.parametrize("currents", ["linear", "nonlinear"])
 def test_coil_currents_on_the_nonlinear_magnets(currents):
     """Plant with the magnet law (A.1): the nonlinear currents (A.6) give the commanded force."""
@@ -419,7 +415,6 @@ def test_coil_currents_on_the_nonlinear_magnets(currents):
         assert np.max(error) > 1e-6  # the linearization is not exact off centre
 
 
-@needs_seed002
 @pytest.mark.parametrize("currents", ["linear", "nonlinear"])
 def test_bumpless_initialize_continues_the_last_current(currents):
     from amb_controller.registry import build_controller
@@ -434,7 +429,6 @@ def test_bumpless_initialize_continues_the_last_current(currents):
     np.testing.assert_allclose(got, last, atol=1e-12)
 
 
-@needs_seed002
 def test_nonlinear_currents_finite_at_the_air_gap_and_absurd_input_rejected():
     """smc.currents nonlinear at |y| = h_0 (where (A.7)-(A.9) divide by zero): y is clipped to
     0.95 h_0 as in the magnet law, the currents are finite; a position whose currents
@@ -473,7 +467,6 @@ def coil_biases(magnets) -> tuple[float, np.ndarray]:
     return i0, np.sqrt(i0**2 + weight * magnets["air_gap"] ** 2 / h)
 
 
-@needs_seed002
 @pytest.mark.parametrize("currents", ["linear", "nonlinear"])
 def test_negative_coil_currents_are_counted_per_sample(currents):
     """negative_coil_samples counts the samples with I_0 - i < 0 or I_b2 + i < 0 (A.4-A.5)
@@ -499,7 +492,7 @@ def test_negative_coil_currents_are_counted_per_sample(currents):
         assert build_controller(no_magnets).diagnostics() == {}
 
 
-@needs_seed002
+@pytest.mark.graph
 def test_node_publishes_negative_coil_samples_in_diagnostics(domain_id):
     """controller_node with smc: /diagnostics carries negative_coil_samples, equal to the
     published answers whose currents need a negative coil current."""

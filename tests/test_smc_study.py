@@ -18,13 +18,11 @@ import pytest
 
 from amb_bench.cli import main
 from amb_controller import smc
-from amb_plant.config import builtin_names, load_config
+from amb_plant.config import load_config
 
 RPM = 2.0 * np.pi / 60.0
 SPEEDS = "5000:8000:13"  # rpm, 250 rpm apart
 LAMBDAS = "400,1000,3000"
-pytestmark = pytest.mark.skipif("flexible_seed002" not in builtin_names(),
-                                reason="flexible_seed002 not built yet")
 
 
 @pytest.fixture(scope="module")
@@ -46,6 +44,7 @@ def column(rows, name, **where):
                      if all(float(r[k]) == v for k, v in where.items())])
 
 
+@pytest.mark.slow
 def test_files_are_written(study):
     out, rows, targets = study
     assert len(rows) == 13 * 3 and len(targets) == 13
@@ -76,6 +75,7 @@ def independent_amplitude(speed: float, lam: float, force: float) -> np.ndarray:
     return np.abs(response @ np.array([1.0, -1.0j])) * force
 
 
+@pytest.mark.slow
 def test_amplitudes_equal_independent_frequency_response(study):
     _, rows, _ = study
     for rpm, lam in ((6000.0, 1000.0), (7000.0, 400.0)):
@@ -88,6 +88,7 @@ def test_amplitudes_equal_independent_frequency_response(study):
         np.testing.assert_allclose(got, want, rtol=1e-8)
 
 
+@pytest.mark.slow
 def test_shapes_of_figs_4_to_7(study):
     _, rows, targets = study
     speeds = column(rows, "speed_rpm", **{"lambda": 1000.0})
@@ -115,6 +116,7 @@ def test_shapes_of_figs_4_to_7(study):
     assert np.all(column(targets, "bias_current")[~raised] == 1.0)
 
 
+@pytest.mark.slow
 def test_analyze_smc_gains_json(capsys):
     code = main(["analyze", "flexible_seed002", "--json", "--smc-gains", "--speeds", "729.17",
                  "--set", "controller.input=raw", "--set", "rotor.speed=729.17",

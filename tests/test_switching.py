@@ -239,6 +239,7 @@ def call(executor, client, controller, parameters):
     return future.result()
 
 
+@pytest.mark.graph
 def test_service_and_parameter_switch_strictly(node_graph):
     from amb_interfaces.srv import SelectController
     from amb_plant.ros_io import SERVICE_SELECT_CONTROLLER
@@ -295,6 +296,7 @@ def test_service_and_parameter_switch_strictly(node_graph):
     assert answers[0].header.frame_id == node.source
 
 
+@pytest.mark.graph
 def test_amb_switch_on_a_running_graph(domain_id):
     """``amb run`` prints its domain id; ``amb switch`` there: lqr ok, unstable pd refused."""
     import json
@@ -329,6 +331,7 @@ def test_amb_switch_on_a_running_graph(domain_id):
     assert summary["stable"]
 
 
+@pytest.mark.slow
 def test_interlock_follows_the_speed_ramp():
     """flexible_seed002 run up 602 -> 3000 rad/s at 20000 rad/s^2: smc passes the interlock at
     the start speed (decay rate 7.6 1/s) and is refused as unstable at the present speed once

@@ -35,6 +35,7 @@ def run_uncontrolled(sim: PlantSimulator, samples: int) -> list[int]:
     ("flexible_seed002", ["touchdown.clearance=2.5e-4", "bearings.law=nonlinear",
                           "unbalance.mass=0"]),
 ])
+@pytest.mark.slow
 def test_without_control_the_rotor_comes_to_rest_on_the_touchdown_bearings(name, overrides):
     sim = PlantSimulator(load_config(name, overrides))
     events = run_uncontrolled(sim, 6000)  # 0.6 s
@@ -48,6 +49,7 @@ def test_without_control_the_rotor_comes_to_rest_on_the_touchdown_bearings(name,
     assert events[-1] == events[-2000]  # resting contact is one event, not one per step
 
 
+@pytest.mark.slow
 def test_rigid_rotor_rests_where_contact_balances_the_negative_stiffness():
     """Static balance per bearing plane: k_c (r - c) = k_s r, so r = c k_c / (k_c - k_s)."""
     config = load_config("rigid_seed000", ["touchdown.clearance=2.5e-4"])
@@ -104,6 +106,7 @@ def test_stiff_contact_is_stable_where_an_explicit_step_is_not():
     (["bearings.law=nonlinear", "amplifier.bandwidth=1000", "amplifier.current_limit=2.0"],
      False),
 ])
+@pytest.mark.slow
 def test_no_nan_or_inf_under_saturated_currents(overrides, diverges):
     config = load_config("flexible_seed002", ["touchdown.clearance=2.5e-4", *overrides])
     sim = PlantSimulator(config)
@@ -133,6 +136,7 @@ def test_touchdown_inside_the_clearance_changes_nothing(seed000):
     assert np.array_equal(plain.currents, ringed.currents)
 
 
+@pytest.mark.graph
 def test_plant_node_publishes_touchdown_on_amb_state(domain_id):
     """plant_node with touchdown rings, answered with zero currents: /amb/state reports the
     contact flag and the event count, and the model's coordinate names."""
@@ -173,6 +177,7 @@ def test_plant_node_publishes_touchdown_on_amb_state(domain_id):
         assert not states[0].touchdown and states[0].touchdown_events == 0
 
 
+@pytest.mark.graph
 def test_plant_node_stops_on_divergence_without_publishing_nan(domain_id):
     """No rings, 1e3 A answers: plant_node catches PlantDiverged, reports ERROR on
     /diagnostics (key ``diverged``), stops stepping and every published value stays finite."""

@@ -45,6 +45,7 @@ def controller(ros_graph):
     return node, ros_graph.create_node("probe"), ros_graph.executor
 
 
+@pytest.mark.graph
 def test_node_outputs_safe_current_reports_error_and_recovers(controller):
     node, probe, executor = controller
     answers, status, diagnostics = [], [], []
@@ -106,6 +107,7 @@ def test_excuse_moves_the_deadline_by_the_switch_duration_only():
     assert not dog.check(0.30) and dog.check(0.3001)
 
 
+@pytest.mark.graph
 def test_switch_requests_do_not_keep_the_watchdog_from_tripping(controller):
     """Measurements lost at t = 0 and a switch request every 0.2 s (refused and carried out,
     from t = 0.4 s on carried out): the watchdog trips within its timeout plus the measured
