@@ -15,7 +15,7 @@ from amb_bench.bag.writer import BagWriter
 from amb_bench.cli import main
 from amb_bench.simulation import simulate
 from amb_plant.config import load_config
-from amb_plant.rigid_rotor import SENSOR_AXES
+from amb_plant.lti import SENSOR_AXES
 
 BAGS = Path(__file__).parent.parent / "bags"
 

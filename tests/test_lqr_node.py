@@ -103,7 +103,7 @@ def test_estimator_poles_are_placed():
 @pytest.mark.parametrize("integral", [False, True])
 def test_integral_action_removes_the_static_offset(integral):
     from amb_controller.lqr import closed_loop_matrix
-    from amb_plant.rigid_rotor import discretize
+    from amb_plant.lti import discretize
 
     config = load_config("rigid_seed000", LQR + [f"controller.integral={str(integral).lower()}"])
     c = build_controller(config)

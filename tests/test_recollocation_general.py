@@ -18,7 +18,8 @@ from amb_observer.canonical import (
 )
 from amb_observer.reduced_observer import ReducedOrderObserver
 from amb_observer.static_recollocation import StaticRecollocation
-from amb_plant.rigid_rotor import RigidRotorModel, discretize
+from amb_plant.lti import discretize
+from amb_plant.rigid_rotor import RigidRotorModel
 from amb_plant.spectra import match_spectra
 from amb_plant.validation import InputRejected
 

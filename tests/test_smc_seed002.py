@@ -166,7 +166,7 @@ def test_harmonic_steady_state_equals_frequency_response(synthetic):
 @pytest.mark.parametrize("measured", [True, False], ids=["measured_velocity", "difference"])
 def test_digital_law_matches_continuous_steady_state(synthetic, measured):
     """The law at T = 1e-4 s on the ZOH plant: steady state within 3 % of eq. (35)."""
-    from amb_plant.rigid_rotor import discretize
+    from amb_plant.lti import discretize
 
     design, gains, _, speed = synthetic
     p, t = design.plant, 1e-4

@@ -362,7 +362,7 @@ def test_observer_loop_matrix_reproduces_the_running_chain():
     the interlock's eigenvalues are those of that matrix."""
     from amb_controller.lqr import DiscreteController
     from amb_controller.switching import observer_loop_matrix
-    from amb_plant.rigid_rotor import discretize
+    from amb_plant.lti import discretize
 
     config = load_config("rigid_seed000", OBSERVER)
     plant = plant_model(config, 3000.0).state_space()
@@ -416,7 +416,7 @@ def test_interlock_closes_the_observer_loop_as_smc_runs_it_without_measured_velo
     to 1 %; the loop with the observer's velocities fed in (what smc does not do) is off."""
     from amb_controller.lqr import DiscreteController
     from amb_controller.switching import observer_loop_matrix
-    from amb_plant.rigid_rotor import discretize
+    from amb_plant.lti import discretize
 
     config = load_config("rigid_seed000", ["recollocation.mode=observer",
                                            "sensors.velocity=false", "controller.type=smc"])

@@ -23,5 +23,12 @@ setup(
         'console_scripts': [
             'plant_node = amb_plant.plant_node:main',
         ],
+        # model: name -> model class (amb_plant.models)
+        'amb_plant.models': [
+            'rigid_rotor = amb_plant.rigid_rotor:RigidRotorModel',
+            'flexible_beam = amb_plant.flexible_rotor:FlexibleRotorModel',
+            'matrices = amb_plant.matrix_model:MatrixModel',
+            'rfe = amb_plant.rfe:RfeModel',
+        ],
     },
 )

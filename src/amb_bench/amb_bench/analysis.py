@@ -17,14 +17,9 @@ from scipy.optimize import brentq
 from amb_controller.registry import build_controller
 from amb_observer.static_recollocation import recollocation_matrix
 from amb_plant.config import BenchConfig, replace_keys
+from amb_plant.lti import BEARING_AXES, SENSOR_AXES, discretize
 from amb_plant.models import plant_model
-from amb_plant.rigid_rotor import (
-    BEARING_AXES,
-    COORDINATES,
-    SENSOR_AXES,
-    both_planes,
-    discretize,
-)
+from amb_plant.rigid_rotor import COORDINATES, both_planes
 
 
 def measurement_map(config: BenchConfig, model) -> tuple[np.ndarray, np.ndarray]:

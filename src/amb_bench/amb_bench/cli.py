@@ -21,7 +21,7 @@ import sys
 
 from amb_bench.bag import commands as bag_commands
 from amb_plant.config import ConfigError, load_config
-from amb_plant.rigid_rotor import BEARING_AXES
+from amb_plant.lti import BEARING_AXES
 
 
 def parse_impulse(text: str) -> tuple[str, float]:
@@ -159,9 +159,11 @@ def main(argv: list[str] | None = None) -> int:
 def cmd_analyze(args: argparse.Namespace, config) -> int:
     from amb_bench import rotordynamics
     from amb_bench.analysis import analyze, parse_speeds
+    from amb_plant.models import model_type
 
-    if config.model == "rfe":  # a chain without bench axes: structure only
-        result = rotordynamics.rfe_report(config)
+    analyses = model_type(config.model).analyses
+    if "closed_loop" not in analyses:  # no bench axes (e.g. an rfe chain): structure only
+        result = rotordynamics.structure_report(config)
         if args.json:
             print(json.dumps(result))
         else:
@@ -169,7 +171,7 @@ def cmd_analyze(args: argparse.Namespace, config) -> int:
         return 0
     speeds = parse_speeds(args.speeds)
     result = analyze(config, speeds, args.sensor_border)
-    if config.model != "rigid_rotor":
+    if "rotordynamics" in analyses:
         result.update(rotordynamics.report(config, speeds, args.support))
     if args.smc_gains:
         from amb_bench.study import gains_report

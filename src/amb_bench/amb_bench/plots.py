@@ -76,8 +76,8 @@ def modes_figure(config: BenchConfig, count: int = 4, support: str = "free") -> 
         xs = data["positions"] if data["positions"] is not None else list(range(len(shape)))
         axes.plot(xs, shape, marker=None if data["positions"] else "o",
                   label=f"{frequency:.1f} rad/s")
-    if config.model != "rfe" and config.bearings is not None \
-            and config.bearings.positions is not None and data["positions"] is not None:
+    if config.bearings is not None and config.bearings.positions is not None \
+            and data["positions"] is not None:
         for z in config.bearings.positions:
             axes.axvline(z, color="gray", linewidth=0.8, linestyle=":")
     axes.set_xlabel("axial position z [m]" if data["positions"] else "coordinate")

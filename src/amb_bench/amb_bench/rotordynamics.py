@@ -23,7 +23,7 @@ import numpy as np
 import scipy.linalg
 
 from amb_plant.config import BenchConfig
-from amb_plant.models import plant_model
+from amb_plant.models import plant_model, structural_model
 
 SUPPORTS = ("free", "pd")
 ZERO_FREQUENCY = 1e-2  # [rad/s] eigenvalues below this are rigid-body zeros
@@ -64,36 +64,25 @@ class Family:
 
 
 def family(config: BenchConfig, support: str = "free", points: int = 101) -> Family:
-    """The structural matrices of ``config`` with the given bearings, for any rotor speed."""
-    if config.model == "rfe":
-        from amb_plant.rfe import rfe_from_config
+    """The structural matrices of ``config`` with the given bearings, for any rotor speed.
 
-        rfe = rfe_from_config(config)
-        return Family(Structure(rfe.M, rfe.L, rfe.K, planes=False), np.zeros_like(rfe.M))
-    stiffness_add, damping_add = _support(config, support)
-    model, unit = plant_model(config, 0.0), plant_model(config, 1.0)
-    if config.model == "rigid_rotor":
-        t1 = model.bearing_transformation
-        bearing = t1.T @ t1
-        rest = Structure(model.mass_matrix, damping_add * bearing, stiffness_add * bearing,
-                         planes=True)
-        return Family(rest, unit.gyroscopic_matrix)
+    From the model's M, D(Omega), K (``second_order``) at Omega = 0 and 1; the bearings add
+    their stiffness and damping through B C_actuator.  A model without bench axes has no
+    bearings to add.
+    """
+    model, unit = structural_model(config, 0.0), structural_model(config, 1.0)
+    stiffness_add, damping_add = _support(config, support) if model.bench_axes else (0.0, 0.0)
     mass, damping, stiffness = model.second_order(-stiffness_add)
     bearing = model.second_order(-1.0)[2] - model.second_order(0.0)[2]  # B C_actuator
     damping = damping + damping_add * bearing
     gyroscopic = unit.second_order()[1] - model.second_order()[1]
-    if config.model == "flexible_beam":
-        grid = np.linspace(0.0, model.beam.length, points)
-        n = mass.shape[0] // 2
-        functions = model.beam.functions(grid)[0].T @ model.basis[:model.beam.terms, :n]
-        rest = Structure(mass, damping, stiffness, planes=True,
-                         shape=lambda v: functions @ v, grid=grid)
-        return Family(rest, gyroscopic)
-    n = mass.shape[0]
-    half = n // 2
-    planes = (n % 2 == 0 and np.allclose(mass[:half, :half], mass[half:, half:])
-              and np.allclose(mass[:half, half:], 0.0))
-    return Family(Structure(mass, damping, stiffness, planes=bool(planes)), gyroscopic)
+    shape = model.mode_shape(points)
+    if shape is None:
+        return Family(Structure(mass, damping, stiffness, planes=model.planes), gyroscopic)
+    grid, functions = shape
+    rest = Structure(mass, damping, stiffness, planes=model.planes,
+                     shape=lambda v: functions @ v, grid=grid)
+    return Family(rest, gyroscopic)
 
 
 def structure(config: BenchConfig, speed: float = 0.0, support: str = "free",
@@ -255,12 +244,11 @@ def report(config: BenchConfig, speeds: Sequence[float], support: str = "free",
     return result
 
 
-def rfe_report(config: BenchConfig) -> dict:
-    """``amb analyze --json`` of a ``model: rfe`` config: eq. (9) and its eigenvalues."""
-    from amb_plant.rfe import rfe_from_config, rfe_state_space
-
-    rfe = rfe_from_config(config)
-    a, b = rfe_state_space(config)
+def structure_report(config: BenchConfig) -> dict:
+    """``amb analyze --json`` of a model without bench axes (e.g. ``model: rfe``): its
+    first-order form (A, B) (seed 001 eq. 9), M, L, K, eigenvalues and natural modes."""
+    model = structural_model(config)
+    a, b = model.first_order()
     values = np.linalg.eigvals(a)
     values = values[np.lexsort((values.real, values.imag))]
     s = structure(config)
@@ -268,10 +256,10 @@ def rfe_report(config: BenchConfig) -> dict:
     return {
         "config": config.source,
         "model": config.model,
-        "state_order": [*(f"q{i}" for i in rfe.unknown), *(f"dq{i}/dt" for i in rfe.unknown)],
+        "state_order": [*model.coordinates, *(f"d{c}/dt" for c in model.coordinates)],
         "A": a.tolist(),
         "B": b.tolist(),
-        "M": rfe.M.tolist(), "L": rfe.L.tolist(), "K": rfe.K.tolist(),
+        "M": s.mass.tolist(), "L": s.damping.tolist(), "K": s.stiffness.tolist(),
         "open_loop_eigenvalues": _complex(values),
         "damping_ratios": (-values.real / np.abs(values)).tolist(),
         "natural_frequencies": frequencies.tolist(),

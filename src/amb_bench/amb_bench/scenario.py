@@ -26,7 +26,7 @@ from pathlib import Path
 import yaml
 
 from amb_plant.config import BenchConfig
-from amb_plant.rigid_rotor import BEARING_AXES
+from amb_plant.lti import BEARING_AXES
 
 
 class ScenarioError(ValueError):

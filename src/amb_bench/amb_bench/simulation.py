@@ -15,7 +15,7 @@ import numpy as np
 from amb_controller.registry import build_controller
 from amb_observer.recollocation import ObserverRecollocation, StaticMapping, build_recollocation
 from amb_plant.config import BenchConfig
-from amb_plant.rigid_rotor import BEARING_AXES, SENSOR_AXES
+from amb_plant.lti import BEARING_AXES, SENSOR_AXES
 from amb_plant.simulator import PlantSimulator
 
 

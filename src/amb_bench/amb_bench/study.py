@@ -35,7 +35,7 @@ from scipy.optimize import brentq
 from amb_controller import coil_currents as cc
 from amb_controller import smc
 from amb_plant.config import BenchConfig, ConfigError
-from amb_plant.rigid_rotor import BEARING_AXES
+from amb_plant.lti import BEARING_AXES
 
 RPM = 2.0 * math.pi / 60.0  # rad/s per rpm
 PHASES = 256  # samples of one period for the coil currents

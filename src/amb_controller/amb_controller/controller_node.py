@@ -35,7 +35,7 @@ from amb_interfaces.srv import SelectController
 from amb_plant import ros_io
 from amb_plant.command_source import own_claim
 from amb_plant.config import replace_keys
-from amb_plant.rigid_rotor import BEARING_AXES, SENSOR_AXES
+from amb_plant.lti import BEARING_AXES, SENSOR_AXES
 from amb_plant.validation import InputRejected, SampleSequencer
 
 

@@ -70,13 +70,9 @@ import scipy.linalg
 from amb_controller.modal import ModalForm, ReducedModalForm, modal_form
 from amb_controller.pd import ControlOutput
 from amb_plant.config import BenchConfig
+from amb_plant.lti import StateSpace, discretize
 from amb_plant.models import plant_model
-from amb_plant.rigid_rotor import (
-    StateSpace,
-    both_planes,
-    discretize,
-    plane_transformation,
-)
+from amb_plant.rigid_rotor import both_planes, plane_transformation
 from amb_plant.spectra import spectra_distance
 from amb_plant.validation import InputRejected, check_vector
 
@@ -287,21 +283,13 @@ def lqr_continuous(a, b, q, r, n=None) -> tuple[np.ndarray, np.ndarray, np.ndarr
     return np.asarray(k), np.asarray(s), np.asarray(e)
 
 
-def zoh(a: np.ndarray, b: np.ndarray, sample_time: float) -> tuple[np.ndarray, np.ndarray]:
-    """Zero-order-hold discretisation (A_d, B_d) (control.c2d, method 'zoh')."""
-    a = np.atleast_2d(np.asarray(a, dtype=float))
-    b = np.asarray(b, dtype=float).reshape(a.shape[0], -1)
-    sys_d = control.c2d(control.ss(a, b, np.eye(a.shape[0]), 0), sample_time, method="zoh")
-    return np.asarray(sys_d.A), np.asarray(sys_d.B)
-
-
 def lqr_discrete(a, b, q, r, sample_time: float, n=None
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(K, S, E, A_d, B_d): control.dlqr of the ZOH-discretised plant, u[k] = -K x[k].
 
     The cost is the sampled sum  sum_k x[k]^T Q x[k] + u[k]^T R u[k].
     """
-    ad, bd = zoh(a, b, sample_time)
+    ad, bd = discretize(a, b, sample_time)
     args = (ad, bd, q, r) if n is None else (ad, bd, q, r, n)
     k, s, e = control.dlqr(*args)
     return np.asarray(k), np.asarray(s), np.asarray(e), ad, bd
@@ -399,7 +387,7 @@ def discrete_lqg(a, b, c, sample_time: float, q, r, qn, rn, *,
 
     Returns (controller, regulator eigenvalues, estimator eigenvalues).
     """
-    ad, bd = zoh(a, b, sample_time)
+    ad, bd = discretize(a, b, sample_time)
     cd = np.atleast_2d(np.asarray(c, dtype=float))
     if integral_output is None:
         k, _, e_reg = control.dlqr(ad, bd, q, r)

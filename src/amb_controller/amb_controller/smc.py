@@ -59,9 +59,9 @@ from amb_controller.coil_currents import coil_currents
 from amb_controller.lqr import DiscreteController, bench_measurement, closed_loop_eigenvalues
 from amb_controller.pd import ControlOutput
 from amb_plant.config import BenchConfig
+from amb_plant.lti import BEARING_AXES, discretize
 from amb_plant.magnets import MAGNET_KEYS, magnet_bearings
 from amb_plant.models import plant_model
-from amb_plant.rigid_rotor import BEARING_AXES, discretize
 from amb_plant.validation import InputRejected, check_vector
 
 N_OUTPUTS = 4
@@ -511,16 +511,15 @@ def bench_plant(config: BenchConfig, speed: float) -> ReducedPlant:
     force): A - k_s B_force C_actuator, B = B_force, D = B_unbalance, C* = [C_a; C_a'].
     """
     section = config.section("smc")
-    if config.model == "flexible_beam" and section.get("design_model", "reduced") == "reduced":
-        from amb_plant.flexible_rotor import reduced_model
-
-        r = reduced_model(config, speed)
+    model = plant_model(config, speed)
+    r = model.design_model() if section.get("design_model", "reduced") == "reduced" else None
+    if r is not None:
         order = list(PAPER_TO_BENCH)
         rows = order + [4 + i for i in order]
         n = r.A.shape[0] // 2
         return ReducedPlant(r.A, r.B[:, order], r.D, r.C_star[rows],
                             C_disk=np.hstack([r.D[n:].T, np.zeros((2, n))]), axes=BEARING_AXES)
-    ss = plant_model(config, speed).state_space()
+    ss = model.state_space()
     n = ss.A.shape[0] // 2
     c_a = ss.C_actuator
     c_av = np.hstack([np.zeros_like(c_a[:, :n]), c_a[:, :n]])

@@ -51,8 +51,8 @@ from amb_controller.registry import Controller, build_controller
 from amb_observer.recollocation import ObserverRecollocation, build_recollocation
 from amb_plant.config import SCHEMA, BenchConfig, ConfigError, replace_keys
 from amb_plant.disturbance import SpeedProfile
+from amb_plant.lti import discretize
 from amb_plant.models import plant_model
-from amb_plant.rigid_rotor import discretize
 
 
 class SwitchRefused(ValueError):

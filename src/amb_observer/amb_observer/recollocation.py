@@ -17,8 +17,8 @@ from amb_observer.canonical import RecollocationResult, recollocation
 from amb_observer.reduced_observer import ReducedOrderObserver
 from amb_observer.static_recollocation import StaticRecollocation
 from amb_plant.config import BenchConfig
+from amb_plant.lti import BEARING_AXES, SENSOR_AXES
 from amb_plant.models import plant_model
-from amb_plant.rigid_rotor import BEARING_AXES, SENSOR_AXES
 
 
 def default_observer_poles(count: int) -> list[float]:

@@ -17,7 +17,7 @@ from rclpy.node import Node
 from amb_interfaces.msg import CoilCurrents, Displacement
 from amb_observer.recollocation import build_recollocation
 from amb_plant import ros_io
-from amb_plant.rigid_rotor import BEARING_AXES
+from amb_plant.lti import BEARING_AXES
 from amb_plant.validation import InputRejected
 
 

@@ -53,7 +53,7 @@ import numpy as np
 from scipy.signal import place_poles
 
 from amb_observer.canonical import RecollocationError, RecollocationResult
-from amb_plant.rigid_rotor import discretize
+from amb_plant.lti import discretize
 from amb_plant.spectra import match_spectra
 from amb_plant.validation import check_vector
 

@@ -11,7 +11,8 @@ from __future__ import annotations
 import numpy as np
 
 from amb_plant.config import BenchConfig
-from amb_plant.rigid_rotor import BEARING_AXES, SENSOR_AXES, both_planes, plane_transformation
+from amb_plant.lti import BEARING_AXES, SENSOR_AXES
+from amb_plant.rigid_rotor import both_planes, plane_transformation
 from amb_plant.validation import check_vector
 
 

@@ -9,8 +9,8 @@ Overrides use the same dotted keys with YAML values (``rotor.speed=3000``).
 from __future__ import annotations
 
 import copy
+import dataclasses
 import functools
-import importlib
 import math
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
@@ -34,8 +34,8 @@ class Field:
     default: Any = None
     check: Callable[[Any], str | None] | None = None  # returns a complaint or None
     length: int | None = None  # for "floats", "ints"
-    models: tuple[str, ...] | None = None  # models that use the key (None: every model);
-    # for the others the key is rejected when given and is None in the validated tree
+    group: str | None = None  # key group (None: every model; SECTION_GROUPS for a section);
+    # models that do not read the group reject the key and have None in the validated tree
 
 
 def _positive(value: float) -> str | None:
@@ -99,11 +99,10 @@ def _unit_margin(value: float) -> str | None:
 
 
 RECOLLOCATION_MODES = ("auto", "static", "observer")
-MODELS = ("rigid_rotor", "flexible_beam", "rfe", "matrices")
-RIGID = ("rigid_rotor",)
-FLEXIBLE = ("flexible_beam",)
-GEOMETRIC = ("rigid_rotor", "flexible_beam")  # models with axial plane positions
-BENCH = ("rigid_rotor", "flexible_beam", "matrices")  # models with the four bench axes
+#: key groups read by the models with the four bench axes and by those with axial plane
+#: positions (amb_plant.models: a model type's bench_axes, plane_positions)
+BENCH_GROUP = "bench"
+PLANES_GROUP = "planes"
 #: entry-point group of the controller types (amb_controller's setup.py: one entry each)
 CONTROLLER_GROUP = "amb_controller.controllers"
 
@@ -126,20 +125,27 @@ def _controller_type(value: str) -> str | None:
     return f"must be one of the installed controllers {list(types)}, got {value!r}"
 
 
+def _registered_model(value: str) -> str | None:
+    from amb_plant.models import model_types  # the models import this module
+
+    names = list(model_types())
+    return None if value in names else f"must be one of {names}, got {value!r}"
+
+
 CONTROLLER_INPUTS = ("collocated", "raw")
 
 SCHEMA: dict[str, Field] = {
-    "model": Field("str", check=_one_of(*MODELS)),
-    "rotor.mass": Field("float", check=_positive, models=RIGID),
-    "rotor.inertia_transverse": Field("float", check=_positive, models=RIGID),
-    "rotor.inertia_polar": Field("float", check=_non_negative, models=RIGID),
-    "rotor.speed": Field("float", required=False, default=0.0, models=BENCH),
-    "bearings.positions": Field("floats", length=2, check=_distinct, models=GEOMETRIC),
-    "bearings.k_s": Field("float", check=_non_negative, models=BENCH),
-    "bearings.k_i": Field("float", check=_positive, models=BENCH),
-    "bearings.current_limit": Field("float", check=_positive, models=BENCH),
-    "sensors.positions": Field("floats", length=2, check=_distinct, models=GEOMETRIC),
-    "sensors.velocity": Field("bool", required=False, default=True, models=BENCH),
+    "model": Field("str", check=_registered_model),
+    "rotor.mass": Field("float", check=_positive, group="rigid"),
+    "rotor.inertia_transverse": Field("float", check=_positive, group="rigid"),
+    "rotor.inertia_polar": Field("float", check=_non_negative, group="rigid"),
+    "rotor.speed": Field("float", required=False, default=0.0, group=BENCH_GROUP),
+    "bearings.positions": Field("floats", length=2, check=_distinct, group=PLANES_GROUP),
+    "bearings.k_s": Field("float", check=_non_negative, group=BENCH_GROUP),
+    "bearings.k_i": Field("float", check=_positive, group=BENCH_GROUP),
+    "bearings.current_limit": Field("float", check=_positive, group=BENCH_GROUP),
+    "sensors.positions": Field("floats", length=2, check=_distinct, group=PLANES_GROUP),
+    "sensors.velocity": Field("bool", required=False, default=True, group=BENCH_GROUP),
     "controller.type": Field("str", required=False, default="pd",
                              check=_controller_type),
     "controller.input": Field("str", required=False, default="collocated",
@@ -281,17 +287,41 @@ SCHEMA: dict[str, Field] = {
                               check=_one_of("reduced", "full")),
 }
 
-# Sections used by some models only (a Field's own ``models`` takes precedence).
-SECTION_MODELS: dict[str, tuple[str, ...]] = {
-    "controller": BENCH, "recollocation": BENCH, "sample_time": BENCH, "plant": BENCH,
-    "beam": FLEXIBLE, "disks": FLEXIBLE, "rfe": ("rfe",), "matrices": ("matrices",),
+# Key groups of whole sections (a Field's own ``group`` takes precedence).
+SECTION_GROUPS: dict[str, str] = {
+    "controller": BENCH_GROUP, "recollocation": BENCH_GROUP, "sample_time": BENCH_GROUP,
+    "plant": BENCH_GROUP, "beam": "beam", "disks": "beam", "rfe": "rfe", "matrices": "matrices",
 }
 
 
+@functools.cache
+def schema() -> dict[str, Field]:
+    """SCHEMA with the keys the registered model types add (``schema`` of a model class;
+    group: the key's top-level section unless its Field names one)."""
+    from amb_plant.models import model_types
+
+    full = dict(SCHEMA)
+    for model in model_types().values():
+        for key, field in model.schema.items():
+            full[key] = field if field.group else dataclasses.replace(
+                field, group=key.split(".")[0])
+    return full
+
+
+def key_group(key: str) -> str | None:
+    """The group of a dotted key (None: every model reads it)."""
+    field = schema()[key]
+    return field.group if field.group is not None else SECTION_GROUPS.get(key.split(".")[0])
+
+
 def key_models(key: str) -> tuple[str, ...] | None:
-    """The models that use a dotted key (None: every model)."""
-    field = SCHEMA[key]
-    return field.models if field.models is not None else SECTION_MODELS.get(key.split(".")[0])
+    """The registered models that use a dotted key (None: every model)."""
+    from amb_plant.models import key_groups, model_types
+
+    group = key_group(key)
+    if group is None:
+        return None
+    return tuple(name for name, model in model_types().items() if group in key_groups(model))
 
 
 @dataclass(frozen=True)
@@ -393,7 +423,7 @@ def replace_keys(config: BenchConfig, values: Mapping[str, Any]) -> BenchConfig:
     """A copy of a config with some dotted keys replaced, validated again."""
     tree = copy.deepcopy(dict(config.raw))
     for key, value in values.items():
-        if key not in SCHEMA:
+        if key not in schema():
             raise ConfigError(f"{key}: unknown key")
         _set_dotted(tree, key, value)
     return config_from_tree(tree, source=config.source)
@@ -405,8 +435,8 @@ def parse_override(item: str) -> tuple[str, Any]:
     key = key.strip()
     if not sep or not key:
         raise ConfigError(f"override {item!r}: expected KEY=VALUE")
-    if key not in SCHEMA:
-        raise ConfigError(f"{key}: unknown key (known: {', '.join(SCHEMA)})")
+    if key not in schema():
+        raise ConfigError(f"{key}: unknown key (known: {', '.join(schema())})")
     try:
         return key, yaml.safe_load(text)
     except yaml.YAMLError as exc:
@@ -418,24 +448,29 @@ def config_from_tree(tree: Mapping[str, Any], source: str = "<dict>") -> BenchCo
     if not isinstance(tree, Mapping):
         raise ConfigError(f"{source}: top level must be a mapping")
     flat = _flatten(tree)
+    fields = schema()
     for key in flat:
-        if key not in SCHEMA:
+        if key not in fields:
             raise ConfigError(f"{key}: unknown key")
-    model = _leaf("model", SCHEMA["model"], flat)
+    model = _leaf("model", fields["model"], flat)
+    from amb_plant.models import key_groups, model_type
+
+    groups = key_groups(model_type(model))
     for key in flat:
-        models = key_models(key)
-        if models is not None and model not in models and flat[key] is not None:
-            raise ConfigError(f"{key}: not used by model {model!r} (only by {', '.join(models)})")
-    values = {key: _leaf(key, field, flat) if _uses(model, key) else None
-              for key, field in SCHEMA.items()}
+        if flat[key] is not None and key_group(key) not in (None, *groups):
+            raise ConfigError(f"{key}: not used by model {model!r} "
+                              f"(only by {', '.join(key_models(key))})")
+    values = {key: _leaf(key, field, flat) if key_group(key) in (None, *groups) else None
+              for key, field in fields.items()}
     _fill_derived(values)
     _check_cross_fields(values)
     return _build(values, source)
 
 
-def _uses(model: str, key: str) -> bool:
-    models = key_models(key)
-    return models is None or model in models
+def _bench_axes(values: Mapping[str, Any]) -> bool:
+    from amb_plant.models import model_type
+
+    return model_type(values["model"]).bench_axes
 
 
 def _read_tree(name_or_path: str) -> dict[str, Any]:
@@ -463,7 +498,7 @@ def _flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     flat: dict[str, Any] = {}
     for key, value in tree.items():
         dotted = f"{prefix}{key}"
-        if isinstance(value, Mapping) and dotted not in SCHEMA:
+        if isinstance(value, Mapping) and dotted not in schema():
             flat.update(_flatten(value, dotted + "."))
         else:
             flat[dotted] = value
@@ -545,7 +580,7 @@ def _finite_float(key: str, value: Any) -> float:
 
 def _fill_derived(values: dict[str, Any]) -> None:
     """Defaults that depend on other keys: PD gains of seed 000 §3.1, integration step."""
-    if values["model"] not in BENCH:
+    if not _bench_axes(values):
         return
     if values["controller.k_p"] is None:
         values["controller.k_p"] = 1.5 * values["bearings.k_s"] / values["bearings.k_i"]
@@ -557,7 +592,7 @@ def _fill_derived(values: dict[str, Any]) -> None:
 
 def _check_cross_fields(values: Mapping[str, Any]) -> None:
     _check_structural_model(values)
-    if values["model"] not in BENCH:
+    if not _bench_axes(values):
         return
     ratio = values["sample_time"] / values["plant.integration_step"]
     if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
@@ -591,21 +626,23 @@ def _check_plant_physics(values: Mapping[str, Any]) -> None:
 
 
 def _check_structural_model(values: Mapping[str, Any]) -> None:
-    """Checks of the structural models that need several keys (shapes, positions, lists)."""
-    checks = {"flexible_beam": "amb_plant.flexible_rotor", "rfe": "amb_plant.rfe",
-              "matrices": "amb_plant.matrix_model"}
-    if values["model"] in checks:
-        importlib.import_module(checks[values["model"]]).check_config(values)
-    if values["model"] == "matrices" and values["controller.input"] == "collocated":
-        raise ConfigError("controller.input: must be raw for model 'matrices' (no plane "
-                          "positions for the recollocation)")
+    """The model type's checks across keys (shapes, positions, lists); a bench model without
+    plane positions needs ``controller.input: raw``."""
+    from amb_plant.models import model_type
+
+    model = model_type(values["model"])
+    model.check_config(values)
+    if model.bench_axes and not model.plane_positions \
+            and values["controller.input"] == "collocated":
+        raise ConfigError(f"controller.input: must be raw for model {values['model']!r} (no "
+                          f"plane positions for the recollocation)")
 
 
 def _build(values: Mapping[str, Any], source: str) -> BenchConfig:
     tree: dict[str, Any] = {}
     for key, value in values.items():
         _set_dotted(tree, key, value)
-    if values["model"] not in BENCH:  # rfe: library / analysis model, no bench sections
+    if not _bench_axes(values):  # e.g. rfe: analysis only, no bench sections
         return BenchConfig(model=values["model"], rotor=None, bearings=None, sensors=None,
                            controller=None, recollocation=None, sample_time=None,
                            integration_step=None, source=source, raw=tree)

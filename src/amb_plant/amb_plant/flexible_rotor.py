@@ -32,10 +32,10 @@ from typing import Any
 
 import numpy as np
 import scipy.linalg
-from scipy.optimize import brentq
 
 from amb_plant.config import BenchConfig, ConfigError
-from amb_plant.rigid_rotor import StateSpace
+from amb_plant.lti import StateSpace
+from amb_plant.models import StructuralModel
 
 PAPER_AXES = ("x_a", "y_a", "x_b", "y_b")  # F_c of eq. (3), Y_1 of eq. (5)
 BENCH_TO_PAPER = (0, 2, 1, 3)  # bench (x_a, x_b, y_a, y_b) -> paper (x_a, y_a, x_b, y_b)
@@ -48,6 +48,8 @@ def free_free_roots(count: int) -> np.ndarray:
     Written as cos(x) - 1/cosh(x) = 0, which has one root in each ((n + 1/2) pi -
     pi/2, (n + 1/2) pi + pi/2) near (n + 1/2) pi, n = 1, 2, ...
     """
+    from scipy.optimize import brentq  # on first use: the registry imports every model
+
     def f(x: float) -> float:
         return math.cos(x) - 1.0 / math.cosh(x)
 
@@ -290,7 +292,7 @@ def reduced_model(config: BenchConfig, speed: float | None = None) -> ReducedMod
                   config.section("beam")["retained_modes"])
 
 
-class FlexibleRotorModel:
+class FlexibleRotorModel(StructuralModel):
     """Flexible rotor of seed 002 on the bench: full Galerkin order or reduced to modes.
 
     ``beam.reduction: none`` gives the 4N states [r, r'] (40 for N = 10); ``modal`` the
@@ -299,9 +301,12 @@ class FlexibleRotorModel:
     x_c, x_d, y_c, y_d; bearing force F = k_i i + k_s u (k_s in A, as in rigid_rotor).
     """
 
+    config_sections = ("beam",)  # the beam and disks sections
+    check_config = staticmethod(check_config)
+    planes = True
+
     def __init__(self, config: BenchConfig, speed: float | None = None) -> None:
-        self.config = config
-        self.speed = config.rotor.speed if speed is None else float(speed)
+        super().__init__(config, speed)
         self.beam = beam_from_config(config)
         section = config.section("beam")
         self.reduced = section["reduction"] == "modal"
@@ -321,6 +326,17 @@ class FlexibleRotorModel:
         b_bar = t.T @ self.beam.point_matrix(self.config.bearings.positions)
         return (t.T @ self.beam.mass_matrix @ t, t.T @ self.beam.damping_matrix(self.speed) @ t,
                 t.T @ self.beam.stiffness_matrix @ t - bearing_stiffness * b_bar @ b_bar.T)
+
+    def mode_shape(self, points: int) -> tuple[np.ndarray, np.ndarray]:
+        """``points`` positions z on the shaft and u(z) = phi(z)^T of each coordinate of one
+        plane (eq. 2; through the retained modes with ``beam.reduction: modal``)."""
+        grid = np.linspace(0.0, self.beam.length, points)
+        n = self.basis.shape[1] // 2
+        return grid, self.beam.functions(grid)[0].T @ self.basis[:self.beam.terms, :n]
+
+    def design_model(self) -> ReducedModel:
+        """The retained normal modes of eqs. (7)-(10) at this speed."""
+        return reduced_model(self.config, self.speed)
 
     def state_space(self) -> StateSpace:
         """A, B = k_i B_force, B_force, C_sensor, C_actuator, B_unbalance (eq. 1, bench order)."""

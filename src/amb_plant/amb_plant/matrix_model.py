@@ -16,7 +16,8 @@ from typing import Any
 import numpy as np
 
 from amb_plant.config import BenchConfig, ConfigError
-from amb_plant.rigid_rotor import StateSpace
+from amb_plant.lti import StateSpace
+from amb_plant.models import StructuralModel
 
 SYMMETRY_TOLERANCE = 1e-9
 
@@ -62,12 +63,15 @@ def check_config(values: Mapping[str, Any]) -> None:
             raise ConfigError("matrices.C: must be positive semidefinite (dissipative damping)")
 
 
-class MatrixModel:
+class MatrixModel(StructuralModel):
     """The matrices of a ``model: matrices`` config at rotor speed Omega."""
 
+    plane_positions = False
+    config_sections = ("matrices",)
+    check_config = staticmethod(check_config)
+
     def __init__(self, config: BenchConfig, speed: float | None = None) -> None:
-        self.config = config
-        self.speed = config.rotor.speed if speed is None else float(speed)
+        super().__init__(config, speed)
         section = config.section("matrices")
         self.M = np.array(section["M"], dtype=float)
         n = self.M.shape[0]

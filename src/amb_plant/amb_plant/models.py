@@ -1,30 +1,136 @@
-"""Model factory: the structural model a config names (no rclpy).
+"""Model registry: the structural models a config can name (``model``), from entry points.
 
-Every runnable model exposes ``speed`` [rad/s], ``coordinates`` (names of the
-generalized coordinates q) and ``state_space() -> StateSpace`` with the bench's
-four bearing axes ``x_a, x_b, y_a, y_b`` and four sensor axes ``x_c, x_d, y_c, y_d``.
+Model interface
+---------------
+A model type is one class (``StructuralModel`` gives the defaults) whose class attributes
+say what the config and the tools may do with it:
+
+``bench_axes: bool``
+    the four bearing and four sensor axes of ``amb_plant.lti``: the plant runs it, the
+    controllers and ``amb analyze`` close the loop on it.  False: analysis only.
+``plane_positions: bool``
+    the axial plane positions ``bearings.positions``, ``sensors.positions`` (the
+    recollocation needs them; without, ``controller.input`` must be raw).
+``config_sections: tuple[str, ...]``
+    its own key groups of ``amb_plant.config`` (e.g. ``"rigid"``: ``rotor.mass``, ...).
+``schema: Mapping[str, Field]``
+    keys of its own beyond ``amb_plant.config.SCHEMA``; a key's group is its top-level
+    section unless its Field names one, so list that section in ``config_sections``.
+``analyses: tuple[str, ...]``
+    of ``ANALYSES``: ``closed_loop`` (recollocation, stability of the bench loop),
+    ``rotordynamics`` (modes, Campbell diagram, critical speeds in ``amb analyze``),
+    ``structure`` (the structure's matrices and eigenvalues alone).
+``check_config(values)`` (static)
+    checks across keys of the flat validated values; ConfigError naming the key.
+
+An instance ``Class(config, speed=None)`` (default speed ``rotor.speed``) has ``speed``,
+``coordinates`` (names of q), ``second_order(bearing_stiffness)`` -> (M, D, K) of
+M q'' + D q' + K q = 0 with K - k B C_actuator, ``planes`` and ``mode_shape(points)``
+(read by ``amb_bench.rotordynamics``), ``state_space()`` with the bench axes
+(``bench_axes``) or ``first_order()`` -> (A, B) (analysis only), and ``design_model()``:
+a reduced model for the sliding-mode design, or None for the full one.
+
+Adding a model: the class, and one entry point ``name = module:Class`` in the group
+``amb_plant.models`` of a package's setup.py (amb_plant's own lists rigid_rotor,
+flexible_beam, matrices and rfe), then ``colcon build``.
 """
 
 from __future__ import annotations
 
-from amb_plant.config import BenchConfig, ConfigError
-from amb_plant.rigid_rotor import RigidRotorModel
+import functools
+from collections.abc import Mapping
+from importlib.metadata import entry_points
+from typing import Any
+
+import numpy as np
+
+from amb_plant.config import BENCH_GROUP, PLANES_GROUP, BenchConfig, ConfigError, Field
+
+#: entry-point group of the model types (amb_plant's setup.py: one entry each)
+MODEL_GROUP = "amb_plant.models"
+ANALYSES = ("closed_loop", "rotordynamics", "structure")
 
 
-def plant_model(config: BenchConfig, speed: float | None = None):
-    """The model of ``config.model`` at rotor speed ``speed`` (default ``rotor.speed``)."""
-    if config.model == "rigid_rotor":
-        return RigidRotorModel(config, speed)
-    if config.model == "flexible_beam":
-        from amb_plant.flexible_rotor import FlexibleRotorModel
+class StructuralModel:
+    """Defaults of the model interface (module docstring): a bench model with planes."""
 
-        return FlexibleRotorModel(config, speed)
-    if config.model == "matrices":
-        from amb_plant.matrix_model import MatrixModel
+    bench_axes: bool = True
+    plane_positions: bool = True
+    config_sections: tuple[str, ...] = ()
+    schema: Mapping[str, Field] = {}
+    analyses: tuple[str, ...] = ("closed_loop", "rotordynamics")
+    coordinates: tuple[str, ...] = ()
 
-        return MatrixModel(config, speed)
-    if config.model == "rfe":
-        raise ConfigError("model: 'rfe' is a one-dimensional chain without the bench axes "
-                          "x_a, x_b, y_a, y_b; it serves analysis only (amb_plant.rfe, "
-                          "amb analyze), not the bench plant")
-    raise ConfigError(f"model: no builder for {config.model!r}")
+    def __init__(self, config: BenchConfig, speed: float | None = None) -> None:
+        self.config = config
+        self.speed = config.rotor.speed if speed is None else float(speed)
+
+    @staticmethod
+    def check_config(values: Mapping[str, Any]) -> None:
+        """No checks across keys."""
+
+    def second_order(self, bearing_stiffness: float = 0.0
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        raise NotImplementedError
+
+    @property
+    def planes(self) -> bool:
+        """Coordinates [x plane, y plane] with equal, uncoupled plane mass blocks."""
+        mass = self.second_order()[0]
+        n = mass.shape[0]
+        half = n // 2
+        return bool(n % 2 == 0 and np.allclose(mass[:half, :half], mass[half:, half:])
+                    and np.allclose(mass[:half, half:], 0.0))
+
+    def mode_shape(self, points: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """(z grid, u(z) per coordinate of one plane), or None: no continuous shape."""
+        return None
+
+    def design_model(self):
+        """The reduced model for the sliding-mode design; None: the full model."""
+        return None
+
+
+def key_groups(model: type[StructuralModel]) -> set[str]:
+    """The config key groups a model type reads (amb_plant.config)."""
+    return ({BENCH_GROUP} if model.bench_axes else set()) \
+        | ({PLANES_GROUP} if model.plane_positions else set()) | set(model.config_sections)
+
+
+@functools.cache
+def model_types() -> dict[str, type[StructuralModel]]:
+    """model name -> model class of the MODEL_GROUP entry points, sorted; loaded once."""
+    by_name: dict[str, list] = {}
+    for ep in entry_points(group=MODEL_GROUP):
+        by_name.setdefault(ep.name, []).append(ep)
+    types = {}
+    for name in sorted(by_name):
+        if len({ep.value for ep in by_name[name]}) > 1:
+            raise ConfigError(f"model: two entry points claim {name!r} "
+                              f"({', '.join(ep.value for ep in by_name[name])})")
+        types[name] = by_name[name][0].load()
+    return types
+
+
+def model_type(name: str) -> type[StructuralModel]:
+    """The registered class of ``model: name``."""
+    types = model_types()
+    if name not in types:
+        known = ", ".join(types) or f"none in {MODEL_GROUP}: is the workspace built?"
+        raise ConfigError(f"model: no builder for {name!r} (registered: {known})")
+    return types[name]
+
+
+def structural_model(config: BenchConfig, speed: float | None = None) -> StructuralModel:
+    """The model of ``config.model`` at rotor speed ``speed``, with or without bench axes."""
+    return model_type(config.model)(config, speed)
+
+
+def plant_model(config: BenchConfig, speed: float | None = None) -> StructuralModel:
+    """The bench model of ``config.model`` at rotor speed ``speed`` (default ``rotor.speed``)."""
+    model = model_type(config.model)
+    if not model.bench_axes:
+        raise ConfigError(f"model: {config.model!r} has no bench axes x_a, x_b, y_a, y_b; "
+                          f"it serves analysis only ({model.__module__}, amb analyze), not "
+                          f"the bench plant")
+    return model(config, speed)

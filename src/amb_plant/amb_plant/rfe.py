@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from amb_plant.config import BenchConfig, ConfigError
+from amb_plant.models import StructuralModel
 
 
 @dataclass(frozen=True)
@@ -149,3 +150,29 @@ def check_config(values: Mapping[str, Any]) -> None:
     if driven:
         raise ConfigError(f"rfe.inputs: control forces act on unknown elements, {driven} "
                           f"are in rfe.given")
+
+
+class RfeModel(StructuralModel):
+    """A ``model: rfe`` chain: one translation per element, no bench axes (analysis only)."""
+
+    bench_axes = False
+    plane_positions = False
+    config_sections = ("rfe",)
+    analyses = ("structure",)
+    check_config = staticmethod(check_config)
+    planes = False
+
+    def __init__(self, config: BenchConfig, speed: float | None = None) -> None:
+        self.config, self.speed = config, 0.0  # no rotation: no gyroscopic term
+        self.partitioned = rfe_from_config(config)
+        self.coordinates = tuple(f"q{i}" for i in self.partitioned.unknown)
+
+    def second_order(self, bearing_stiffness: float = 0.0
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(M, L, K) of the unknown motion (eq. 6); no bearings, so k has no effect."""
+        p = self.partitioned
+        return p.M, p.L, p.K
+
+    def first_order(self) -> tuple[np.ndarray, np.ndarray]:
+        """(A, B) of eq. (9) with the control forces at ``rfe.inputs``."""
+        return rfe_state_space(self.config)

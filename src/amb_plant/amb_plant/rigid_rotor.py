@@ -10,17 +10,12 @@ Outputs: displacements at the sensor axes ``[x_c, x_d, y_c, y_d]`` [m].
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from functools import cached_property
-
 import numpy as np
-from scipy.linalg import expm
 
-from amb_plant.config import BenchConfig
+from amb_plant.lti import StateSpace
+from amb_plant.models import StructuralModel
 
 COORDINATES = ("x", "beta", "y", "minus_alpha")
-BEARING_AXES = ("x_a", "x_b", "y_a", "y_b")
-SENSOR_AXES = ("x_c", "x_d", "y_c", "y_d")
 
 
 def plane_transformation(positions: tuple[float, float]) -> np.ndarray:
@@ -37,32 +32,12 @@ def both_planes(t: np.ndarray) -> np.ndarray:
     return np.kron(np.eye(2), t)
 
 
-@dataclass(frozen=True)
-class StateSpace:
-    """Continuous model dx/dt = A x + B u + B_f f, y = C x (seed 000, eqs. 46-48)."""
+class RigidRotorModel(StructuralModel):
+    """Linearized rigid rotor of seed 000 at one rotor speed Omega (``model: rigid_rotor``)."""
 
-    A: np.ndarray  # (8, 8) [1/s, 1/s^2]
-    B: np.ndarray  # (8, 4) current input [A]
-    B_force: np.ndarray  # (8, 4) external force at the bearing axes [N]
-    C_sensor: np.ndarray  # (4, 8) displacements at the sensor planes
-    C_actuator: np.ndarray  # (4, 8) displacements at the bearing planes (B_C^T of eq. 61)
-    B_unbalance: np.ndarray | None = None  # (n, 2) force [N] in x, y at the unbalanced disk
-
-    @cached_property  # the plant reads it every sample
-    def C_sensor_velocity(self) -> np.ndarray:
-        """(4, 8) velocities at the sensor planes."""
-        n = self.A.shape[0] // 2
-        return np.hstack([np.zeros((self.C_sensor.shape[0], n)), self.C_sensor[:, :n]])
-
-
-class RigidRotorModel:
-    """Linearized rigid rotor of seed 000 at one rotor speed Omega."""
-
+    config_sections = ("rigid",)  # rotor.mass, rotor.inertia_transverse, rotor.inertia_polar
+    analyses = ("closed_loop",)
     coordinates = COORDINATES
-
-    def __init__(self, config: BenchConfig, speed: float | None = None) -> None:
-        self.config = config
-        self.speed = config.rotor.speed if speed is None else float(speed)
 
     @property
     def mass_matrix(self) -> np.ndarray:
@@ -86,6 +61,13 @@ class RigidRotorModel:
     def sensor_transformation(self) -> np.ndarray:
         """T_2 = blkdiag(T_m, T_m): sensor-plane displacements from q (eq. 10)."""
         return both_planes(plane_transformation(self.config.sensors.positions))
+
+    def second_order(self, bearing_stiffness: float = 0.0
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(M, G_Omega, -k T_1^T T_1) of eq. (9) for a bearing stiffness k."""
+        t1 = self.bearing_transformation
+        return (self.mass_matrix, self.gyroscopic_matrix,
+                np.zeros((4, 4)) - bearing_stiffness * (t1.T @ t1))
 
     def state_space(self) -> StateSpace:
         """Matrices of eqs. (80)-(84), extended by the gyroscopic term of eq. (9).
@@ -111,15 +93,3 @@ class RigidRotorModel:
             B_unbalance=np.vstack([np.zeros((4, 2)), m_inv[:, [0, 2]]]),  # at the mass centre
         )
 
-
-def discretize(a: np.ndarray, b: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray]:
-    """Exact zero-order-hold discretization: (Phi, Gamma) with x_{k+1} = Phi x_k + Gamma u_k.
-
-    expm([[A, B], [0, 0]] h) = [[Phi, Gamma], [0, I]], as scipy.signal.cont2discrete
-    does for "zoh" (scipy.linalg alone imports in a fraction of the time).
-    """
-    n, m = b.shape
-    block = np.zeros((n + m, n + m))
-    block[:n, :n], block[:n, n:] = a, b
-    transition = expm(block * step)
-    return transition[:n, :n], transition[:n, n:]

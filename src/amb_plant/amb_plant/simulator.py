@@ -39,9 +39,9 @@ from scipy.linalg import expm
 from amb_plant.amplifier import Amplifier
 from amb_plant.config import BenchConfig, ConfigError, replace_keys
 from amb_plant.disturbance import SpeedProfile, Unbalance
+from amb_plant.lti import BEARING_AXES, discretize
 from amb_plant.magnets import GAP_FRACTION, magnet_bearings
 from amb_plant.models import plant_model
-from amb_plant.rigid_rotor import BEARING_AXES, discretize
 from amb_plant.sensors import SensorModel
 from amb_plant.touchdown import TouchdownBearings
 from amb_plant.validation import InputRejected, check_vector
@@ -54,15 +54,6 @@ DIVERGENCE_LIMIT = 1.0  # [m] bearing displacement beyond which the plant has di
 class PlantDiverged(ValueError):
     """The state left the physical range (a bearing displacement beyond DIVERGENCE_LIMIT,
     or a non-finite state); the simulator keeps its last good state and refuses to step."""
-
-
-def zoh_integrals(a: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray]:
-    """(Phi, Psi) = (e^{A h}, integral_0^h e^{A s} ds) from expm([[A, I], [0, 0]] h)."""
-    n = a.shape[0]
-    block = np.zeros((2 * n, 2 * n))
-    block[:n, :n], block[:n, n:] = a, np.eye(n)
-    transition = expm(block * step)
-    return transition[:n, :n], transition[:n, n:]
 
 
 def first_order_hold(a: np.ndarray, b: np.ndarray, step: float) -> list[np.ndarray]:
@@ -206,7 +197,7 @@ class PlantSimulator:
         """
         a, b_cmd, b_force = self._linear_part(speed)
         n = len(self.state)
-        phi, psi = zoh_integrals(a, self.h)
+        phi, psi = discretize(a, np.eye(a.shape[0]), self.h)  # Psi = int_0^h e^{A s} ds
         self.gamma_cmd = psi @ b_cmd
         self.gamma_force = psi @ b_force
         if self.touchdown_bearings is not None:

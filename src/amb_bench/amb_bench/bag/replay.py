@@ -26,7 +26,7 @@ from amb_bench.bag.writer import BagWriter
 from amb_controller.registry import build_controller
 from amb_observer.recollocation import build_recollocation
 from amb_plant.config import BenchConfig, replace_keys
-from amb_plant.rigid_rotor import BEARING_AXES
+from amb_plant.lti import BEARING_AXES
 
 RECORDED_CURRENTS = "/amb/currents_recorded"
 

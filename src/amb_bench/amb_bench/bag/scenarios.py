@@ -28,7 +28,8 @@ from amb_controller.excitation import Excitation, build_excitation
 from amb_controller.registry import build_controller
 from amb_observer.recollocation import build_recollocation
 from amb_plant.config import BenchConfig, load_config
-from amb_plant.rigid_rotor import BEARING_AXES, COORDINATES, SENSOR_AXES
+from amb_plant.lti import BEARING_AXES, SENSOR_AXES
+from amb_plant.rigid_rotor import COORDINATES
 from amb_plant.simulator import PlantSimulator
 
 STATUS_EVERY = 100

@@ -1,0 +1,50 @@
+"""The bench's shared linear-system vocabulary (no rclpy): axes, state space, ZOH.
+
+Every bench model has four bearing axes ``x_a, x_b, y_a, y_b`` (current and force inputs)
+and four sensor axes ``x_c, x_d, y_c, y_d`` (displacement outputs), in this order.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+from scipy.linalg import expm
+
+BEARING_AXES = ("x_a", "x_b", "y_a", "y_b")
+SENSOR_AXES = ("x_c", "x_d", "y_c", "y_d")
+
+
+@dataclass(frozen=True)
+class StateSpace:
+    """Continuous model dx/dt = A x + B u + B_f f, y = C x (seed 000, eqs. 46-48)."""
+
+    A: np.ndarray  # (n, n) [1/s, 1/s^2]
+    B: np.ndarray  # (n, 4) current input [A]
+    B_force: np.ndarray  # (n, 4) external force at the bearing axes [N]
+    C_sensor: np.ndarray  # (4, n) displacements at the sensor planes
+    C_actuator: np.ndarray  # (4, n) displacements at the bearing planes (B_C^T of eq. 61)
+    B_unbalance: np.ndarray | None = None  # (n, 2) force [N] in x, y at the unbalanced disk
+
+    @cached_property  # the plant reads it every sample
+    def C_sensor_velocity(self) -> np.ndarray:
+        """(4, n) velocities at the sensor planes."""
+        n = self.A.shape[0] // 2
+        return np.hstack([np.zeros((self.C_sensor.shape[0], n)), self.C_sensor[:, :n]])
+
+
+def discretize(a: np.ndarray, b: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order hold: (Phi, Gamma) with x_{k+1} = Phi x_k + Gamma u_k.
+
+    expm([[A, B], [0, 0]] h) = [[Phi, Gamma], [0, I]]: the matrix scipy.signal.cont2discrete
+    (and so control.c2d) exponentiates for "zoh", bit for bit; scipy.linalg alone imports in
+    a fifth of scipy.signal's time, which every node pays at start.
+    """
+    a = np.atleast_2d(np.asarray(a, dtype=float))
+    b = np.asarray(b, dtype=float).reshape(a.shape[0], -1)
+    n, m = b.shape
+    block = np.zeros((n + m, n + m))
+    block[:n, :n], block[:n, n:] = a, b
+    transition = expm(block * step)
+    return transition[:n, :n], transition[:n, n:]
