@@ -91,7 +91,7 @@ def build_recollocation(config: BenchConfig) -> StaticMapping | ObserverRecolloc
     if mode == "auto":
         ss = plant_model(config).state_space()
         if np.allclose(ss.C_sensor, ss.C_actuator):
-            return StaticMapping(config)  # collocated already: P = I, nothing to estimate
+            return StaticMapping(config, np.eye(2))  # collocated already: nothing to estimate
         result = recollocation(ss.A, ss.B, ss.C_sensor, ss.C_actuator)
         mode = "observer" if result.observer_needed else "static"
     return ObserverRecollocation(config, result) if mode == "observer" else StaticMapping(config)

@@ -35,9 +35,10 @@ class StaticRecollocation:
     input_axes = SENSOR_AXES
     output_axes = BEARING_AXES
 
-    def __init__(self, config: BenchConfig) -> None:
-        self.plane_matrix = recollocation_matrix(config.bearings.positions,
-                                                 config.sensors.positions)
+    def __init__(self, config: BenchConfig, plane_matrix: np.ndarray | None = None) -> None:
+        """P of eq. (14) from the config's plane positions, unless ``plane_matrix`` is given."""
+        self.plane_matrix = plane_matrix if plane_matrix is not None else recollocation_matrix(
+            config.bearings.positions, config.sensors.positions)
         self.matrix = both_planes(self.plane_matrix)
 
     def apply(self, sensor_signal: np.ndarray) -> np.ndarray:
