@@ -17,8 +17,8 @@ from amb_observer.canonical import RecollocationResult, recollocation
 from amb_observer.reduced_observer import ReducedOrderObserver
 from amb_observer.static_recollocation import StaticRecollocation
 from amb_plant.config import BenchConfig
+from amb_plant.lti import BEARING_AXES, SENSOR_AXES
 from amb_plant.models import plant_model
-from amb_plant.rigid_rotor import BEARING_AXES, SENSOR_AXES
 
 
 def default_observer_poles(count: int) -> list[float]:
@@ -91,7 +91,7 @@ def build_recollocation(config: BenchConfig) -> StaticMapping | ObserverRecolloc
     if mode == "auto":
         ss = plant_model(config).state_space()
         if np.allclose(ss.C_sensor, ss.C_actuator):
-            return StaticMapping(config)  # collocated already: P = I, nothing to estimate
+            return StaticMapping(config, np.eye(2))  # collocated already: nothing to estimate
         result = recollocation(ss.A, ss.B, ss.C_sensor, ss.C_actuator)
         mode = "observer" if result.observer_needed else "static"
     return ObserverRecollocation(config, result) if mode == "observer" else StaticMapping(config)
