@@ -41,7 +41,8 @@ def sensitivity_by_hand(config, frequencies) -> np.ndarray:
     phi, gamma = e[:n, :n], e[:n, n:]
     c_pos, c_vel = measurement_map(config, model)
     meas = np.vstack([c_pos, c_vel]) if config.sensors.velocity else c_pos
-    a_c, b_c, c_c, d_c = build_controller(config).discrete_system(config.sensors.velocity)
+    law = build_controller(config).discrete_system(config.sensors.velocity)
+    a_c, b_c, c_c, d_c = law.A, law.B, law.C, law.D
     k = a_c.shape[0]
     select = np.zeros((meas.shape[0], 4))
     select[:4, :4] = np.eye(4)  # d enters the position rows only

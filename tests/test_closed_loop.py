@@ -75,7 +75,9 @@ def test_filtered_difference_loop_equals_its_lti_form_in_python_control():
     c_pos, _ = measurement_map(config, model)
     plant = control.c2d(control.ss(ss.A, ss.B, np.vstack([c_pos, ss.C_actuator]),
                                    np.zeros((8, 4))), config.sample_time, "zoh")
-    a_c, b_c, c_c, d_c = DecentralizedPD(config).discrete_system(measured_velocity=False)
+    law = DecentralizedPD(config).discrete_system(measured_velocity=False)
+    assert law.dt == config.sample_time
+    a_c, b_c, c_c, d_c = law.A, law.B, law.C, law.D
     ignore_truth = np.zeros((b_c.shape[0], 4)), np.zeros((4, 4))
     pd = control.ss(a_c, np.hstack([b_c, ignore_truth[0]]), c_c,
                     np.hstack([d_c, ignore_truth[1]]), config.sample_time)

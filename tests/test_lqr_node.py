@@ -62,8 +62,8 @@ def test_simulation_equals_python_control_sampled_loop(overrides):
     ss = RigidRotorModel(config).state_space()
     c_y, _ = bench_measurement(config, ss)
     plant = control.c2d(control.ss(ss.A, ss.B, c_y, 0), config.sample_time, method="zoh")
-    controller = control.ss(*build_controller(config).discrete_system(config.sensors.velocity),
-                            config.sample_time)
+    controller = build_controller(config).discrete_system(config.sensors.velocity)
+    assert controller.dt == config.sample_time
     loop = control.feedback(plant, controller, sign=1)  # u = controller(y): sign in C_c, D_c
     x0 = np.concatenate([ss.B_force[:, 0] * IMPULSE["x_a"], np.zeros(controller.nstates)])
     response = control.initial_response(loop, T=library.time, X0=x0, return_x=True)

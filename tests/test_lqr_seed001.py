@@ -312,7 +312,8 @@ def test_separation_principle_kalman(integral):
     assert len(eig) == len(e_reg) + len(e_est) == 8 + (integral is not None)
     assert np.max(match(eig, np.concatenate([e_reg, e_est]))) < 1e-8
     assert is_stable_discrete(eig)
-    assert ctrl.b.shape == (ctrl.order, 2) and ctrl.c.shape == (1, ctrl.order)
+    assert ctrl.B.shape == (ctrl.nstates, 2) and ctrl.C.shape == (1, ctrl.nstates)
+    assert ctrl.dt == TS
 
 
 def test_separation_principle_luenberger_with_integral():

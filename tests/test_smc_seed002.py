@@ -365,7 +365,9 @@ def test_discrete_system_is_the_law_inside_the_layer(velocity):
     config = load_config("flexible_seed002",
                          SMC_GRAPH + [f"sensors.velocity={str(velocity).lower()}"])
     controller = build_controller(config)
-    a, b, c, d = controller.discrete_system(velocity)
+    system = controller.discrete_system(velocity)
+    assert system.dt == config.sample_time
+    a, b, c, d = system.A, system.B, system.C, system.D
     rng = np.random.default_rng(0)
     state, worst, peak = None, 0.0, 0.0
     for _ in range(200):

@@ -31,10 +31,10 @@ def python_control_poles(config) -> np.ndarray:
     p = both_planes(recollocation_matrix(config.bearings.positions, config.sensors.positions))
     c_y = np.vstack([p @ ss.C_sensor, p @ ss.C_sensor_velocity])
     plant = control.c2d(control.ss(ss.A, ss.B, c_y, 0), config.sample_time, "zoh")
-    a_c, b_c, c_c, d_c = build_controller(config).discrete_system(True)
-    if a_c.size == 0:  # a static gain: the loop is Phi + Gamma D C
-        return np.linalg.eigvals(plant.A + plant.B @ d_c @ plant.C)
-    law = control.ss(a_c, b_c, c_c, d_c, config.sample_time)
+    law = build_controller(config).discrete_system(True)
+    assert law.dt == config.sample_time
+    if law.nstates == 0:  # a static gain: the loop is Phi + Gamma D C
+        return np.linalg.eigvals(plant.A + plant.B @ law.D @ plant.C)
     return control.poles(control.feedback(plant, law, sign=1))
 
 
@@ -360,7 +360,6 @@ def test_observer_loop_matrix_reproduces_the_running_chain():
     """plant (ZOH, at 3000 rad/s) -> ObserverRecollocation.apply (designed at standstill) ->
     PD update -> plant, sample by sample, equals powers of ``observer_loop_matrix`` to 1e-12;
     the interlock's eigenvalues are those of that matrix."""
-    from amb_controller.lqr import DiscreteController
     from amb_controller.switching import observer_loop_matrix
     from amb_plant.rigid_rotor import discretize
 
@@ -370,8 +369,7 @@ def test_observer_loop_matrix_reproduces_the_running_chain():
     recollocation, controller = build_recollocation(config), build_controller(config)
     assert recollocation.mode == "observer"
     matrix = observer_loop_matrix(phi, gamma, plant.C_sensor, recollocation.loop_matrices(),
-                                  DiscreteController(*controller.discrete_system(True),
-                                                     config.sample_time))
+                                  controller.discrete_system(True))
     rng = np.random.default_rng(7)
     x = np.concatenate([rng.normal(size=4) * 1e-5, rng.normal(size=4) * 1e-3])
     u_prev, s, error, scale = np.zeros(4), None, 0.0, 0.0
@@ -414,7 +412,6 @@ def test_interlock_closes_the_observer_loop_as_smc_runs_it_without_measured_velo
     positions: the interlock's decay rate equals the one of the running chain (plant ->
     ObserverRecollocation.apply -> smc update, 3000 samples, slowest mode from the last 1000)
     to 1 %; the loop with the observer's velocities fed in (what smc does not do) is off."""
-    from amb_controller.lqr import DiscreteController
     from amb_controller.switching import observer_loop_matrix
     from amb_plant.rigid_rotor import discretize
 
@@ -434,8 +431,7 @@ def test_interlock_closes_the_observer_loop_as_smc_runs_it_without_measured_velo
         peaks.append(np.max(np.abs(x)))
     simulated = -math.log(peaks[2999] / peaks[1999]) / (1000 * config.sample_time)
     check = interlock(config, build_controller(config), config.rotor.speed)
-    with_velocities = DiscreteController(*build_controller(config).discrete_system(True),
-                                         config.sample_time)
+    with_velocities = build_controller(config).discrete_system(True)
     wrong = np.max(np.abs(np.linalg.eigvals(observer_loop_matrix(
         phi, gamma, plant.C_sensor, recollocation.loop_matrices(), with_velocities))))
     wrong_rate = -math.log(wrong) / config.sample_time

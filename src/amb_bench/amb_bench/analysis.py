@@ -58,7 +58,8 @@ def sampled_closed_loop(config: BenchConfig, speed: float) -> np.ndarray:
     phi, gamma = discretize(ss.A, ss.B, config.sample_time)
     c_pos, c_vel = measurement_map(config, model)
     measured = np.vstack([c_pos, c_vel]) if config.sensors.velocity else c_pos
-    a_c, b_c, c_c, d_c = build_controller(config).discrete_system(config.sensors.velocity)
+    law = build_controller(config).discrete_system(config.sensors.velocity)
+    a_c, b_c, c_c, d_c = law.A, law.B, law.C, law.D
     return np.block([
         [phi + gamma @ d_c @ measured, gamma @ c_c],
         [b_c @ measured, a_c],

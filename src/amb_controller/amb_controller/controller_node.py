@@ -97,8 +97,7 @@ class ControllerNode(Node):
         self.get_logger().info(f"{self.host.name} on {self.topic}: {self.describe()}")
 
     def describe(self) -> str:
-        c = self.host.active
-        return getattr(c, "description", None) or f"k_p = {c.k_p}, k_d = {c.k_d}"
+        return self.host.active.description or self.host.name
 
     # --- samples ------------------------------------------------------------------------
     def on_displacement(self, msg: Displacement) -> None:
@@ -256,7 +255,7 @@ class ControllerNode(Node):
             "command_source": self.source,
             "processed": self.status.processed, "duplicates": self.duplicates,
             "saturated_samples": self.saturated_samples,
-            **getattr(host.active, "diagnostics", dict)(),  # the controller's own counters
+            **host.active.diagnostics(),  # the controller's own counters
             "rejected": self.rejections.total, "resyncs": self.sequencer.resyncs,
             **{f"rejected_{k}": v for k, v in self.rejections.counts.items()},
             "watchdog_tripped": dog.tripped, "watchdog_trips": dog.trips,

@@ -53,8 +53,8 @@ outputs y to currents u: xc[k+1] = A_c xc[k] + B_c y[k], u[k] = C_c xc[k] + D_c 
 Bench controller (``LQRController``, ``controller.type: lqr``): discrete LQR on the ZOH rigid
 rotor with a current-form full-order estimator (steady-state Kalman or Luenberger) on the
 signals the controller sees, optional integral action on the bearing-plane displacements,
-the interface of ``DecentralizedPD``; it refuses to construct when the sampled closed loop is
-not stable.
+the interface ``amb_controller.interface.Controller``; it refuses to construct when the
+sampled closed loop is not stable.
 """
 
 from __future__ import annotations
@@ -67,8 +67,8 @@ import control
 import numpy as np
 import scipy.linalg
 
+from amb_controller.interface import Controller, ControlOutput, DiscreteController
 from amb_controller.modal import ModalForm, ReducedModalForm, modal_form
-from amb_controller.pd import ControlOutput
 from amb_plant.config import BenchConfig
 from amb_plant.models import plant_model
 from amb_plant.rigid_rotor import (
@@ -343,26 +343,6 @@ def luenberger_gain(ad, cd, poles) -> np.ndarray:
     return np.asarray(control.place(np.asarray(ad).T, np.asarray(cd).T, poles)).T
 
 
-@dataclass(frozen=True)
-class DiscreteController:
-    """LTI controller from measured outputs y to currents u (sample time ``sample_time``)."""
-
-    a: np.ndarray
-    b: np.ndarray
-    c: np.ndarray
-    d: np.ndarray
-    sample_time: float
-    integral_output: int | None = None
-
-    def step(self, state: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(next state, u) for one sample."""
-        return self.a @ state + self.b @ y, self.c @ state + self.d @ y
-
-    @property
-    def order(self) -> int:
-        return self.a.shape[0]
-
-
 def observer_controller(ad: np.ndarray, bd: np.ndarray, cd: np.ndarray, gain: np.ndarray,
                         observer_gain: np.ndarray, sample_time: float,
                         integral_output: int | None = None) -> DiscreteController:
@@ -379,7 +359,7 @@ def observer_controller(ad: np.ndarray, bd: np.ndarray, cd: np.ndarray, gain: np
         if gain.shape != (m, n):
             raise ValueError(f"gain must be {m} x {n}")
         a_c = ad - bd @ gain - lg @ cd
-        return DiscreteController(a_c, lg, -gain, np.zeros((m, p)), sample_time)
+        return control.ss(a_c, lg, -gain, np.zeros((m, p)), sample_time)
     if gain.shape != (m, n + 1):
         raise ValueError(f"gain must be {m} x {n + 1} with integral action")
     if not 0 <= integral_output < p:
@@ -389,7 +369,7 @@ def observer_controller(ad: np.ndarray, bd: np.ndarray, cd: np.ndarray, gain: np
     e_i[0, integral_output] = 1.0
     a_c = np.block([[ad - bd @ kx - lg @ cd, -bd @ kz], [np.zeros((1, n)), np.ones((1, 1))]])
     b_c = np.vstack([lg, sample_time * e_i])
-    return DiscreteController(a_c, b_c, -gain, np.zeros((m, p)), sample_time, integral_output)
+    return control.ss(a_c, b_c, -gain, np.zeros((m, p)), sample_time)
 
 
 def discrete_lqg(a, b, c, sample_time: float, q, r, qn, rn, *,
@@ -417,10 +397,10 @@ def closed_loop_matrix(ad, bd, cd, controller: DiscreteController, dd=None) -> n
     dd = np.zeros((cd.shape[0], m)) if dd is None else np.atleast_2d(dd)
     k = controller
     # u = Cc xc + Dc (C x + D u)  =>  u = W (Cc xc + Dc C x),  W = (I - Dc D)^-1
-    w = np.linalg.inv(np.eye(m) - k.d @ dd)
-    u_x, u_c = w @ k.d @ cd, w @ k.c
+    w = np.linalg.inv(np.eye(m) - k.D @ dd)
+    u_x, u_c = w @ k.D @ cd, w @ k.C
     y_x, y_c = cd + dd @ u_x, dd @ u_c
-    return np.block([[ad + bd @ u_x, bd @ u_c], [k.b @ y_x, k.a + k.b @ y_c]])
+    return np.block([[ad + bd @ u_x, bd @ u_c], [k.B @ y_x, k.A + k.B @ y_c]])
 
 
 def closed_loop_eigenvalues(ad, bd, cd, controller: DiscreteController, dd=None) -> np.ndarray:
@@ -460,7 +440,7 @@ def bench_measurement(config: BenchConfig, ss: StateSpace) -> tuple[np.ndarray, 
             scipy.linalg.block_diag(plane, plane))
 
 
-class LQRController:
+class LQRController(Controller):
     """Discrete LQR with a full-order estimator for the rigid rotor (``controller.type: lqr``).
 
     Built from the config when constructed:
@@ -533,7 +513,7 @@ class LQRController:
         b_c = np.vstack([closed @ mg, t * self.integral_map])
         c_c = np.hstack([-kx @ filt, -kz])
         d_c = -kx @ mg
-        self.system = DiscreteController(a_c, b_c, c_c, d_c, t)
+        self.system = control.ss(a_c, b_c, c_c, d_c, t)
 
         # the loop the bench runs: plant at rotor.speed
         plant = plant_model(config).state_space()
@@ -602,6 +582,28 @@ class LQRController:
         self._predicted = np.zeros(self.ad.shape[0])
         self._integral = np.zeros(self.integral_map.shape[0])
 
+    def initialize(self, position: np.ndarray, velocity: np.ndarray | None,
+                   current: np.ndarray) -> None:
+        """Bumpless transfer: state estimate x^ = C_y^+ y (least squares; unmeasured
+        velocities 0), prediction xbar = A_d x^ + B_d u_last for the next sample, and
+        integrators z minimising |K_x x^+ + K_z z + u_last| with x^+ = xbar + M (y+ - C_y xbar)
+        the estimate the next sample gives for the extrapolated measurement y+ (positions + T
+        velocities), so that the output -K_x x^+ - K_z z continues u_last (exactly when K_z is
+        invertible)."""
+        y = np.concatenate([position, velocity]) \
+            if self.measured_velocity and velocity is not None else np.asarray(position, float)
+        c_y = self.cy if y.size == self.cy.shape[0] else self.cy[: y.size]
+        estimate = np.linalg.lstsq(c_y, y, rcond=None)[0]
+        self.reset()
+        self._predicted = self.ad @ estimate + self.bd @ current
+        if self.kz.shape[1] and y.size == self.cy.shape[0]:
+            y_next = y.copy()  # the next measurement, extrapolated as in ControllerHost
+            y_next[: y.size // 2] += self.sample_time * y[y.size // 2:]
+            following = self._predicted + self.estimator_gain @ (
+                y_next - self.cy @ self._predicted)
+            self._integral = np.linalg.lstsq(self.kz, -(current + self.kx @ following),
+                                             rcond=None)[0]
+
     def update(self, position: np.ndarray, velocity: np.ndarray | None = None) -> ControlOutput:
         """Currents for one sample from positions [m] and, if measured, velocities [m/s]."""
         x = check_vector(position, self.n_axes, "position")
@@ -622,8 +624,9 @@ class LQRController:
         self._integral = self._integral + self.sample_time * (self.integral_map @ y)
         return ControlOutput(currents, bool(np.any(currents != raw)))
 
-    def discrete_system(self, measured_velocity: bool | None = None) -> tuple[np.ndarray, ...]:
-        """(A_c, B_c, C_c, D_c) of the estimator-controller from y to currents, clipping aside.
+    def discrete_system(self, measured_velocity: bool | None = None) -> DiscreteController:
+        """The estimator-controller (A_c, B_c, C_c, D_c, dt = T) from y to currents, clipping
+        aside.
 
         y: positions, followed by velocities when measured (the design's ``sensors.velocity``;
         another ``measured_velocity`` is refused).  State: [xbar, z (with integral action)].
@@ -632,5 +635,4 @@ class LQRController:
             raise ValueError("lqr: designed for sensors.velocity "
                              f"{str(self.measured_velocity).lower()}, asked for "
                              f"{str(bool(measured_velocity)).lower()}")
-        s = self.system
-        return s.a, s.b, s.c, s.d
+        return self.system

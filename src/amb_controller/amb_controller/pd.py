@@ -9,23 +9,16 @@ of time constant ``derivative_filter``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
+import control
 import numpy as np
 
+from amb_controller.interface import Controller, ControlOutput, DiscreteController
 from amb_plant.config import BenchConfig
 from amb_plant.validation import check_vector
 
 
-@dataclass
-class ControlOutput:
-    """Currents for one sample and whether any was clipped."""
-
-    currents: np.ndarray  # [A]
-    saturated: bool
-
-
-class DecentralizedPD:
+class DecentralizedPD(Controller):
     """One PD law per axis, identical gains (eq. 17 with R_a = R_b)."""
 
     name = "pd"
@@ -42,9 +35,23 @@ class DecentralizedPD:
             if c.derivative_filter > 0 else 0.0
         self.reset()
 
+    @property
+    def description(self) -> str:
+        return f"k_p = {self.k_p}, k_d = {self.k_d}"
+
     def reset(self) -> None:
         self._last_position: np.ndarray | None = None
         self._velocity = np.zeros(self.n_axes)
+
+    def initialize(self, position: np.ndarray, velocity: np.ndarray | None,
+                   current: np.ndarray) -> None:
+        """Bumpless transfer: the derivative filter at the last position and the measured
+        velocity (0 when not measured); eq. 17 has no other state, so the next output follows
+        from the next measurement (``current`` is not needed)."""
+        self.reset()
+        self._last_position = np.array(position, dtype=float)
+        if velocity is not None:
+            self._velocity = np.array(velocity, dtype=float)
 
     def update(self, position: np.ndarray, velocity: np.ndarray | None = None) -> ControlOutput:
         """Currents for one sample from positions [m] and, if measured, velocities [m/s]."""
@@ -55,23 +62,23 @@ class DecentralizedPD:
         currents = np.clip(raw, -self.current_limit, self.current_limit)
         return ControlOutput(currents, bool(np.any(currents != raw)))
 
-    def discrete_system(self, measured_velocity: bool) -> tuple[np.ndarray, ...]:
-        """(A_c, B_c, C_c, D_c) of the controller as a discrete LTI system, clipping aside.
+    def discrete_system(self, measured_velocity: bool) -> DiscreteController:
+        """The controller as a discrete LTI system (A_c, B_c, C_c, D_c, dt = T), clipping aside.
 
         Input: positions, followed by velocities when they are measured; output:
         currents.  With a filtered difference the states are [x_{k-1}, v_{k-1}].
         """
         n, eye = self.n_axes, np.eye(self.n_axes)
         if measured_velocity:
-            return (np.zeros((0, 0)), np.zeros((0, 2 * n)), np.zeros((n, 0)),
-                    -np.hstack([self.k_p * eye, self.k_d * eye]))
+            return control.ss(np.zeros((0, 0)), np.zeros((0, 2 * n)), np.zeros((n, 0)),
+                              -np.hstack([self.k_p * eye, self.k_d * eye]), self.sample_time)
         f, g = self.filter_factor, (1.0 - self.filter_factor) / self.sample_time
         # v_k = f v_{k-1} + g (x_k - x_{k-1});  u_k = -k_p x_k - k_d v_k
         a = np.block([[np.zeros((n, n)), np.zeros((n, n))], [-g * eye, f * eye]])
         b = np.vstack([eye, g * eye])
         c = -self.k_d * np.hstack([-g * eye, f * eye])
         d = -(self.k_p + self.k_d * g) * eye
-        return a, b, c, d
+        return control.ss(a, b, c, d, self.sample_time)
 
     def _velocity_estimate(self, x: np.ndarray) -> np.ndarray:
         if self._last_position is not None:

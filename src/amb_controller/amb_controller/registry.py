@@ -1,82 +1,28 @@
 """The controllers a config can name (``controller.type``), built from the config.
 
-Controller interface
---------------------
-Every controller type is one class with these members (``Controller`` below); the
-controller node, the runtime switch (``amb_controller.switching``) and the analysis use
-nothing else:
+Every controller type is one class implementing ``amb_controller.interface.Controller``
+(update, reset, initialize, discrete_system, ...; see there); the controller node, the
+runtime switch (``amb_controller.switching``) and the analysis use nothing else.
 
-``name: str``
-    the registry key (``controller.type``), e.g. ``"pd"``.
-``description: str`` (optional)
-    one line for the node's log, e.g. the gains.
-``sample_time: float``, ``n_axes: int``
-    [s] and the number of bearing axes (4: ``x_a, x_b, y_a, y_b``).
-``update(position, velocity=None) -> ControlOutput``
-    one sample: positions [m] of the axes the node controls on (bearing planes after
-    recollocation, or sensor planes with ``controller.input: raw``), velocities [m/s] or
-    None when not measured; returns the clipped currents [A] and whether any was clipped.
-    Raises ``InputRejected`` for an input it cannot use (never feeds it to its state).
-``reset() -> None``
-    zero internal state (integrators, estimator, filters, sliding-surface integral).
-``discrete_system(measured_velocity: bool) -> (A_c, B_c, C_c, D_c)``
-    the controller as a discrete LTI system from y (positions, then velocities when
-    measured) to the currents, clipping aside: xc[k+1] = A_c xc + B_c y, u = C_c xc + D_c y.
-    A nonlinear law returns its linearization about the levitated rotor (e.g. a sliding-mode
-    law inside its boundary layer).  The switch interlock closes the loop with it.
-``initialize(position, velocity, current) -> None`` (optional)
-    bumpless transfer: set the internal state from the last measurement and the last
-    current applied (by the controller handing over) so that the next output continues that
-    current; without it ``amb_controller.switching.initialize`` uses its built-in rule for
-    ``pd`` and ``lqr`` and ``reset()`` otherwise.
-``measured_velocity: bool`` (optional, default true)
-    false when ``update`` ignores the velocities it is given and differences positions
-    instead (``smc`` with ``sensors.velocity`` false); the switch interlock then closes the
-    loop with positions only when an observer supplies velocities.
-``diagnostics() -> dict`` (optional)
-    the controller's own counters, added as key/values to the node's /diagnostics (e.g.
-    ``smc``: ``negative_coil_samples``).
-
-Construction: ``Class(config)`` from a validated ``BenchConfig``; raise ``ValueError`` naming
-the config key for a config it cannot control (e.g. an unstable sampled loop).
-
-Adding a controller: the class, and one entry point ``name = module:Class`` (any callable
-``config -> controller``) in the group ``amb_controller.controllers`` of a package's
-setup.py (amb_controller's own lists pd, lqr and smc), then ``colcon build``.  The config
-checks ``controller.type`` against the installed names on load (package metadata, no
-import); ``CONTROLLERS`` loads them when this module is imported, and a name whose module
-does not import (or that two entry points claim) is in ``UNAVAILABLE`` with the reason,
-which ``build_controller`` gives.  A controller with config
-keys of its own also adds them to ``amb_plant.config.SCHEMA``.
+Adding a controller: the class (subclassing ``Controller``), and one entry point
+``name = module:Class`` (any callable ``config -> controller``) in the group
+``amb_controller.controllers`` of a package's setup.py (amb_controller's own lists pd, lqr
+and smc), then ``colcon build``.  The config checks ``controller.type`` against the
+installed names on load (package metadata, no import); ``CONTROLLERS`` loads them when this
+module is imported, and a name whose module does not import (or that two entry points
+claim) is in ``UNAVAILABLE`` with the reason, which ``build_controller`` gives.  A
+controller with config keys of its own also adds them to ``amb_plant.config.SCHEMA``.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from importlib.metadata import entry_points
-from typing import Protocol
 
-import numpy as np
-
+from amb_controller.interface import Controller
 from amb_controller.lqr import LQRController
-from amb_controller.pd import ControlOutput
 from amb_observer.recollocation import build_recollocation
 from amb_plant.config import CONTROLLER_GROUP, BenchConfig
-
-
-class Controller(Protocol):
-    """What ``controller_node`` and ``amb_controller.switching`` need of a controller."""
-
-    name: str
-    sample_time: float
-    n_axes: int
-
-    def update(self, position: np.ndarray,
-               velocity: np.ndarray | None = None) -> ControlOutput: ...
-
-    def reset(self) -> None: ...
-
-    def discrete_system(self, measured_velocity: bool) -> tuple[np.ndarray, ...]: ...
 
 
 def lqr_controller(config: BenchConfig) -> LQRController:
@@ -121,6 +67,7 @@ def build_controller(config: BenchConfig) -> Controller:
     ``lqr`` computes its gain and estimator here and raises ValueError if the sampled
     closed loop would not be stable, or if it would get its collocated input from the
     recollocation observer (``recollocation.mode`` observer, or auto resolving to it).
+    Raises ValueError for an object that does not implement ``Controller``.
     """
     name = config.controller.type
     factory = CONTROLLERS.get(name)
@@ -129,4 +76,10 @@ def build_controller(config: BenchConfig) -> Controller:
             f"registered: {', '.join(CONTROLLERS)}" if CONTROLLERS else
             f"no entry points in {CONTROLLER_GROUP}: is the workspace built (colcon build)?")
         raise ValueError(f"controller.type: {name!r} is not available ({reason})")
-    return factory(config)
+    controller = factory(config)
+    if not isinstance(controller, Controller):
+        raise ValueError(f"controller.type: {name!r} builds a {type(controller).__name__} "
+                         "that does not implement amb_controller.interface.Controller "
+                         "(subclass it for the default initialize, diagnostics, "
+                         "description and measured_velocity)")
+    return controller

@@ -51,13 +51,14 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 
+import control
 import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
 from amb_controller.coil_currents import coil_currents
-from amb_controller.lqr import DiscreteController, bench_measurement, closed_loop_eigenvalues
-from amb_controller.pd import ControlOutput
+from amb_controller.interface import Controller, ControlOutput, DiscreteController
+from amb_controller.lqr import bench_measurement, closed_loop_eigenvalues
 from amb_plant.config import BenchConfig
 from amb_plant.magnets import MAGNET_KEYS, magnet_bearings
 from amb_plant.models import plant_model
@@ -538,7 +539,7 @@ def unbalance_bound(config: BenchConfig, speed: float) -> float:
     return float((u.get("mass") or 0.0) * (u.get("eccentricity") or 0.0) * speed**2)
 
 
-class SlidingModeController:
+class SlidingModeController(Controller):
     """Sliding-mode output feedback on the bench (``controller.type: smc``).
 
     Built from the config: design model ``bench_plant`` at ``controller.design_speed``
@@ -612,9 +613,7 @@ class SlidingModeController:
     def _closed_loop(self, config: BenchConfig, plant_ss) -> np.ndarray:
         ad, bd = discretize(plant_ss.A, plant_ss.B, self.sample_time)
         cy, _ = bench_measurement(config, plant_ss)
-        a, b, cc, dc = self.discrete_system(self.measured_velocity)
-        return closed_loop_eigenvalues(ad, bd, cy,
-                                       DiscreteController(a, b, cc, dc, self.sample_time))
+        return closed_loop_eigenvalues(ad, bd, cy, self.discrete_system(self.measured_velocity))
 
     def reset(self) -> None:
         self.law.reset()
@@ -674,9 +673,9 @@ class SlidingModeController:
         self.law.z = z_next - 0.5 * t * (y_next + y)
         self.law.last_position = y
 
-    def discrete_system(self, measured_velocity: bool) -> tuple[np.ndarray, ...]:
+    def discrete_system(self, measured_velocity: bool) -> DiscreteController:
         """Inside the boundary layers, from y to currents: the law's LTI form with (A.3)."""
         a, b, c, d = self.law.linear_system(measured_velocity)
         d = d.copy()
         d[:, : self.n_axes] -= self.k_s * np.eye(self.n_axes)
-        return a, b, c / self.k_i, d / self.k_i
+        return control.ss(a, b, c / self.k_i, d / self.k_i, self.sample_time)

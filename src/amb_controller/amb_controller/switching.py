@@ -16,10 +16,11 @@ active controller; ``ControllerHost.switch`` builds the candidate from a copy of
    the spectral radius rho = max |z| of the closed loop (``lqr.closed_loop_eigenvalues``)
    leaves a stability margin, the slowest decay rate sigma = -ln(rho) / T [1/s] (the
    continuous equivalent of z = exp(s T)), below ``switching.min_stability_margin``;
-2. bumpless transfer (``initialize``): sets the candidate's internal state from the last
-   measurement and the last current as if it had been running (estimator at the measured
-   state, integrators chosen by least squares so that its output continues the last current,
-   derivative filter at the measured velocity).  The remaining current mismatch d (its
+2. bumpless transfer: the candidate's own ``initialize`` (``amb_controller.interface``, as
+   ros2_control's ``on_activate``) sets its internal state from the last measurement and the
+   last current as if it had been running (e.g. ``lqr``: estimator at the measured state,
+   integrators chosen by least squares so that its output continues the last current;
+   ``pd``: derivative filter at the measured velocity).  The remaining current mismatch d (its
    output on the last measurement minus the last current) is allowed as a step up to
    ``switching.max_current_step`` per axis; the excess e = d - clip(d, -bound, bound) is
    taken back by a transfer term -e exp(-t / ``switching.transfer_time``) added to its
@@ -40,14 +41,9 @@ from dataclasses import dataclass
 import numpy as np
 import yaml
 
-from amb_controller.lqr import (
-    DiscreteController,
-    LQRController,
-    bench_measurement,
-    closed_loop_eigenvalues,
-)
-from amb_controller.pd import ControlOutput, DecentralizedPD
-from amb_controller.registry import Controller, build_controller
+from amb_controller.interface import Controller, ControlOutput, DiscreteController
+from amb_controller.lqr import bench_measurement, closed_loop_eigenvalues
+from amb_controller.registry import build_controller
 from amb_observer.recollocation import ObserverRecollocation, build_recollocation
 from amb_plant.config import SCHEMA, BenchConfig, ConfigError, replace_keys
 from amb_plant.disturbance import SpeedProfile
@@ -141,9 +137,9 @@ def loop_interlock(config: BenchConfig, controller: Controller, speed: float,
     phi, gamma = discretize(plant.A, plant.B, config.sample_time)
     # the observer always publishes velocities; a controller with measured_velocity false
     # (smc with sensors.velocity false) ignores them and differences positions
-    uses_velocity = getattr(controller, "measured_velocity", True) if recollocation \
-        is not None else config.sensors.velocity
-    system = DiscreteController(*controller.discrete_system(uses_velocity), config.sample_time)
+    uses_velocity = controller.measured_velocity if recollocation is not None \
+        else config.sensors.velocity
+    system = controller.discrete_system(uses_velocity)
     if recollocation is not None:
         observer = recollocation.loop_matrices()
         if not uses_velocity:  # its input: the positions z only
@@ -169,7 +165,7 @@ def observer_loop_matrix(phi: np.ndarray, gamma: np.ndarray, c_sensor: np.ndarra
     u_k = C_c xc_k + D_c v_k, xc_(k+1) = A_c xc_k + B_c v_k, and x_(k+1) = Phi x_k + Gamma u_k.
     """
     o, c = observer, controller
-    sizes = [phi.shape[0], o["Phi"].shape[0], c_sensor.shape[0], gamma.shape[1], c.a.shape[0]]
+    sizes = [phi.shape[0], o["Phi"].shape[0], c_sensor.shape[0], gamma.shape[1], c.nstates]
     offsets = np.cumsum([0, *sizes])
     x, w, y, u, xc = range(5)  # the blocks of s_k
 
@@ -182,50 +178,9 @@ def observer_loop_matrix(phi: np.ndarray, gamma: np.ndarray, c_sensor: np.ndarra
     w_k = block(x, o["G_dy"] @ c_sensor) + block(w, o["Phi"]) + block(y, o["G_prev"]) \
         + block(u, o["G_u"])
     v_k = o["C_w"] @ w_k + block(x, o["D_y"] @ c_sensor)
-    u_k = c.d @ v_k + block(xc, c.c)
+    u_k = c.D @ v_k + block(xc, c.C)
     return np.vstack([block(x, phi) + gamma @ u_k, w_k, block(x, c_sensor), u_k,
-                      block(xc, c.a) + c.b @ v_k])
-
-
-def initialize(controller: Controller, position: np.ndarray, velocity: np.ndarray | None,
-               current: np.ndarray) -> None:
-    """Bumpless transfer: internal state from the last measurement and the last current.
-
-    The controller's own ``initialize`` when it has one, else the rule for ``pd`` (derivative
-    filter: last position, velocity measured or 0) and ``lqr`` (below), else ``reset()``.
-    """
-    if hasattr(controller, "initialize"):
-        controller.initialize(position, velocity, current)
-    elif isinstance(controller, LQRController):
-        _initialize_lqr(controller, position, velocity, current)
-    elif isinstance(controller, DecentralizedPD):
-        controller.reset()
-        controller._last_position = np.array(position, dtype=float)
-        if velocity is not None:
-            controller._velocity = np.array(velocity, dtype=float)
-    else:
-        controller.reset()
-
-
-def _initialize_lqr(lqr: LQRController, position: np.ndarray, velocity: np.ndarray | None,
-                    current: np.ndarray) -> None:
-    """State estimate x^ = C_y^+ y (least squares; unmeasured velocities 0), prediction
-    xbar = A_d x^ + B_d u_last for the next sample, and integrators z minimising
-    |K_x x^+ + K_z z + u_last| with x^+ = xbar + M (y+ - C_y xbar) the estimate the next
-    sample gives for the extrapolated measurement y+ (positions + T velocities), so that the
-    output -K_x x^+ - K_z z continues u_last (exactly when K_z is invertible)."""
-    y = np.concatenate([position, velocity]) \
-        if lqr.measured_velocity and velocity is not None else np.asarray(position, float)
-    c_y = lqr.cy if y.size == lqr.cy.shape[0] else lqr.cy[: y.size]
-    estimate = np.linalg.lstsq(c_y, y, rcond=None)[0]
-    lqr.reset()
-    lqr._predicted = lqr.ad @ estimate + lqr.bd @ current
-    if lqr.kz.shape[1] and y.size == lqr.cy.shape[0]:
-        y_next = y.copy()  # the next measurement, extrapolated as in ControllerHost
-        y_next[: y.size // 2] += lqr.sample_time * y[y.size // 2:]
-        following = lqr._predicted + lqr.estimator_gain @ (y_next - lqr.cy @ lqr._predicted)
-        lqr._integral = np.linalg.lstsq(lqr.kz, -(current + lqr.kx @ following),
-                                        rcond=None)[0]
+                      block(xc, c.A) + c.B @ v_k])
 
 
 @dataclass
@@ -296,8 +251,8 @@ class ControllerHost:
             self.offset = np.zeros_like(self.offset)
             self._transferring = False
             if self.last_position is not None:
-                initialize(self.active, self.last_position, self.last_velocity,
-                           self.last_current)
+                self.active.initialize(self.last_position, self.last_velocity,
+                                       self.last_current)
 
     def switch(self, controller: str, parameters: Mapping[str, str] | None = None
                ) -> SwitchReport:
@@ -355,7 +310,7 @@ class ControllerHost:
         if self.last_position is None:
             candidate.reset()
             return np.zeros_like(self.last_current)
-        initialize(candidate, self.last_position, self.last_velocity, self.last_current)
+        candidate.initialize(self.last_position, self.last_velocity, self.last_current)
         probe = copy.deepcopy(candidate)  # the prediction must not advance the candidate
         position = self.last_position  # next measurement, extrapolated by the velocity
         if self.last_velocity is not None:

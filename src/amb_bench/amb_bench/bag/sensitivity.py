@@ -64,9 +64,7 @@ def model_sensitivity(config: BenchConfig, frequencies: Sequence[float],
     plant = control.c2d(control.ss(ss.A, ss.B, measured, np.zeros((len(measured),
                                                                       ss.B.shape[1]))), dt,
                         method="zoh")
-    a_c, b_c, c_c, d_c = build_controller(config).discrete_system(config.sensors.velocity)
-    controller = control.ss(a_c, b_c, c_c, d_c, dt) if a_c.size else \
-        control.ss([], [], [], d_c, dt)
+    controller = build_controller(config).discrete_system(config.sensors.velocity)
     loop = plant * controller  # measured signals -> measured signals
     n = loop.noutputs
     sens = control.feedback(control.ss([], [], [], np.eye(n), dt), loop, sign=1)
