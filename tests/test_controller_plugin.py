@@ -4,7 +4,10 @@ A throw-away package (a module and a ``.dist-info`` with one line in ``entry_poi
 group ``amb_controller.controllers``) is put on PYTHONPATH of a fresh interpreter: the config
 accepts its ``controller.type``, the registry builds it, and the switching host switches to
 it through the stability interlock.  Without it on the path, the same name is refused on
-load.  Run in subprocesses because the registry reads the entry points once, on import.
+load.  A plug-in that subclasses ``amb_controller.interface.Controller`` with only update,
+reset and discrete_system gets the default hand-over (``initialize`` = ``reset``) and no
+diagnostics; an object that does not implement the interface is refused by name.  Run in
+subprocesses because the registry reads the entry points once, on import.
 """
 
 from __future__ import annotations
@@ -29,6 +32,46 @@ class StiffPD(DecentralizedPD):
     def __init__(self, config, n_axes=4):
         super().__init__(config, n_axes)
         self.k_p, self.k_d = 1.25 * self.k_p, 1.25 * self.k_d
+
+
+import control
+import numpy as np
+from amb_controller.interface import ControlOutput, Controller
+
+
+class StaticPD(Controller):
+    """Eq. 17 on measured velocities; the members it does not define are the defaults."""
+
+    name = "static_pd"
+
+    def __init__(self, config, n_axes=4):
+        self.k_p, self.k_d = config.controller.k_p, config.controller.k_d
+        self.sample_time, self.n_axes = config.sample_time, n_axes
+        self.resets = 0
+
+    def update(self, position, velocity=None):
+        return ControlOutput(-(self.k_p * np.asarray(position)
+                               + self.k_d * np.asarray(velocity)), False)
+
+    def reset(self):
+        self.resets += 1
+
+    def discrete_system(self, measured_velocity):
+        n, eye = self.n_axes, np.eye(self.n_axes)
+        return control.ss(np.zeros((0, 0)), np.zeros((0, 2 * n)), np.zeros((n, 0)),
+                          -np.hstack([self.k_p * eye, self.k_d * eye]), self.sample_time)
+
+
+class Bare:
+    """update only: not a controller."""
+
+    name = "bare"
+
+    def __init__(self, config):
+        pass
+
+    def update(self, position, velocity=None):
+        return ControlOutput(np.zeros(4), False)
 '''
 
 PROBE = textwrap.dedent('''
@@ -48,11 +91,22 @@ PROBE = textwrap.dedent('''
         broken = "built"
     except ValueError as error:
         broken = str(error)
+    try:
+        build_controller(load_config("rigid_seed000", ["controller.type=bare"]))
+        bare = "built"
+    except ValueError as error:
+        bare = str(error)
+    minimal = ControllerHost(load_config("rigid_seed000"))
+    minimal.update(x, v)  # a last measurement: the switch hands over with initialize
+    minimal_report = minimal.switch("static_pd")
     print(json.dumps({"registered": sorted(CONTROLLERS), "type": type(controller).__name__,
                       "unavailable": sorted(UNAVAILABLE), "broken": broken,
                       "k_p": controller.k_p, "k_d": controller.k_d,
                       "currents": controller.update(x, v).currents.tolist(),
-                      "switched": report.ok, "active": host.name}))
+                      "switched": report.ok, "active": host.name, "bare": bare,
+                      "minimal": [minimal_report.ok, minimal.name, minimal.active.resets,
+                                  minimal.active.diagnostics(), minimal.active.description,
+                                  minimal.active.measured_velocity]}))
 ''')
 
 
@@ -74,12 +128,14 @@ def test_controller_of_another_package_is_one_class_and_one_entry_point(tmp_path
                                    "Version: 0.1\n")
     (info / "entry_points.txt").write_text("[amb_controller.controllers]\n"
                                            "stiff_pd = amb_test_plugin:StiffPD\n"
+                                           "static_pd = amb_test_plugin:StaticPD\n"
+                                           "bare = amb_test_plugin:Bare\n"
                                            "broken_pd = amb_no_such_module:PD\n")
     result = run_probe(str(tmp_path))
     assert result.returncode == 0, result.stderr[-3000:]
     got = json.loads(result.stdout.strip().splitlines()[-1])
     base = load_config("rigid_seed000").controller  # seed 000 §3.1 defaults
-    assert got["registered"] == ["lqr", "pd", "smc", "stiff_pd"]
+    assert got["registered"] == ["bare", "lqr", "pd", "smc", "static_pd", "stiff_pd"]
     # a plugin that does not import is unavailable, by name, and breaks nothing else
     assert got["unavailable"] == ["broken_pd"]
     assert "controller.type: 'broken_pd' is not available (amb_no_such_module:PD does not " \
@@ -89,6 +145,10 @@ def test_controller_of_another_package_is_one_class_and_one_entry_point(tmp_path
     x, v = [1e-5, -2e-5, 0.0, 3e-6], [1e-3, 0.0, -2e-3, 0.0]  # eq. 17 with the scaled gains
     want = [-(1.25 * base.k_p * xi + 1.25 * base.k_d * vi) for xi, vi in zip(x, v, strict=True)]
     assert np.allclose(got["currents"], want, rtol=1e-12, atol=0)
+    # the defaults of the protocol: initialize = reset (once, at the hand-over), no counters
+    assert got["minimal"] == [True, "static_pd", 1, {}, "", True]
+    assert "controller.type: 'bare' builds a Bare that does not implement " \
+           "amb_controller.interface.Controller" in got["bare"]
 
     refused = run_probe(None)
     assert refused.returncode != 0
