@@ -1,9 +1,11 @@
 """Reading bags: a bag folder (metadata.yaml + .mcap) or a bare .mcap file.
 
-Every record is read with CRCs checked (``amb_bench.bag.mcapio.read_file``), so a truncated,
-empty or corrupted file is found when the bag is opened; the error names the file.  Messages
-are decoded with the definitions embedded in the bag only (``mcap_ros2`` dynamic decoders
-built from each schema), never with the installed message packages.
+The file is walked record by record with ``mcap``'s ``StreamReader`` (:func:`read_records`),
+every chunk's CRC checked, so a truncated, empty or corrupted file is found when the bag is
+opened; the error names the file and the byte offset of the faulty record or chunk.  The
+same walk salvages a damaged file for ``amb bag recover``.  Messages are decoded with the
+definitions embedded in the bag only (``mcap_ros2.decoder.DecoderFactory`` builds a decoder
+from each schema), never with the installed message packages.
 """
 
 from __future__ import annotations
@@ -13,18 +15,132 @@ import struct
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import BinaryIO
 
 import yaml
-from mcap.exceptions import McapError
-from mcap_ros2._dynamic import generate_dynamic
+import zstandard
+from mcap.exceptions import EndOfFile, InvalidMagic, McapError, UnsupportedCompressionError
+from mcap.records import Channel, Chunk, Footer, McapRecord, Message, Metadata, Schema
+from mcap.stream_reader import CRCValidationError, StreamReader, breakup_chunk
+from mcap_ros2.decoder import DecoderFactory
 
-from amb_bench.bag.mcapio import Channel, McapFormatError, Message, Schema, read_file
 from amb_bench.bag.writer import AMB_METADATA, BagError
 
-#: what the mcap and CDR code raise on damaged data
-READ_ERRORS = (McapError, McapFormatError, EOFError, struct.error, ValueError, KeyError,
-               IndexError, OverflowError, UnicodeDecodeError, MemoryError, AssertionError,
-               TypeError)
+#: what each chunk compression's decompressor raises on data that is not its format
+DECOMPRESSION_ERRORS = {"zstd": zstandard.ZstdError, "lz4": RuntimeError}
+RECOVER_HINT = "`amb bag recover` rebuilds what is complete"
+
+
+@dataclass
+class Records:
+    """What a walk through an MCAP file found."""
+
+    path: Path
+    schemas: dict[int, Schema] = field(default_factory=dict)
+    channels: dict[int, Channel] = field(default_factory=dict)
+    messages: list[Message] = field(default_factory=list)
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    chunks: int = 0  # intact chunks read
+    damaged: list[BagError] = field(default_factory=list)  # chunks dropped (salvage only)
+    stopped: BagError | None = None  # why the walk ended before the footer (salvage only)
+
+    def keep(self, record: McapRecord) -> None:
+        if isinstance(record, Message):
+            self.messages.append(record)
+        elif isinstance(record, Schema):
+            self.schemas[record.id] = record
+        elif isinstance(record, Channel):
+            self.channels[record.id] = record
+        elif isinstance(record, Metadata):
+            self.metadata[record.name] = dict(record.metadata)
+
+
+def top_level_records(path: Path, stream: BinaryIO) -> Iterator[tuple[int, McapRecord]]:
+    """(byte offset, record) of each record outside the chunks, in file order, up to the
+    footer; BagError where the file ends inside a record or a record cannot be parsed."""
+    size = path.stat().st_size
+    records = StreamReader(stream, emit_chunks=True, record_size_limit=size).records
+    while True:
+        offset = stream.tell()
+        try:
+            record = next(records)
+        except StopIteration:
+            return
+        except InvalidMagic:
+            raise BagError(f"{path}: corrupted or not an MCAP file (no MCAP magic at byte "
+                           f"{offset})") from None
+        except (EndOfFile, struct.error, McapError) as error:
+            # a short read of a field (struct.error, EndOfFile) or a length beyond the file
+            # (RecordLengthLimitExceeded): the record runs past the end of the file
+            where = f"the file ({size} bytes) ends before the footer" if offset >= size \
+                else f"the record at byte {offset} runs past the end of the file ({size} bytes)"
+            raise BagError(f"{path}: truncated: {where} ({type(error).__name__}: {error}); "
+                           f"{RECOVER_HINT}") from None
+        except UnicodeDecodeError as error:
+            raise BagError(f"{path}: corrupted: the record at byte {offset} holds no valid "
+                           f"text ({error}); {RECOVER_HINT}") from None
+        yield offset, record
+
+
+def chunk_records(path: Path, offset: int, chunk: Chunk) -> list[McapRecord]:
+    """The records of the chunk at ``offset``, decompressed and CRC-checked."""
+    where = f"{path}: chunk at byte {offset}"
+    if chunk.compression not in ("", *DECOMPRESSION_ERRORS):
+        raise BagError(f"{where}: unknown chunk compression {chunk.compression!r} (MCAP knows "
+                       "'', 'zstd' and 'lz4')")
+    try:
+        return breakup_chunk(chunk, validate_crc=True)
+    except CRCValidationError:
+        raise BagError(f"{where}: CRC mismatch (corrupted data)") from None
+    except UnsupportedCompressionError as error:
+        raise BagError(f"{where}: {error}") from None
+    except DECOMPRESSION_ERRORS.get(chunk.compression, ()) as error:
+        raise BagError(f"{where}: {chunk.compression} data does not decompress "
+                       f"({type(error).__name__}: {error})") from None
+    except (EndOfFile, struct.error, UnicodeDecodeError) as error:
+        raise BagError(f"{where}: records overrun the chunk ({type(error).__name__}: "
+                       f"{error})") from None
+
+
+def read_records(path: Path, salvage: bool = False) -> Records:
+    """Every record of an MCAP file, chunk CRCs checked.
+
+    Strict (``salvage=False``): the first fault raises BagError, as does a file without
+    footer.  ``salvage=True`` (recovery): a damaged chunk is dropped and counted in
+    ``damaged``, and the walk ends where the file does (``stopped`` says why).
+    """
+    found = Records(path)
+    footer = False
+    with open(path, "rb") as stream:
+        walk = top_level_records(path, stream)
+        while True:
+            try:
+                offset, record = next(walk)
+            except StopIteration:
+                break
+            except BagError as error:
+                if not salvage:
+                    raise
+                found.stopped = error
+                break
+            if isinstance(record, Chunk):
+                try:
+                    inner = chunk_records(path, offset, record)
+                except BagError as error:
+                    if not salvage:
+                        raise
+                    found.damaged.append(error)
+                    continue
+                found.chunks += 1
+                for item in inner:
+                    found.keep(item)
+            elif isinstance(record, Footer):
+                footer = True
+            else:
+                found.keep(record)
+    if not footer and not salvage:
+        raise BagError(f"{path}: truncated: no footer record; {RECOVER_HINT}")
+    return found
 
 
 @dataclass
@@ -38,7 +154,7 @@ class Bag:
     messages: list[Message]
     metadata_records: dict[str, dict[str, str]]
     metadata: dict | None = None  # metadata.yaml's rosbag2_bagfile_information
-    _decoders: dict[int, object] = field(default_factory=dict, repr=False)
+    _factory: DecoderFactory = field(default_factory=DecoderFactory, repr=False)
 
     @property
     def topics(self) -> dict[str, str]:
@@ -59,21 +175,27 @@ class Bag:
             return self.metadata_records[AMB_METADATA]
         return dict((self.metadata or {}).get("custom_data") or {})
 
+    def decoder(self, channel: Channel):
+        """The CDR decoder built from the channel's schema (the factory keeps it)."""
+        schema = self.schemas[channel.schema_id]
+        try:
+            decoder = self._factory.decoder_for(channel.message_encoding, schema)
+        except (McapError, ValueError, NotImplementedError) as error:  # what the parser raises
+            raise BagError(f"{self.path}: schema {schema.name} cannot be parsed "
+                           f"({error})") from None
+        if decoder is None:
+            raise BagError(f"{self.path}: {channel.topic}: no decoder for message encoding "
+                           f"{channel.message_encoding!r} with schema encoding "
+                           f"{schema.encoding!r} (expected cdr and ros2msg)")
+        return decoder
+
     def decode(self, message: Message):
         """The message decoded with the bag's own schema for its channel."""
         channel = self.channels[message.channel_id]
-        decoder = self._decoders.get(channel.schema_id)
-        if decoder is None:
-            schema = self.schemas[channel.schema_id]
-            try:
-                decoder = generate_dynamic(schema.name, schema.data.decode())[schema.name]
-            except READ_ERRORS as error:
-                raise BagError(f"{self.path}: schema {schema.name} cannot be parsed "
-                               f"({error})") from None
-            self._decoders[channel.schema_id] = decoder
+        decoder = self.decoder(channel)
         try:
             return decoder(message.data)
-        except READ_ERRORS as error:
+        except (struct.error, ValueError) as error:  # CDR shorter than, or unlike, the schema
             raise BagError(f"{self.path}: message on {channel.topic} at log time "
                            f"{message.log_time} cannot be decoded ({error})") from None
 
@@ -132,15 +254,8 @@ def open_bag(path: str | os.PathLike) -> Bag:
     size = file.stat().st_size
     if size == 0:
         raise BagError(f"{file}: empty file (0 bytes), not an MCAP bag")
-    try:
-        contents = read_file(file)
-    except READ_ERRORS as error:
-        kind = "truncated" if "truncated" in str(error) or "past the end" in str(error) \
-            else "corrupted"
-        raise BagError(f"{file}: {kind} or not an MCAP file ({error}); "
-                       "`amb bag recover` rebuilds what is complete") from None
-    bag = Bag(file, folder, contents.schemas, contents.channels, contents.messages,
-              contents.metadata)
+    found = read_records(file)
+    bag = Bag(file, folder, found.schemas, found.channels, found.messages, found.metadata)
     for m in bag.messages:
         if m.channel_id not in bag.channels:
             raise BagError(f"{file}: message on unknown channel {m.channel_id}")

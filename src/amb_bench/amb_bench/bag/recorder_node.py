@@ -13,7 +13,8 @@ message info), both in ns of the system clock, as rosbag2 records them.
 
 Parameters: ``output`` (bag folder, must not exist or be empty), ``topics`` (names;
 types of the bench topics are known, others are discovered), ``config`` / ``overrides``
-(stored in the bag with the git revision), ``chunk_size`` [bytes], ``gate_topic`` (default
+(stored in the bag with the git revision), ``chunk_size`` [bytes], ``compression`` (of the
+MCAP chunks: ``""`` none, ``zstd`` or ``lz4``), ``gate_topic`` (default
 ``/amb/state``: subscribed last, once every other ``sample_topics`` topic has a publisher,
 so that a plant that waits for its /amb/state readers starts only when the recorder is
 ready),
@@ -86,6 +87,8 @@ class RecorderNode(Node):
                              read_only=True))
         config = ros_io.declare_config(self)
         chunk_size = d(self, "chunk_size", DEFAULT_CHUNK_SIZE, "MCAP chunk size [bytes]")
+        compression = d(self, "compression", "", "MCAP chunk compression: '' (none), zstd, lz4",
+                        read_only=True)
         self.gate_topic = d(self, "gate_topic", ros_io.TOPIC_STATE,
                             "topic subscribed last, once the others have publishers")
         self.until_sample = d(self, "until_sample", -1,
@@ -104,7 +107,7 @@ class RecorderNode(Node):
             raise ValueError(f"drain_quiet: must be in (0, {DRAIN_MAX}] s, got "
                              f"{self.drain_quiet}")
         self.writer = BagWriter(self.output, run_info(config, recorder="recorder_node"),
-                                chunk_size=chunk_size)
+                                chunk_size=chunk_size, compression=compression)
         self.subscriptions_by_topic: dict[str, object] = {}
         self.types: dict[str, str] = {}
         self.requested: dict[str, tuple[str, str]] = {}

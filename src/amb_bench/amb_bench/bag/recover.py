@@ -2,8 +2,9 @@
 
 The writer hands every finished chunk to the OS as one write, so a killed recorder leaves a
 file whose complete chunks are intact and whose end (the chunk being filled, summary,
-footer) is missing.  Recovery reads records in order until the file ends, keeps every chunk
-that is complete and passes its CRC, and writes them as a new bag (schemas, channels and
+footer) is missing.  Recovery walks the records with the reader's own walk
+(:func:`amb_bench.bag.reader.read_records` with ``salvage``) until the file ends, keeps
+every chunk that is complete and passes its CRC, and writes them as a new bag (schemas, channels and
 QoS from the damaged file; config and revision from its leading ``amb_bench`` metadata
 record).  The damaged file is kept beside it as ``<name>.damaged``.
 """
@@ -17,10 +18,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
-from mcap.records import Channel, Chunk, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader, breakup_chunk
 
-from amb_bench.bag.reader import READ_ERRORS
+from amb_bench.bag.reader import read_records
 from amb_bench.bag.writer import AMB_METADATA, BagError, BagWriter, bag_file_name
 
 
@@ -49,63 +48,20 @@ def damaged_file(folder: Path) -> Path:
     return files[0]
 
 
-def scan(path: Path):
-    """(schemas, channels, messages, custom_data, chunks, damaged, truncated) of a file."""
-    schemas: dict[int, Schema] = {}
-    channels: dict[int, Channel] = {}
-    messages: list[Message] = []
-    custom: dict[str, str] = {}
-    chunks = damaged = 0
-    truncated = False
-    size = path.stat().st_size
-    if size == 0:
-        raise BagError(f"{path}: empty file (0 bytes), nothing to recover")
-    with open(path, "rb") as stream:
-        reader = StreamReader(stream, emit_chunks=True, record_size_limit=size)
-        records = reader.records
-        while True:
-            try:
-                record = next(records)
-            except StopIteration:
-                break
-            except READ_ERRORS:
-                truncated = True
-                break
-            if isinstance(record, Chunk):
-                try:
-                    inner = breakup_chunk(record, validate_crc=True)
-                except READ_ERRORS:
-                    damaged += 1
-                    continue
-                chunks += 1
-                for item in inner:
-                    keep(item, schemas, channels, messages)
-            elif isinstance(record, Metadata) and record.name == AMB_METADATA:
-                custom = dict(record.metadata)
-            else:
-                keep(record, schemas, channels, messages)
-    if chunks == 0 and not messages and not channels:
-        raise BagError(f"{path}: no complete chunk in the file (not an MCAP bag, or cut "
-                       "before the first chunk was written)")
-    return schemas, channels, messages, custom, chunks, damaged, truncated
-
-
-def keep(record, schemas, channels, messages) -> None:
-    if isinstance(record, Schema):
-        schemas[record.id] = record
-    elif isinstance(record, Channel):
-        channels[record.id] = record
-    elif isinstance(record, Message):
-        messages.append(record)
-
-
 def recover(folder: str | os.PathLike) -> Recovery:
     """Rebuild the bag in ``folder`` from its complete chunks; metadata.yaml is rewritten."""
     folder = Path(folder)
     if not folder.is_dir():
         raise BagError(f"{folder}: not a bag folder")
     path = damaged_file(folder)
-    schemas, channels, messages, custom, chunks, damaged, truncated = scan(path)
+    if path.stat().st_size == 0:
+        raise BagError(f"{path}: empty file (0 bytes), nothing to recover")
+    found = read_records(path, salvage=True)
+    if found.chunks == 0 and not found.messages and not found.channels:
+        raise BagError(f"{path}: no complete chunk in the file (not an MCAP bag, or cut "
+                       f"before the first chunk was written): {found.stopped}")
+    custom = found.metadata.get(AMB_METADATA, {})
+    schemas, channels = found.schemas, found.channels
     with tempfile.TemporaryDirectory(dir=folder.parent, prefix=".recover_") as tmp:
         out = Path(tmp) / folder.name
         writer = BagWriter(out, custom)
@@ -121,7 +77,7 @@ def recover(folder: str | os.PathLike) -> Recovery:
                              type_hash=channel.metadata.get("topic_type_hash", ""))
         by_id = {i: c.topic for i, c in channels.items()}
         saved = 0
-        for m in messages:
+        for m in found.messages:
             if m.channel_id in by_id:
                 writer.write(by_id[m.channel_id], m.data, m.log_time, m.publish_time)
                 saved += 1
@@ -132,4 +88,5 @@ def recover(folder: str | os.PathLike) -> Recovery:
         shutil.move(str(out / bag_file_name(out)), target)
         shutil.move(str(out / "metadata.yaml"), folder / "metadata.yaml")
     topics = {t.name: t.count for t in writer.topics.values()}
-    return Recovery(folder, saved, chunks, damaged, truncated, topics)
+    return Recovery(folder, saved, found.chunks, len(found.damaged), found.stopped is not None,
+                    topics)

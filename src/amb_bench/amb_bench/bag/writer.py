@@ -1,16 +1,18 @@
 """Writer of rosbag2-compatible MCAP bags (what rosbag2 Jazzy's mcap storage plugin writes).
 
 A bag is a folder with ``<name>_0.mcap`` and ``metadata.yaml`` (version 9,
-``rosbag2_bagfile_information``).  The MCAP file has profile ``ros2``; one schema per
-message type, named ``pkg/msg/Type``, encoding ``ros2msg``, text from
-:func:`definitions.full_text`; one channel per topic, message encoding ``cdr``, metadata
-``offered_qos_profiles`` (YAML) and ``topic_type_hash``; messages with log time (receive
-time) and publish time; chunks of ``chunk_size`` bytes, uncompressed, each handed to the
-OS in one write when complete (``mcapio.McapFileWriter``; a killed recorder leaves every
-finished chunk).  An ``amb_bench`` metadata record with the config and git revision of the
-run comes first; at the end a ``rosbag2`` metadata record (``serialized_metadata``), the
-summary and the footer.  Unlike rosbag2's default (``noChunkCRC``) the chunks carry CRCs,
-so a flipped bit is found on reading.
+``rosbag2_bagfile_information``).  The MCAP file is written by ``mcap.writer.Writer``:
+profile ``ros2``; one schema per message type, named ``pkg/msg/Type``, encoding
+``ros2msg``, text from :func:`definitions.full_text`; one channel per topic, message
+encoding ``cdr``, metadata ``offered_qos_profiles`` (YAML) and ``topic_type_hash``;
+messages with log time (receive time) and publish time; chunks of ``chunk_size`` bytes
+with message indexes and CRCs, uncompressed by default or ``zstd`` / ``lz4`` (rosbag2's
+default through mcap's ``McapWriterOptions`` is zstd; uncompressed chunks cost no CPU in
+the recorder).  The file is opened unbuffered, so each finished chunk goes to the OS in
+the one write the Writer makes of it: a killed recorder leaves every finished chunk.  An
+``amb_bench`` metadata record with the config and git revision of the run comes first; at
+the end a ``rosbag2`` metadata record (``serialized_metadata``), the summary (schemas,
+channels, statistics, chunk and metadata indexes, summary offsets) and the footer.
 """
 
 from __future__ import annotations
@@ -21,15 +23,19 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
+from mcap.exceptions import UnsupportedCompressionError
+from mcap.writer import CompressionType, Writer
 
 from amb_bench.bag import definitions
-from amb_bench.bag.mcapio import McapFileWriter
 from amb_bench.bag.qos import BENCH_PROFILE, dump_profiles
 
 METADATA_VERSION = 9
 ROS_DISTRO = "jazzy"
 DEFAULT_CHUNK_SIZE = 768 * 1024  # mcap::McapWriterOptions default, as rosbag2 uses it
 AMB_METADATA = "amb_bench"  # name of the MCAP metadata record with config and revision
+#: chunk compressions by the name the MCAP Chunk record stores ("" for none)
+COMPRESSIONS = {"": CompressionType.NONE, "none": CompressionType.NONE,
+                "zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4}
 
 
 class BagError(RuntimeError):
@@ -50,22 +56,58 @@ def bag_file_name(folder: Path) -> str:
     return f"{folder.name}_0.mcap"
 
 
+class WriteThrough:
+    """A new file written without a user-space buffer: every ``write`` reaches the OS."""
+
+    def __init__(self, path: Path) -> None:
+        self.file = open(path, "xb", buffering=0)  # noqa: SIM115 - closed by close()
+        self.offset = 0
+
+    def write(self, data: bytes) -> int:
+        view = memoryview(data)
+        while view:
+            view = view[self.file.write(view):]
+        self.offset += len(data)
+        return len(data)
+
+    def tell(self) -> int:
+        return self.offset
+
+    def flush(self) -> None:
+        """Nothing is held back."""
+
+    def close(self) -> None:
+        self.file.close()
+
+
 class BagWriter:
     """Writes one bag folder; ``add_topic`` before ``write``; ``close`` finalizes it."""
 
     def __init__(self, folder: str | os.PathLike, custom_data: Mapping[str, str] | None = None,
-                 chunk_size: int = DEFAULT_CHUNK_SIZE) -> None:
+                 chunk_size: int = DEFAULT_CHUNK_SIZE, compression: str = "") -> None:
         self.folder = Path(folder)
+        if compression not in COMPRESSIONS:
+            raise BagError(f"{self.folder}: chunk compression {compression!r} is not one of "
+                           f"{sorted(COMPRESSIONS)}")
         if self.folder.exists() and any(self.folder.iterdir()):
             raise BagError(f"{self.folder}: output folder exists and is not empty")
         self.folder.mkdir(parents=True, exist_ok=True)
         self.path = self.folder / bag_file_name(self.folder)
         self.custom_data = {str(k): str(v) for k, v in (custom_data or {}).items()}
-        self.writer = McapFileWriter(self.path, chunk_size)
+        self.file = WriteThrough(self.path)
+        try:
+            self.writer = Writer(self.file, chunk_size=chunk_size,
+                                 compression=COMPRESSIONS[compression])
+        except UnsupportedCompressionError as error:
+            self.file.close()
+            raise BagError(f"{self.path}: {error}") from None
+        self.writer.start(profile="ros2", library="amb_bench")
         # first, so that a bag cut by SIGKILL still says how it was made (and again at the end)
         self.writer.add_metadata(AMB_METADATA, self.custom_data)
         self.topics: dict[str, Topic] = {}
         self.schemas: dict[str, int] = {}
+        self.start_time: int | None = None  # [ns] first and last log time
+        self.end_time = 0
         self.closed = False
 
     def add_topic(self, name: str, type_name: str,
@@ -80,12 +122,12 @@ class BagWriter:
             return self.topics[name]
         if type_name not in self.schemas:
             text = definitions.full_text(type_name) if definition is None else definition
-            self.schemas[type_name] = self.writer.add_schema(type_name, "ros2msg",
-                                                             text.encode())
+            self.schemas[type_name] = self.writer.register_schema(type_name, "ros2msg",
+                                                                  text.encode())
         profiles = [dict(p) for p in offered_qos_profiles]
         digest = definitions.type_hash(type_name) if type_hash is None else type_hash
-        channel = self.writer.add_channel(
-            name, self.schemas[type_name], "cdr",
+        channel = self.writer.register_channel(
+            name, "cdr", self.schemas[type_name],
             {"offered_qos_profiles": dump_profiles(profiles), "topic_type_hash": digest})
         self.topics[name] = Topic(name, type_name, profiles, digest, channel)
         return self.topics[name]
@@ -94,9 +136,13 @@ class BagWriter:
               publish_time: int | None = None) -> None:
         """One serialized (CDR) message; times in ns (log: received, publish: sent)."""
         entry = self.topics[topic]
-        self.writer.add_message(entry.channel_id, log_time,
-                                log_time if publish_time is None else publish_time, data)
+        self.writer.add_message(entry.channel_id, log_time, data,
+                                log_time if publish_time is None else publish_time)
         entry.count += 1
+        if self.start_time is None or log_time < self.start_time:
+            self.start_time = log_time
+        if log_time > self.end_time:
+            self.end_time = log_time
 
     @property
     def message_count(self) -> int:
@@ -105,18 +151,19 @@ class BagWriter:
     def metadata(self) -> dict:
         """The ``metadata.yaml`` tree (rosbag2 version 9)."""
         return bag_metadata(self.path.name, list(self.topics.values()),
-                            self.writer.start_time or 0, self.writer.end_time, self.custom_data)
+                            self.start_time or 0, self.end_time, self.custom_data)
 
     def close(self) -> dict:
         """Finish the MCAP file (summary, metadata records) and write metadata.yaml."""
         if self.closed:
             return self.metadata()
         self.closed = True
-        self.writer.flush_chunk()
+        self.writer.flush()  # the last chunk before the closing metadata record
         info = self.metadata()
         self.writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(
             info["rosbag2_bagfile_information"], sort_keys=False)})
         self.writer.finish()
+        self.file.close()
         write_metadata_file(self.folder, info)
         return info
 
