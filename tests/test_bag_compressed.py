@@ -3,6 +3,7 @@
 Each reference bag is written again by the ``mcap`` library's own Writer (independent of
 amb_bench's writer) with compressed chunks; amb_bench's reader must give the same messages
 and ``amb assess`` the same report.  A damaged compressed chunk is refused by name.
+amb_bench's own writer compresses its chunks as asked.
 """
 
 from __future__ import annotations
@@ -96,6 +97,48 @@ def test_damaged_compressed_chunk_is_refused_by_name(tmp_path, compression, wher
     with pytest.raises(BagError, match=rf"chunk at byte {first.chunk_start_offset}: "
                                        rf"{expected}"):
         open_bag(folder)
+
+
+def copy_with_bag_writer(source: Path, target: Path, compression: str) -> Path:
+    """The bag ``source`` written again by amb_bench's BagWriter with small chunks."""
+    from amb_bench.bag.writer import BagWriter
+
+    bag = open_bag(source)
+    writer = BagWriter(target, bag.run_info, chunk_size=64 * 1024, compression=compression)
+    for channel in bag.channels.values():
+        schema = bag.schemas[channel.schema_id]
+        writer.add_topic(channel.topic, schema.name, definition=schema.data.decode())
+    for m in bag.messages:
+        writer.write(bag.channels[m.channel_id].topic, m.data, m.log_time, m.publish_time)
+    writer.close()
+    return target
+
+
+@pytest.mark.parametrize("compression", ["zstd", "lz4", ""])
+def test_bag_writer_compresses_chunks_as_asked(tmp_path, compression):
+    """BagWriter's chunks carry the compression asked for (none by default), read back by
+    amb_bench and, independently, by rosbags with the same messages."""
+    from rosbags.rosbag2 import Reader
+
+    folder = copy_with_bag_writer(SOURCE, tmp_path / "bag", compression)
+    with open(next(folder.glob("*.mcap")), "rb") as f:
+        chunks = make_reader(f).get_summary().chunk_indexes
+    assert len(chunks) > 3 and {c.compression for c in chunks} == {compression}
+    ratio = sum(c.compressed_size for c in chunks) / sum(c.uncompressed_size for c in chunks)
+    assert ratio < 0.8 if compression else ratio == 1.0
+    original = open_bag(SOURCE)
+    assert messages(open_bag(folder)) == messages(original)
+    with Reader(folder) as reader:
+        assert [(c.topic, t, bytes(d)) for c, t, d in reader.messages()] == \
+            [(topic, log, data) for topic, log, _, data in messages(original)]
+
+
+def test_unknown_compression_is_refused_by_name(tmp_path):
+    from amb_bench.bag.writer import BagWriter
+
+    with pytest.raises(BagError, match=r"chunk compression 'brotli' is not one of"):
+        BagWriter(tmp_path / "bag", compression="brotli")
+    assert not (tmp_path / "bag").exists()
 
 
 def test_whole_file_compressed_bag_is_refused_with_what_to_do(tmp_path):
