@@ -19,7 +19,13 @@ from typing import BinaryIO
 
 import yaml
 import zstandard
-from mcap.exceptions import EndOfFile, InvalidMagic, McapError, UnsupportedCompressionError
+from mcap.exceptions import (
+    EndOfFile,
+    InvalidMagic,
+    McapError,
+    RecordLengthLimitExceeded,
+    UnsupportedCompressionError,
+)
 from mcap.records import Channel, Chunk, Footer, McapRecord, Message, Metadata, Schema
 from mcap.stream_reader import CRCValidationError, StreamReader, breakup_chunk
 from mcap_ros2.decoder import DecoderFactory
@@ -69,16 +75,16 @@ def top_level_records(path: Path, stream: BinaryIO) -> Iterator[tuple[int, McapR
         except InvalidMagic:
             raise BagError(f"{path}: corrupted or not an MCAP file (no MCAP magic at byte "
                            f"{offset})") from None
-        except (EndOfFile, struct.error, McapError) as error:
+        except (EndOfFile, struct.error, RecordLengthLimitExceeded) as error:
             # a short read of a field (struct.error, EndOfFile) or a length beyond the file
             # (RecordLengthLimitExceeded): the record runs past the end of the file
             where = f"the file ({size} bytes) ends before the footer" if offset >= size \
                 else f"the record at byte {offset} runs past the end of the file ({size} bytes)"
             raise BagError(f"{path}: truncated: {where} ({type(error).__name__}: {error}); "
                            f"{RECOVER_HINT}") from None
-        except UnicodeDecodeError as error:
-            raise BagError(f"{path}: corrupted: the record at byte {offset} holds no valid "
-                           f"text ({error}); {RECOVER_HINT}") from None
+        except (UnicodeDecodeError, McapError) as error:
+            raise BagError(f"{path}: corrupted: the record at byte {offset} cannot be parsed "
+                           f"({type(error).__name__}: {error}); {RECOVER_HINT}") from None
         yield offset, record
 
 
