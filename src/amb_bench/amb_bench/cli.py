@@ -9,6 +9,7 @@
              [--support free|pd] [--modes N]
     amb analyze CONFIG --smc-gains --json
     amb study smc CONFIG -o DIR [--speeds RPM...] [--lambdas L...] [--target M] [--json]
+    amb config --keys [--format text|markdown]
 """
 
 from __future__ import annotations
@@ -124,6 +125,12 @@ def build_parser() -> argparse.ArgumentParser:
     study.add_argument("--unbalance-speed", type=positive_float, default=6963.0,
                        help="speed [rpm] of --unbalance-force [6963]")
     study.add_argument("--json", action="store_true", help="print the summary as JSON")
+    config = sub.add_parser("config", help="the config keys (type, default, models, check)",
+                            description="print the table of config keys from the schema")
+    config.add_argument("--keys", action="store_true", required=True,
+                        help="print one row per dotted config key")
+    config.add_argument("--format", choices=("text", "markdown"), default="text",
+                        help="plain columns or a markdown table [text]")
     bag_commands.add_run_options(sub.choices["run"])  # --record DIR
     bag_commands.add_parsers(sub)  # record, bag, replay, assess
     return parser
@@ -138,6 +145,11 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _interrupt)
     if args.command == "switch":
         return cmd_switch(args)
+    if args.command == "config":
+        from amb_bench.config_keys import table
+
+        print(table(args.format), end="")
+        return 0
     if args.command in bag_commands.COMMANDS:
         return bag_commands.run(args)
     try:

@@ -32,17 +32,21 @@ class Field:
     kind: str  # "float", "int", "bool", "str", "floats", "ints", "matrix" (list of rows)
     required: bool = True
     default: Any = None
-    check: Callable[[Any], str | None] | None = None  # returns a complaint or None
+    check: Callable[[Any], str | None] | None = None  # returns a complaint or None;
+    # its docstring states the rule in a few words (the "check" column of `amb config --keys`)
     length: int | None = None  # for "floats", "ints"
     models: tuple[str, ...] | None = None  # models that use the key (None: every model);
     # for the others the key is rejected when given and is None in the validated tree
+    description: str = ""  # meaning, symbol and unit [in brackets], citing the seed equation
 
 
 def _positive(value: float) -> str | None:
+    """> 0"""
     return None if value > 0 else f"must be > 0, got {value}"
 
 
 def _non_negative(value: float) -> str | None:
+    """>= 0"""
     return None if value >= 0 else f"must be >= 0, got {value}"
 
 
@@ -50,40 +54,48 @@ def _one_of(*choices: str) -> Callable[[Any], str | None]:
     def check(value: str) -> str | None:
         return None if value in choices else f"must be one of {list(choices)}, got {value!r}"
 
+    check.__doc__ = f"one of {', '.join(choices)}"
     return check
 
 
 def _distinct(values: list[float]) -> str | None:
+    """distinct positions"""
     if len(set(values)) == len(values):
         return None
     return f"planes must be at distinct positions (T would be singular), got {values}"
 
 
 def _all_negative(values: list[float]) -> str | None:
+    """non-empty, all < 0"""
     if values and all(v < 0 for v in values):
         return None
     return f"must be a non-empty list of negative real poles [1/s], got {values}"
 
 
 def _lever_arms(values: list[float]) -> str | None:
+    """>= 0, positive sum"""
     if all(v >= 0 for v in values) and sum(values) > 0:
         return None
     return f"must be two distances >= 0 with a positive sum, got {values}"
 
 
 def _terms(value: int) -> str | None:
+    """2 to 40"""
     return None if 2 <= value <= 40 else f"must be between 2 and 40, got {value}"
 
 
 def _all_positive(values: list[float]) -> str | None:
+    """all > 0"""
     return None if all(v > 0 for v in values) else f"must all be > 0, got {values}"
 
 
 def _all_non_negative(values: list[float]) -> str | None:
+    """all >= 0"""
     return None if all(v >= 0 for v in values) else f"must all be >= 0, got {values}"
 
 
 def _increasing_positive(values: list[float]) -> str | None:
+    """> 0, increasing"""
     pairs = zip(values, values[1:], strict=False)
     if all(v > 0 for v in values) and all(a < b for a, b in pairs):
         return None
@@ -91,10 +103,12 @@ def _increasing_positive(values: list[float]) -> str | None:
 
 
 def _open_angle(value: float) -> str | None:
+    """in (0, 90)"""
     return None if 0 < value < 90 else f"must be in (0, 90) deg, got {value}"
 
 
 def _unit_margin(value: float) -> str | None:
+    """in [0, 1)"""
     return None if 0 <= value < 1 else f"must be in [0, 1), got {value}"
 
 
@@ -119,7 +133,7 @@ def controller_types() -> tuple[str, ...]:
 
 
 def _controller_type(value: str) -> str | None:
-    """One of the installed types; anything when none is installed (no amb_controller)."""
+    """an installed controller type (any without amb_controller)"""
     types = controller_types()
     if not types or value in types:
         return None
@@ -129,156 +143,343 @@ def _controller_type(value: str) -> str | None:
 CONTROLLER_INPUTS = ("collocated", "raw")
 
 SCHEMA: dict[str, Field] = {
-    "model": Field("str", check=_one_of(*MODELS)),
-    "rotor.mass": Field("float", check=_positive, models=RIGID),
-    "rotor.inertia_transverse": Field("float", check=_positive, models=RIGID),
-    "rotor.inertia_polar": Field("float", check=_non_negative, models=RIGID),
-    "rotor.speed": Field("float", required=False, default=0.0, models=BENCH),
-    "bearings.positions": Field("floats", length=2, check=_distinct, models=GEOMETRIC),
-    "bearings.k_s": Field("float", check=_non_negative, models=BENCH),
-    "bearings.k_i": Field("float", check=_positive, models=BENCH),
-    "bearings.current_limit": Field("float", check=_positive, models=BENCH),
-    "sensors.positions": Field("floats", length=2, check=_distinct, models=GEOMETRIC),
-    "sensors.velocity": Field("bool", required=False, default=True, models=BENCH),
+    "model": Field("str", check=_one_of(*MODELS),
+                   description=("structural model: rigid_rotor (seed 000), flexible_beam (seed "
+                                "002 eqs. 1-10), rfe (seed 001 §2) or matrices")),
+    "rotor.mass": Field("float", check=_positive, models=RIGID,
+                        description="m, rotor mass [kg]"),
+    "rotor.inertia_transverse": Field("float", check=_positive, models=RIGID,
+                                      description=("I_x = I_y, transverse moment of inertia [kg "
+                                                   "m²]")),
+    "rotor.inertia_polar": Field("float", check=_non_negative, models=RIGID,
+                                 description=("I_z, polar moment of inertia (gyroscopic coupling)"
+                                              " [kg m²]")),
+    "rotor.speed": Field("float", required=False, default=0.0, models=BENCH,
+                         description="Ω, rotor speed (start speed of a speed_ramp) [rad/s]"),
+    "bearings.positions": Field("floats", length=2, check=_distinct, models=GEOMETRIC,
+                                description=("signed axial positions of bearing planes a, b "
+                                             "(rigid_rotor: from the mass centre; flexible_beam: "
+                                             "z from the left shaft end) [m]")),
+    "bearings.k_s": Field("float", check=_non_negative, models=BENCH,
+                          description="position stiffness k_s of F = k_i i + k_s x [N/m]"),
+    "bearings.k_i": Field("float", check=_positive, models=BENCH,
+                          description="current stiffness k_i [N/A]"),
+    "bearings.current_limit": Field("float", check=_positive, models=BENCH,
+                                    description="control current limit per axis [A]"),
+    "sensors.positions": Field("floats", length=2, check=_distinct, models=GEOMETRIC,
+                               description=("signed axial positions of sensor planes c, d (as "
+                                            "bearings.positions) [m]")),
+    "sensors.velocity": Field("bool", required=False, default=True, models=BENCH,
+                              description="the sensors also deliver velocities"),
     "controller.type": Field("str", required=False, default="pd",
-                             check=_controller_type),
+                             check=_controller_type,
+                             description=("controller type: pd (seed 000 eq. 17), lqr (discrete "
+                                          "LQR + estimator), smc (seed 002 sliding mode) or a "
+                                          "plugin's name")),
     "controller.input": Field("str", required=False, default="collocated",
-                              check=_one_of(*CONTROLLER_INPUTS)),
-    "controller.k_p": Field("float", required=False, check=_positive),
-    "controller.k_d": Field("float", required=False, check=_non_negative),
+                              check=_one_of(*CONTROLLER_INPUTS),
+                              description=("collocated (after recollocation) or raw (sensor "
+                                           "planes)")),
+    "controller.k_p": Field("float", required=False, check=_positive,
+                            description=("PD proportional gain [A/m] (default 1.5 k_s / k_i, seed"
+                                         " 000 §3.1)")),
+    "controller.k_d": Field("float", required=False, check=_non_negative,
+                            description="PD derivative gain [A s/m] (default 0.001 k_p)"),
     "controller.derivative_filter": Field("float", required=False, default=2.0e-4,
-                                          check=_non_negative),
+                                          check=_non_negative,
+                                          description=("time constant of the filtered difference "
+                                                       "used when no velocity is measured [s]")),
     # controller.type lqr (amb_controller.lqr.LQRController)
-    "controller.q_position": Field("float", required=False, default=1.0e11, check=_positive),
-    "controller.q_velocity": Field("float", required=False, default=0.0, check=_non_negative),
-    "controller.r": Field("float", required=False, default=1.0, check=_positive),
-    "controller.integral": Field("bool", required=False, default=False),
-    "controller.q_integral": Field("float", required=False, default=1.0e15, check=_positive),
+    "controller.q_position": Field("float", required=False, default=1.0e11, check=_positive,
+                                   description=("lqr: weight on the bearing-plane displacements "
+                                                "in Σ xᵀQx + uᵀRu on the ZOH plant [1/m²]")),
+    "controller.q_velocity": Field("float", required=False, default=0.0, check=_non_negative,
+                                   description=("lqr: weight on the bearing-plane velocities "
+                                                "[s²/m²]")),
+    "controller.r": Field("float", required=False, default=1.0, check=_positive,
+                          description="lqr: weight on each coil current [1/A²]"),
+    "controller.integral": Field("bool", required=False, default=False,
+                                 description=("lqr: integral action on the bearing-plane "
+                                              "displacements")),
+    "controller.q_integral": Field("float", required=False, default=1.0e15, check=_positive,
+                                   description=("lqr: weight on the time integrals of the "
+                                                "displacements [1/(m² s²)]")),
     "controller.estimator": Field("str", required=False, default="kalman",
-                                  check=_one_of("kalman", "luenberger")),
-    "controller.process_noise": Field("float", required=False, default=1.0, check=_positive),
+                                  check=_one_of("kalman", "luenberger"),
+                                  description=("lqr: full-order estimator, kalman (steady state) "
+                                               "or luenberger (estimator_poles)")),
+    "controller.process_noise": Field("float", required=False, default=1.0, check=_positive,
+                                      description=("lqr Kalman: std of a force held over a sample"
+                                                   " at each bearing axis [N]")),
     "controller.position_noise": Field("float", required=False, default=1.0e-7,
-                                       check=_positive),
+                                       check=_positive,
+                                       description="lqr Kalman: std of each sensor position [m]"),
     "controller.velocity_noise": Field("float", required=False, default=1.0e-4,
-                                       check=_positive),
-    "controller.estimator_poles": Field("floats", required=False, check=_all_negative),
-    "controller.design_speed": Field("float", required=False),
+                                       check=_positive,
+                                       description=("lqr Kalman: std of each sensor velocity "
+                                                    "[m/s]")),
+    "controller.estimator_poles": Field("floats", required=False, check=_all_negative,
+                                        description=("lqr Luenberger: estimator poles, repeated "
+                                                     "cyclically to the plant order (required "
+                                                     "with luenberger) [1/s]")),
+    "controller.design_speed": Field("float", required=False,
+                                     description=("rotor speed of the design model (default "
+                                                  "rotor.speed) [rad/s]")),
     "recollocation.mode": Field("str", required=False, default="auto",
-                                check=_one_of(*RECOLLOCATION_MODES)),
-    "recollocation.observer_poles": Field("floats", required=False, check=_all_negative),
-    "sample_time": Field("float", check=_positive),
-    "plant.integration_step": Field("float", required=False, check=_positive),
-    # --- structural models (flexible_beam, rfe, matrices): issue 4 -----------------------
+                                check=_one_of(*RECOLLOCATION_MODES),
+                                description=("auto (static when P_r has the zero blocks of seed "
+                                             "000 eq. 85, else observer), static (eq. 14) or "
+                                             "observer (eqs. 73-76)")),
+    "recollocation.observer_poles": Field("floats", required=False, check=_all_negative,
+                                          description=("reduced-order observer poles, n - m "
+                                                       "negative reals (default evenly from -2000"
+                                                       " to -2600) [1/s]")),
+    "sample_time": Field("float", check=_positive,
+                         description="control sample period [s]"),
+    "plant.integration_step": Field("float", required=False, check=_positive,
+                                    description=("plant step; sample_time must be a whole "
+                                                 "multiple (default sample_time) [s]")),
+    # --- structural models (flexible_beam, rfe, matrices) --------------------------------
     # flexible_beam: seed 002 eqs. (1)-(10) (amb_plant.flexible_rotor); z from the left end
-    "beam.length": Field("float", check=_positive),
-    "beam.mass_per_length": Field("float", check=_positive),
-    "beam.EI": Field("float", check=_positive),
-    "beam.damping_cd": Field("float", required=False, default=0.0, check=_non_negative),
-    "beam.galerkin_terms": Field("int", required=False, default=10, check=_terms),
+    "beam.length": Field("float", check=_positive,
+                         description="L, shaft length [m]"),
+    "beam.mass_per_length": Field("float", check=_positive,
+                                  description="m, shaft mass per length [kg/m]"),
+    "beam.EI": Field("float", check=_positive,
+                     description="EI, bending stiffness [N m²]"),
+    "beam.damping_cd": Field("float", required=False, default=0.0, check=_non_negative,
+                             description="C_D of the damping matrix C_D K [s]"),
+    "beam.galerkin_terms": Field("int", required=False, default=10, check=_terms,
+                                 description=("N, free-free beam eigenfunctions per plane (seed "
+                                              "002 eq. 5)")),
     "beam.reduction": Field("str", required=False, default="none",
-                            check=_one_of("none", "modal")),
-    "beam.retained_modes": Field("int", required=False, default=3, check=_terms),
-    "disks.positions": Field("floats", required=False, default=[]),
-    "disks.masses": Field("floats", required=False, default=[], check=_all_positive),
+                            check=_one_of("none", "modal"),
+                            description=("none (full Galerkin model on the bench) or modal "
+                                         "(retained normal modes, seed 002 eq. 8)")),
+    "beam.retained_modes": Field("int", required=False, default=3, check=_terms,
+                                 description=("n, retained modes per plane for modal and the "
+                                              "reduced model (3: 2 rigid + 1 flexible)")),
+    "disks.positions": Field("floats", required=False, default=[],
+                             description="axial z of each rigid disk from the left shaft end [m]"),
+    "disks.masses": Field("floats", required=False, default=[], check=_all_positive,
+                          description="disk masses [kg]"),
     "disks.inertia_transverse": Field("floats", required=False, default=[],
-                                      check=_all_non_negative),
+                                      check=_all_non_negative,
+                                      description="I_t of each disk about a diameter [kg m²]"),
     "disks.inertia_polar": Field("floats", required=False, default=[],
-                                 check=_all_non_negative),
-    "disks.unbalanced": Field("int", required=False, default=0),
+                                 check=_all_non_negative,
+                                 description="I_p of each disk (gyroscopic) [kg m²]"),
+    "disks.unbalanced": Field("int", required=False, default=0,
+                              description=("index of the disk carrying the unbalance "
+                                           "(B_unbalance, D of seed 002 eq. 9)")),
     # rfe: seed 001 §2 eqs. (1)-(8) (amb_plant.rfe), one translation per rigid element
-    "rfe.masses": Field("floats", check=_all_non_negative),
-    "rfe.given": Field("ints", required=False, default=[]),
-    "rfe.sde.first": Field("ints"),
-    "rfe.sde.second": Field("ints"),
-    "rfe.sde.stiffness": Field("floats", check=_all_non_negative),
-    "rfe.sde.damping": Field("floats", required=False, check=_all_non_negative),
-    "rfe.inputs": Field("ints", required=False, default=[]),
+    "rfe.masses": Field("floats", check=_all_non_negative,
+                        description=("mass of each rigid element; elements of given motion may "
+                                     "have 0 [kg]")),
+    "rfe.given": Field("ints", required=False, default=[],
+                       description=("indices of the elements with given (kinematic) motion, e.g. "
+                                    "the ground")),
+    "rfe.sde.first": Field("ints",
+                           description=("first element index joined by each spring-damping "
+                                        "element")),
+    "rfe.sde.second": Field("ints",
+                            description=("second element index joined by each spring-damping "
+                                         "element")),
+    "rfe.sde.stiffness": Field("floats", check=_all_non_negative,
+                               description="k of each spring-damping element [N/m]"),
+    "rfe.sde.damping": Field("floats", required=False, check=_all_non_negative,
+                             description="b of each spring-damping element (default 0) [N s/m]"),
+    "rfe.inputs": Field("ints", required=False, default=[],
+                        description=("elements where the control forces u act (default: every "
+                                     "unknown element)")),
     # matrices: M q'' + (C + Omega G) q' + K q = B F (amb_plant.matrix_model)
-    "matrices.M": Field("matrix"),
-    "matrices.C": Field("matrix", required=False),
-    "matrices.G": Field("matrix", required=False),
-    "matrices.K": Field("matrix"),
-    "matrices.B": Field("matrix"),
-    "matrices.C_sensor": Field("matrix"),
-    "matrices.C_actuator": Field("matrix", required=False),
-    "matrices.B_unbalance": Field("matrix", required=False),
-    # --- bearings, amplifier, sensors, unbalance, touchdown: issue 4 ---------------------
+    "matrices.M": Field("matrix",
+                        description=("n x n mass matrix (symmetric, positive definite) [kg, kg "
+                                     "m²]")),
+    "matrices.C": Field("matrix", required=False,
+                        description=("n x n damping matrix (symmetric, positive semidefinite; "
+                                     "default 0) [N s/m]")),
+    "matrices.G": Field("matrix", required=False,
+                        description=("n x n gyroscopic matrix per unit speed, times rotor.speed "
+                                     "(skew; default 0) [kg m²]")),
+    "matrices.K": Field("matrix",
+                        description="n x n stiffness matrix (symmetric) [N/m]"),
+    "matrices.B": Field("matrix",
+                        description=("n x 4 generalized forces of unit forces at x_a, x_b, y_a, "
+                                     "y_b")),
+    "matrices.C_sensor": Field("matrix",
+                               description="4 x n displacements at x_c, x_d, y_c, y_d"),
+    "matrices.C_actuator": Field("matrix", required=False,
+                                 description=("4 x n displacements at the bearing axes (default "
+                                              "Bᵀ)")),
+    "matrices.B_unbalance": Field("matrix", required=False,
+                                  description=("n x 2 generalized forces of unit unbalance forces"
+                                               " in x, y")),
+    # --- bearings, amplifier, sensors, unbalance, touchdown ------------------------------
     # magnets: seed 002 Appendix A.1-A.3 (amb_plant.magnets)
-    "magnets.air_gap": Field("float", required=False, check=_positive),
-    "magnets.pole_area": Field("float", required=False, check=_positive),
-    "magnets.turns": Field("float", required=False, check=_positive),
-    "magnets.angle": Field("float", required=False, default=45.0, check=_open_angle),
-    "magnets.mu_0": Field("float", required=False, default=1.258e-6, check=_positive),
-    "magnets.bias_current": Field("float", required=False, check=_positive),
-    "magnets.supported_mass": Field("float", required=False, check=_non_negative),
-    "magnets.lever_arms": Field("floats", required=False, length=2, check=_lever_arms),
-    "magnets.gravity": Field("float", required=False, default=9.81, check=_non_negative),
+    "magnets.air_gap": Field("float", required=False, check=_positive,
+                             description="h_0, nominal air gap (seed 002 A.1) [m]"),
+    "magnets.pole_area": Field("float", required=False, check=_positive,
+                               description="A_p, face area per pole [m²]"),
+    "magnets.turns": Field("float", required=False, check=_positive,
+                           description="N_p, turns per coil"),
+    "magnets.angle": Field("float", required=False, default=45.0, check=_open_angle,
+                           description="θ, magnet axes from the vertical [deg]"),
+    "magnets.mu_0": Field("float", required=False, default=1.258e-6, check=_positive,
+                          description="μ_0 as printed in seed 002 Table I [N/A²]"),
+    "magnets.bias_current": Field("float", required=False, check=_positive,
+                                  description=("I_0, bias current of the bottom magnets; I_b2 "
+                                               "follows from A.2 [A]")),
+    "magnets.supported_mass": Field("float", required=False, check=_non_negative,
+                                    description=("m_t, the mass whose weight the bearings carry "
+                                                 "[kg]")),
+    "magnets.lever_arms": Field("floats", required=False, length=2, check=_lever_arms,
+                                description=("[l_1, l_2], distances of bearings a, b from the "
+                                             "mass centre (default equal) [m]")),
+    "magnets.gravity": Field("float", required=False, default=9.81, check=_non_negative,
+                             description="g (0: no weight, I_b2 = I_0) [m/s²]"),
     "bearings.law": Field("str", required=False, default="linear",
-                          check=_one_of("linear", "nonlinear")),
+                          check=_one_of("linear", "nonlinear"),
+                          description=("linear (F = k_i i + k_s x) or nonlinear (magnet law seed "
+                                       "002 A.1, needs the magnets keys)")),
     # amplifier, sensors, unbalance, speed ramp, touchdown (amb_plant.simulator and its parts)
-    "amplifier.current_limit": Field("float", required=False, check=_positive),
-    "amplifier.bandwidth": Field("float", required=False, check=_positive),
-    "sensors.gain": Field("float", required=False, default=1.0, check=_positive),
-    "sensors.noise": Field("float", required=False, default=0.0, check=_non_negative),
-    "sensors.velocity_noise": Field("float", required=False, default=0.0, check=_non_negative),
-    "sensors.quantization": Field("float", required=False, default=0.0, check=_non_negative),
-    "sensors.seed": Field("int", required=False, default=0),
-    "unbalance.mass": Field("float", required=False, default=0.0, check=_non_negative),
-    "unbalance.eccentricity": Field("float", required=False, default=0.0, check=_non_negative),
-    "unbalance.phase": Field("float", required=False, default=0.0),
-    "speed_ramp.rate": Field("float", required=False, default=0.0),
-    "speed_ramp.target": Field("float", required=False),
-    "touchdown.clearance": Field("float", required=False, check=_positive),
-    "touchdown.positions": Field("floats", required=False, length=2, check=_distinct),
-    "touchdown.stiffness": Field("float", required=False, default=1.0e8, check=_positive),
-    "touchdown.damping": Field("float", required=False, default=2.0e3, check=_non_negative),
-    "touchdown.friction": Field("float", required=False, default=0.1, check=_non_negative),
+    "amplifier.current_limit": Field("float", required=False, check=_positive,
+                                     description=("commanded currents are clipped to ± this "
+                                                  "(default none) [A]")),
+    "amplifier.bandwidth": Field("float", required=False, check=_positive,
+                                 description=("-3 dB bandwidth f_c of the first-order lag di/dt ="
+                                              " (i_cmd - i)/τ, τ = 1/(2π f_c); adds 4 states "
+                                              "(default ideal) [Hz]")),
+    "sensors.gain": Field("float", required=False, default=1.0, check=_positive,
+                          description=("calibration factor on measured displacements and "
+                                       "velocities")),
+    "sensors.noise": Field("float", required=False, default=0.0, check=_non_negative,
+                           description="std of the position noise, one draw per sample [m]"),
+    "sensors.velocity_noise": Field("float", required=False, default=0.0, check=_non_negative,
+                                    description="std of the velocity noise [m/s]"),
+    "sensors.quantization": Field("float", required=False, default=0.0, check=_non_negative,
+                                  description="position resolution (LSB); 0: none [m]"),
+    "sensors.seed": Field("int", required=False, default=0,
+                          description="seed of the noise generator (same seed, same run)"),
+    "unbalance.mass": Field("float", required=False, default=0.0, check=_non_negative,
+                            description=("ρ, unbalance mass on the unbalanced disk (rigid rotor: "
+                                         "at the mass centre) [kg]")),
+    "unbalance.eccentricity": Field("float", required=False, default=0.0, check=_non_negative,
+                                    description=("e; force ρ e Ω² (cos Ωt, sin Ωt) (seed 002 eq. "
+                                                 "4) [m]")),
+    "unbalance.phase": Field("float", required=False, default=0.0,
+                             description="angular position of the unbalance at t = 0 [deg]"),
+    "speed_ramp.rate": Field("float", required=False, default=0.0,
+                             description=("α: Ω(t) = rotor.speed + α t, its sign that of "
+                                          "speed_ramp.target - rotor.speed [rad/s²]")),
+    "speed_ramp.target": Field("float", required=False,
+                               description=("speed where the ramp ends and is held (required when"
+                                            " the rate is not 0) [rad/s]")),
+    "touchdown.clearance": Field("float", required=False, check=_positive,
+                                 description=("radial clearance c of the touchdown rings, < 0.95 "
+                                              "magnets.air_gap (unset: no rings) [m]")),
+    "touchdown.positions": Field("floats", required=False, length=2, check=_distinct,
+                                 description=("axial z of the two rings, planes a, b (default the"
+                                              " bearing planes) [m]")),
+    "touchdown.stiffness": Field("float", required=False, default=1.0e8, check=_positive,
+                                 description="contact stiffness k [N/m]"),
+    "touchdown.damping": Field("float", required=False, default=2.0e3, check=_non_negative,
+                               description="contact damping d [N s/m]"),
+    "touchdown.friction": Field("float", required=False, default=0.1, check=_non_negative,
+                                description="Coulomb friction coefficient μ"),
     "touchdown.journal_radius": Field("float", required=False, default=0.0,
-                                      check=_non_negative),
+                                      check=_non_negative,
+                                      description="R: rotor surface speed Ω R in the slip [m]"),
     "touchdown.slip_velocity": Field("float", required=False, default=1.0e-3,
-                                     check=_positive),
-    # --- runtime switching, watchdog, excitation: issue 7 / 8 ----------------------------
-    # issue 7: runtime controller switch (amb_controller.switching), watchdog, command source
-    "switching.max_current_step": Field("float", required=False, default=0.5, check=_positive),
+                                     check=_positive,
+                                     description=("v_eps of the regularized friction sign v / "
+                                                  "sqrt(v² + v_eps²) [m/s]")),
+    # --- runtime switching, watchdog, command source, excitation, assessment -------------
+    # runtime controller switch (amb_controller.switching), watchdog, command source
+    "switching.max_current_step": Field("float", required=False, default=0.5, check=_positive,
+                                        description=("bound on the current step per axis at a "
+                                                     "controller switch [A]")),
     "switching.min_stability_margin": Field("float", required=False, default=5.0,
-                                            check=_non_negative),
+                                            check=_non_negative,
+                                            description=("least decay rate -ln(max |z|)/T of the "
+                                                         "candidate's sampled closed loop [1/s]")),
     "switching.transfer_time": Field("float", required=False, default=2.0e-3,
-                                     check=_non_negative),
-    "watchdog.periods": Field("int", required=False, default=50, check=_positive),
-    "watchdog.min_timeout": Field("float", required=False, default=0.25, check=_positive),
+                                     check=_non_negative,
+                                     description=("decay time of the bumpless-transfer term (0: "
+                                                  "none; an excess step then refuses the switch) "
+                                                  "[s]")),
+    "watchdog.periods": Field("int", required=False, default=50, check=_positive,
+                              description=("sample periods without a valid measurement before the"
+                                           " safe output [samples]")),
+    "watchdog.min_timeout": Field("float", required=False, default=0.25, check=_positive,
+                                  description="least watchdog time [s, wall]"),
     "watchdog.safe_current": Field("floats", required=False, default=[0.0, 0.0, 0.0, 0.0],
-                                   length=4),
+                                   length=4,
+                                   description=("output per bearing axis while the watchdog is "
+                                                "tripped [A]")),
     "command_source.release_after": Field("float", required=False, default=1.0,
-                                          check=_positive),
-    # issue 8: excitation added to the control error (amb_controller.excitation) and the
+                                          check=_positive,
+                                          description=("silence of the active /amb/currents "
+                                                       "source before another may take over [s, "
+                                                       "wall]")),
+    # excitation added to the control error (amb_controller.excitation) and the
     # assessment of recordings (amb_bench.bag.assess)
     "excitation.type": Field("str", required=False, default="none",
-                             check=_one_of("none", "chirp", "swept_sine")),
-    "excitation.axis": Field("str", required=False, default="all"),
-    "excitation.amplitude": Field("float", required=False, default=2.0e-6, check=_positive),
-    "excitation.f_start": Field("float", required=False, default=20.0, check=_positive),
-    "excitation.f_stop": Field("float", required=False, default=2000.0, check=_positive),
-    "excitation.period": Field("float", required=False, default=0.05, check=_positive),
-    "excitation.repeats": Field("int", required=False, default=4, check=_positive),
-    "excitation.start": Field("float", required=False, default=0.0, check=_non_negative),
-    "excitation.seed": Field("int", required=False, default=0),
-    "assessment.clearance": Field("float", required=False, check=_positive),
+                             check=_one_of("none", "chirp", "swept_sine"),
+                             description=("test signal added to the control error: none, chirp "
+                                          "(linear sweep) or swept_sine (logarithmic sweep)")),
+    "excitation.axis": Field("str", required=False, default="all",
+                             description=("one controller input axis (e.g. x_a) or all (one after"
+                                          " the other)")),
+    "excitation.amplitude": Field("float", required=False, default=2.0e-6, check=_positive,
+                                  description="amplitude of the test signal [m]"),
+    "excitation.f_start": Field("float", required=False, default=20.0, check=_positive,
+                                description="start frequency, < f_stop [Hz]"),
+    "excitation.f_stop": Field("float", required=False, default=2000.0, check=_positive,
+                               description="stop frequency, below Nyquist [Hz]"),
+    "excitation.period": Field("float", required=False, default=0.05, check=_positive,
+                               description="duration of one sweep, at least 8 samples [s]"),
+    "excitation.repeats": Field("int", required=False, default=4, check=_positive,
+                                description="periods per axis; the estimator drops the first"),
+    "excitation.start": Field("float", required=False, default=0.0, check=_non_negative,
+                              description="sim time of the first period [s]"),
+    "excitation.seed": Field("int", required=False, default=0,
+                             description="seed of the start phase"),
+    "assessment.clearance": Field("float", required=False, check=_positive,
+                                  description=("minimum radial clearance for the zones (default "
+                                               "touchdown.clearance, else 2.5e-4) [m]")),
     "assessment.zones": Field("floats", required=False, default=[0.3, 0.4, 0.5], length=3,
-                              check=_increasing_positive),
+                              check=_increasing_positive,
+                              description=("ISO 14839-2 zone limits A/B, B/C, C/D as fractions of"
+                                           " the clearance")),
     "assessment.sensitivity_zones": Field("floats", required=False, default=[3.0, 4.0, 5.0],
-                                          length=3, check=_increasing_positive),
+                                          length=3, check=_increasing_positive,
+                                          description=("ISO 14839-3 limits of the peak |S| (9.5, "
+                                                       "12.0, 14.0 dB by default)")),
     "assessment.settling_band": Field("float", required=False, default=0.02,
-                                      check=_unit_margin),
-    # --- sliding-mode controller and coil currents: issue 6 (amb_controller.smc) ----------
-    "smc.lambda": Field("float", required=False, default=1000.0, check=_positive),
-    "smc.eta": Field("float", required=False, default=0.5, check=_positive),
-    "smc.unbalance_bound": Field("float", required=False, check=_non_negative),
+                                      check=_unit_margin,
+                                      description="settling band as a fraction of the peak"),
+    # --- sliding-mode controller and coil currents (amb_controller.smc) ------------------
+    "smc.lambda": Field("float", required=False, default=1000.0, check=_positive,
+                        description=("λ of the four sliding hyperplanes (seed 002 eqs. 11-16) "
+                                     "[rad/s]")),
+    "smc.eta": Field("float", required=False, default=0.5, check=_positive,
+                     description="η of seed 002 eq. 27 [N/kg]"),
+    "smc.unbalance_bound": Field("float", required=False, check=_non_negative,
+                                 description=("bound on each component of F_d in eqs. 27-28 "
+                                              "(default ρ e Ω² at the design speed) [N]")),
     "smc.initial_state_bound": Field("floats", required=False, default=[],
-                                     check=_all_non_negative),
+                                     check=_all_non_negative,
+                                     description=("bound on |X_0 - X̂_0| per design state, "
+                                                  "missing states 0 [m, m/s]")),
     "smc.currents": Field("str", required=False, default="linear",
-                          check=_one_of("linear", "nonlinear")),
+                          check=_one_of("linear", "nonlinear"),
+                          description=("linear (seed 002 A.3) or nonlinear (A.6-A.9 with the "
+                                       "magnets keys) coil currents")),
     "smc.design_model": Field("str", required=False, default="reduced",
-                              check=_one_of("reduced", "full")),
+                              check=_one_of("reduced", "full"),
+                              description=("reduced (flexible_beam: retained modes of seed 002 "
+                                           "eqs. 7-10) or full (the bench model)")),
 }
 
 # Sections used by some models only (a Field's own ``models`` takes precedence).
