@@ -1,0 +1,105 @@
+"""The documentation agrees with the code: key table, topics, links, length, wording."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from amb_bench import cli
+from amb_bench.config_keys import BEGIN, END, embedded_table
+from amb_plant.config import SCHEMA
+
+ROOT = Path(__file__).resolve().parent.parent
+README = ROOT / "README.md"
+DOCS = sorted((ROOT / "docs").glob("*.md"))
+PAGES = [README, ROOT / "bags" / "README.md", *DOCS]
+CONFIGURATION = ROOT / "docs" / "configuration.md"
+LINK = re.compile(r"\]\(([^)#\s]+)(?:#[^)]*)?\)")
+
+
+def amb_output(capsys, *args: str) -> str:
+    assert cli.main(list(args)) == 0
+    return capsys.readouterr().out
+
+
+def table_keys(markdown: str) -> list[str]:
+    """First-column code spans of a markdown table's body rows."""
+    return re.findall(r"^\| `([^`]+)` \|", markdown, re.M)
+
+
+def test_configuration_page_holds_the_generated_key_table(capsys):
+    printed = amb_output(capsys, "config", "--keys", "--format", "markdown")
+    document = CONFIGURATION.read_text()
+    assert document.count(BEGIN) == 1 and document.count(END) == 1
+    assert embedded_table(document) == printed, (
+        "docs/configuration.md is out of date: paste the output of "
+        "`amb config --keys --format markdown` between its markers")
+
+
+def test_every_schema_key_is_documented_once_in_schema_order(capsys):
+    printed = amb_output(capsys, "config", "--keys", "--format", "markdown")
+    assert table_keys(printed) == list(SCHEMA)
+    assert table_keys(embedded_table(CONFIGURATION.read_text())) == list(SCHEMA)
+
+
+def test_every_key_has_a_description_and_every_check_a_rule():
+    for key, field in SCHEMA.items():
+        assert field.description.strip(), f"{key}: no description"
+        if field.check is not None:
+            assert (field.check.__doc__ or "").strip(), f"{key}: check without a rule"
+
+
+def test_text_key_table_has_a_header_and_one_line_per_key(capsys):
+    lines = amb_output(capsys, "config", "--keys").splitlines()
+    assert lines[0].split()[:3] == ["key", "type", "default"]
+    assert [line.split()[0] for line in lines[1:]] == list(SCHEMA)
+
+
+def test_key_rows_show_default_models_and_check(capsys):
+    printed = amb_output(capsys, "config", "--keys", "--format", "markdown")
+    rows = {row.split(" | ")[0].strip("| `"): row.split(" | ") for row in printed.splitlines()}
+    assert rows["rotor.mass"][1:6] == ["float", "", "yes", "rigid_rotor", "> 0"]
+    assert rows["watchdog.periods"][2] == "`50`"
+    assert rows["assessment.zones"][1:3] == ["floats[3]", "`[0.3, 0.4, 0.5]`"]
+    assert rows["beam.length"][4] == "flexible_beam"
+    assert rows["recollocation.mode"][5] == "one of auto, static, observer"
+
+
+def test_readme_is_short():
+    assert len(README.read_text().splitlines()) <= 250
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(ROOT)))
+def test_no_issue_numbers_or_history(page):
+    text = page.read_text()
+    assert not re.search(r"\bissues? #?\d+", text, re.I), "issue number in " + page.name
+    for phrase in ("as before", "used to give", "not there yet", "this session"):
+        assert phrase not in text, f"{phrase!r} in {page.name}"
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(ROOT)))
+def test_relative_links_resolve(page):
+    for target in LINK.findall(page.read_text()):
+        if "://" not in target:
+            assert (page.parent / target).exists(), f"{page.name}: broken link {target}"
+
+
+def test_readme_links_every_docs_page():
+    linked = {(ROOT / target).resolve() for target in LINK.findall(README.read_text())}
+    assert DOCS and set(DOCS) <= linked
+
+
+def test_readme_topic_table_and_qos_match_the_code():
+    ros_io = pytest.importorskip("amb_plant.ros_io")
+    from amb_controller.excitation import TOPIC_EXCITATION
+
+    readme = README.read_text()
+    rows = re.findall(r"^\| `(/[^`]+)`", readme, re.M)
+    code = [ros_io.TOPIC_DISPLACEMENT, ros_io.TOPIC_COLLOCATED, ros_io.TOPIC_CURRENTS,
+            ros_io.TOPIC_STATE, TOPIC_EXCITATION, ros_io.TOPIC_CONTROLLER_STATUS, "/clock",
+            ros_io.TOPIC_DIAGNOSTICS, ros_io.SERVICE_SELECT_CONTROLLER]
+    assert rows == code
+    assert ros_io.BENCH_QOS.reliability.name == "RELIABLE"
+    assert f"keep last {ros_io.BENCH_QOS.depth}" in readme
