@@ -30,14 +30,14 @@ import os
 # OpenBLAS threads on two cores a step costs twice the CPU and more wall time.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-import argparse  # noqa: E402
-import time  # noqa: E402
+import argparse
+import time
 
-import numpy as np  # noqa: E402
-from scipy.integrate import solve_ivp  # noqa: E402
+import numpy as np
+from scipy.integrate import solve_ivp
 
-from amb_plant.config import load_config  # noqa: E402
-from amb_plant.simulator import PlantSimulator  # noqa: E402
+from amb_plant.config import load_config
+from amb_plant.simulator import PlantSimulator
 
 
 def pd_gains(config) -> tuple[float, float]:

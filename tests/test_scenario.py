@@ -184,7 +184,7 @@ def test_killed_controller_is_reported_and_a_restarted_one_takes_over(domain_id)
         killed_at = max(collector.states)
         assert spin_until(lambda: any(int(d["lockstep_timeouts"]) > 0 for d in plant_diag), 10)
         stalled = max(collector.states)
-        log = open(folder / "controller_node_2.log", "w")  # noqa: SIM115
+        log = open(folder / "controller_node_2.log", "w")
         children["controller_node"] = subprocess.Popen(
             [executable("amb_controller", "controller_node"), "--ros-args", "--params-file",
              str(folder / "params.yaml")], env=graph_environment(domain_id), stdout=log,
@@ -262,7 +262,7 @@ def test_killed_controller_in_realtime_lands_on_touchdown_and_restart_relevitate
         assert spin_until(lambda: any(v for k, v in touchdown.items() if k > killed), 10)
         landed = min(k for k, v in touchdown.items() if k > killed and v)
         spin_until(lambda: False, 1.0)
-        log = open(folder / "controller_node_2.log", "w")  # noqa: SIM115
+        log = open(folder / "controller_node_2.log", "w")
         children["controller_node"] = subprocess.Popen(
             [executable("amb_controller", "controller_node"), "--ros-args", "--params-file",
              str(folder / "params.yaml")], env=graph_environment(domain_id), stdout=log,

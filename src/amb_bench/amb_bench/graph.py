@@ -310,7 +310,7 @@ def start_processes(params: Mapping[str, dict], folder: Path,
     env = graph_environment(domain_id)
     children = {}
     for package, name in NODES + ((RECORDER,) if "recorder_node" in params else ()):
-        log = open(folder / f"{name}.log", "w")  # noqa: SIM115 - closed in stop_processes
+        log = open(folder / f"{name}.log", "w")  # closed in stop_processes
         remap = ["-r", f"__node:={node_names[name]}"] if name in node_names else []
         children[name] = subprocess.Popen(
             [executable(package, name), "--ros-args", *remap, "--params-file", str(params_file)],
