@@ -75,7 +75,7 @@ def test_readme_is_short():
 def test_no_issue_numbers_or_history(page):
     text = page.read_text()
     assert not re.search(r"\bissues? #?\d+", text, re.I), "issue number in " + page.name
-    for phrase in ("as before", "used to give", "not there yet", "this session"):
+    for phrase in ("as before", "it used to", "not there yet", "this session"):
         assert phrase not in text, f"{phrase!r} in {page.name}"
 
 
