@@ -17,8 +17,11 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from amb_plant.spectra import same_spectrum
+
+pytestmark = pytest.mark.graph
 
 PLUGIN = '''
 import numpy as np
