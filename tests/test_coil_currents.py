@@ -1,4 +1,4 @@
-"""Coil currents from bearing forces (seed 002, Appendix A.1-A.9), issue 6.
+"""Coil currents from bearing forces (seed 002, Appendix A.1-A.9).
 
 The nonlinear root (A.6) reproduces the force of the magnet law (A.1) of amb_plant.magnets,
 the linear one (A.3) its linearization; both agree within a few percent at the paper's

@@ -1,4 +1,4 @@
-"""controller.type lqr (issue 5, node part): discrete LQR + full-order estimator on the bench.
+"""controller.type lqr in the node graph: discrete LQR + full-order estimator on the bench.
 
 (a) the in-process simulation equals python-control's simulation of the same sampled-data loop;
 (b) the seed 000 rigid rotor levitated by LQR in the node graph settles faster than with the

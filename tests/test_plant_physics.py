@@ -158,8 +158,7 @@ def test_ramp_config_needs_a_target():
 
 @pytest.mark.parametrize("rate, target", [(100.0, 500.0), (-100.0, 1500.0)])
 def test_ramp_pointing_away_from_its_target_is_refused(rate, target):
-    """From 1000 rad/s a run-up to 500 (or a coast-down to 1500) never arrives; it used to be
-    held at 1000 rad/s silently."""
+    """From 1000 rad/s a run-up to 500 (or a coast-down to 1500) never arrives: refused."""
     overrides = ["rotor.speed=1000", f"speed_ramp.rate={rate}", f"speed_ramp.target={target}"]
     with pytest.raises(ConfigError, match=r"^speed_ramp\.rate: .* points away from "
                                           r"speed_ramp\.target"):

@@ -1,4 +1,4 @@
-"""Sliding-mode output feedback of seed 002 (Lewis, Sinha & Wang), issue 6.
+"""Sliding-mode output feedback of seed 002 (Lewis, Sinha & Wang).
 
 (a) library on a small synthetic collocated rotor (free-free, mass-normalized modes): the error
 bound (28) against solve_ivp, eigenvalues of A_sys (32) against its three blocks, the harmonic

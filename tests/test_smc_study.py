@@ -1,4 +1,4 @@
-"""``amb study smc`` (seed 002, Figs. 3-7), issue 6: files, numbers, shapes.
+"""``amb study smc`` (seed 002, Figs. 3-7): files, numbers, shapes.
 
 The CSV's steady-state amplitudes equal python-control's frequency response of the loop built
 independently (plant (8) + the law (21) with Z as the controller state, eq. 31 as printed);

@@ -106,7 +106,7 @@ def test_stability_margin_threshold():
 
 
 def test_flexible_rotor_smc_passes_the_default_margin():
-    """flexible_seed002: smc's slowest mode keeps the open-loop flexible decay (README, issue 6)
+    """flexible_seed002: smc's slowest mode keeps the open-loop flexible decay (docs/controllers.md)
     and passes the default 5 1/s; pd is the start controller."""
     config = load_config("flexible_seed002")
     host = ControllerHost(config)

@@ -107,7 +107,7 @@ def sensor_border_positions(config: BenchConfig, index: int, speeds: Sequence[fl
 
 def analyze(config: BenchConfig, speeds: Sequence[float],
             sensor_border: int | None = None) -> dict:
-    """The JSON object printed by ``amb analyze`` (keys documented in the README)."""
+    """The JSON object printed by ``amb analyze`` (keys documented in docs/nodes.md)."""
     model = plant_model(config)
     ss = model.state_space()
     coordinates = getattr(model, "coordinates", COORDINATES)

@@ -16,10 +16,10 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-from matplotlib.figure import Figure  # noqa: E402  (after selecting the backend)
+from matplotlib.figure import Figure  # after selecting the backend
 
-from amb_bench import rotordynamics  # noqa: E402
-from amb_plant.config import BenchConfig  # noqa: E402
+from amb_bench import rotordynamics
+from amb_plant.config import BenchConfig
 
 PLOTS = ("campbell", "modes")
 

@@ -225,7 +225,7 @@ def _complex(values: np.ndarray) -> list[list[float]]:
 
 def report(config: BenchConfig, speeds: Sequence[float], support: str = "free",
            modes: int = 4) -> dict:
-    """The rotordynamics keys of ``amb analyze --json`` (documented in the README)."""
+    """The rotordynamics keys of ``amb analyze --json`` (documented in docs/models.md)."""
     top = max(speeds) if len(speeds) and max(speeds) > 0 else 0.0
     shapes = mode_shapes(config, modes, support)
     result = {

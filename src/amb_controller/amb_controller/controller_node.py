@@ -80,7 +80,7 @@ class ControllerNode(Node):
         self._switching_by_service = False
         self.pub = self.create_publisher(CoilCurrents, ros_io.TOPIC_CURRENTS, ros_io.BENCH_QOS)
         self._source = own_claim(self, ros_io.TOPIC_CURRENTS)  # name#gid (command_source)
-        # excitation d added to the control error, published on /amb/excitation (issue 8)
+        # excitation d added to the control error, published on /amb/excitation
         self.excitation = build_excitation(config, self.axes)
         self.pub_excitation = self.create_publisher(
             Displacement, TOPIC_EXCITATION, ros_io.BENCH_QOS) if self.excitation else None
@@ -203,7 +203,7 @@ class ControllerNode(Node):
         try:
             report = self.host.switch(request.controller,
                                       {kv.key: kv.value for kv in request.parameters})
-        except Exception as error:  # noqa: BLE001 - a request must never end the node
+        except Exception as error:  # a request must never end the node
             return self.refuse(response, "error", f"refused: {error}")
         if not report.ok:
             return self.refuse(response, "refused", report.message)

@@ -526,7 +526,7 @@ class LQRController(Controller):
     def _dlqr(a, b, q, r) -> np.ndarray:
         try:
             k, _, _ = control.dlqr(a, b, q, r)
-        except Exception as exc:  # noqa: BLE001 - control/slycot raise several kinds
+        except Exception as exc:  # control/slycot raise several kinds
             raise ValueError("controller.q_position/q_velocity/r: the discrete LQR has no "
                              f"stabilizing solution ({exc})") from None
         return np.asarray(k)
@@ -545,7 +545,7 @@ class LQRController(Controller):
             rn = sy @ np.diag(np.square(sigma)) @ sy.T
             try:
                 _, p, _ = kalman_gain(ad, cy, qn, rn, g)
-            except Exception as exc:  # noqa: BLE001
+            except Exception as exc:
                 raise ValueError("controller.process_noise/position_noise/velocity_noise: no "
                                  f"steady-state Kalman gain ({exc})") from None
             return p @ cy.T @ np.linalg.inv(cy @ p @ cy.T + rn)
@@ -558,7 +558,7 @@ class LQRController(Controller):
             with warnings.catch_warnings():  # YT's robustness iteration; poles checked below
                 warnings.filterwarnings("ignore", "Convergence was not reached")
                 gain = luenberger_gain(ad, cy @ ad, z)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:
             raise ValueError(f"controller.estimator_poles: cannot place {list(poles)} with "
                              f"{cy.shape[0]} measured signals ({exc})") from None
         if spectra_distance(z, np.linalg.eigvals(ad - gain @ cy @ ad)) > 1e-6:

@@ -28,7 +28,7 @@ from amb_plant.config import CONTROLLER_GROUP, BenchConfig
 def lqr_controller(config: BenchConfig) -> LQRController:
     """``lqr``: refuses the recollocation observer as its collocated input."""
     if config.controller.input == "collocated" and \
-            build_recollocation(config).mode == "observer":
+            build_recollocation(config).dynamic:
         raise ValueError(
             "controller.type lqr: controller.input collocated with the recollocation "
             "observer is not supported (the LQR has its own full-order estimator and its "
@@ -52,7 +52,7 @@ def installed_controllers() -> tuple[dict[str, Callable[[BenchConfig], Controlle
             continue
         try:
             loaded[name] = points[0].load()
-        except Exception as error:  # noqa: BLE001 - a plugin's import error, reported by name
+        except Exception as error:  # a plugin's import error, reported by name
             broken[name] = f"{points[0].value} does not load ({type(error).__name__}: {error})"
     return loaded, broken
 

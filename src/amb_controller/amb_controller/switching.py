@@ -117,7 +117,7 @@ def loop_recollocation(config: BenchConfig) -> ObserverRecollocation | None:
     if config.controller.input != "collocated":
         return None
     recollocation = build_recollocation(config)
-    return recollocation if isinstance(recollocation, ObserverRecollocation) else None
+    return recollocation if recollocation.dynamic else None
 
 
 def interlock(config: BenchConfig, controller: Controller, speed: float) -> Interlock:

@@ -32,6 +32,9 @@ class ObserverRecollocation:
     input_axes = SENSOR_AXES
     output_axes = BEARING_AXES
     mode = "observer"
+    #: a state of its own, driven by the currents: the loop includes its dynamics
+    #: (``loop_matrices``), and the node waits for the currents of each sample
+    dynamic = True
 
     def __init__(self, config: BenchConfig, result: RecollocationResult | None = None) -> None:
         ss = plant_model(config).state_space()
@@ -76,6 +79,7 @@ class StaticMapping(StaticRecollocation):
     """eq. (14) for positions and velocities, in the interface of ObserverRecollocation."""
 
     mode = "static"
+    dynamic = False  # a memoryless map: the loop sees eq. (14) alone
 
     def apply(self, position: np.ndarray, velocity: np.ndarray | None,  # type: ignore[override]
               currents: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:

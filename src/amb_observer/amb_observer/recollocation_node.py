@@ -44,7 +44,7 @@ class RecollocationNode(Node):
         self.currents_input = ros_io.CurrentsInput(  # the static mapping needs no input u
             self, self.config, self.on_currents, self.rejections,
             "the controller node whose currents the observer uses",
-            subscribe=self.recollocation.mode == "observer")
+            subscribe=self.recollocation.dynamic)
         self.command_source = self.currents_input.source
         self.create_timer(1.0, self.publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -52,7 +52,7 @@ class RecollocationNode(Node):
                                f"P = {self.recollocation.plane_matrix.tolist()}")
 
     def on_displacement(self, msg: Displacement) -> None:
-        if (self.recollocation.mode == "observer" and self.wait_for_currents
+        if (self.recollocation.dynamic and self.wait_for_currents
                 and msg.sample > 0 and self.currents_sample != msg.sample - 1):
             self.pending = msg  # its input u (currents of sample k-1) is still on its way
             return

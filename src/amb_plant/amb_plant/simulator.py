@@ -5,7 +5,7 @@ over one control sample of ``sample_time`` (``substeps`` integration steps per s
 
 Linear path (default: linear bearings ``F = k_i i + k_s x``, ideal amplifier and
 sensors, no unbalance, constant speed): the exact ZOH ``x+ = Phi x + Gamma u`` of
-the model, bit for bit as before.  Touchdown bearings, when configured, only act
+the model.  Touchdown bearings, when configured, only act
 on a step that would end outside the clearance.
 
 Physics path (any of: ``bearings.law: nonlinear``, amplifier limit/bandwidth,

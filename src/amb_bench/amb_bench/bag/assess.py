@@ -205,7 +205,7 @@ def sensitivity_figures(bag: Bag, config: BenchConfig, all_series: dict[str, Ser
 
 
 def assess(bag: Bag, keep_curves: bool = False, config: BenchConfig | None = None) -> dict:
-    """The JSON object of ``amb assess`` (keys in README, section Recordings).
+    """The JSON object of ``amb assess`` (keys in docs/recordings-and-assessment.md).
 
     ``config``: instead of the one the bag stores (``amb assess --config``; a bag of
     ``ros2 bag record`` or a real machine stores none)."""

@@ -14,10 +14,10 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from amb_bench.bag import sensitivity  # noqa: E402
+from amb_bench.bag import sensitivity
 
 
 def write_plots(result: dict, folder: str | os.PathLike) -> list[Path]:

@@ -60,7 +60,7 @@ class WriteThrough:
     """A new file written without a user-space buffer: every ``write`` reaches the OS."""
 
     def __init__(self, path: Path) -> None:
-        self.file = open(path, "xb", buffering=0)  # noqa: SIM115 - closed by close()
+        self.file = open(path, "xb", buffering=0)  # closed by close()
         self.offset = 0
 
     def write(self, data: bytes) -> int:
