@@ -88,7 +88,10 @@ def test_controller_drops_stale_and_absurd_samples(graph):
     from amb_controller.controller_node import ControllerNode
 
     context, executor, add = graph
-    node = add(ControllerNode(context=context))
+    # a loaded machine may leave more than the watchdog time between two of the messages; its
+    # safe output (the last answered sample again) would then count as an answer here
+    node = add(ControllerNode(context=context, parameter_overrides=[
+        Parameter("overrides", value=["watchdog.min_timeout=60.0"])]))
     probe = add(rclpy.create_node("probe", context=context))
     answers = []
     probe.create_subscription(CoilCurrents, "/amb/currents", answers.append, 10)
