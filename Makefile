@@ -83,7 +83,7 @@ $(SETUP_STAMP): requirements.txt constraints.txt
 	fi
 	"$(VENV_PY)" -m pip install --quiet --disable-pip-version-check -c constraints.txt pip setuptools wheel
 	"$(VENV_PY)" -m pip install --disable-pip-version-check -r requirements.txt -c constraints.txt
-	"$(VENV_PY)" -c 'import rclpy, std_msgs.msg, diagnostic_msgs.msg, rosgraph_msgs.msg, numpy, scipy, control, yaml, mcap, mcap_ros2, rosbags, matplotlib' 
+	"$(VENV_PY)" -c 'import rclpy, std_msgs.msg, diagnostic_msgs.msg, rosgraph_msgs.msg, numpy, scipy, control, yaml, mcap, mcap_ros2, rosbags, matplotlib, dask.distributed, pyarrow.parquet'
 	touch "$@"
 
 define FREEZE_PY

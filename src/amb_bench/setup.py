@@ -36,5 +36,15 @@ setup(
             'recorder_node = amb_bench.bag.recorder_node:main',
             'replay_node = amb_bench.bag.replay_node:main',
         ],
+        # study metric name -> amb_bench.sweep.metrics.Metric (amb sweep)
+        'amb_bench.metrics': [
+            'stability = amb_bench.sweep.metrics:STABILITY',
+            'critical_speeds = amb_bench.sweep.metrics:CRITICAL_SPEEDS',
+            'sensitivity = amb_bench.sweep.metrics:SENSITIVITY',
+            'unbalance_response = amb_bench.sweep.metrics:UNBALANCE_RESPONSE',
+            'closed_loop = amb_bench.sweep.metrics:CLOSED_LOOP',
+            'smc_steady_state = amb_bench.sweep.smc_metrics:SMC_STEADY_STATE',
+            'smc_lambda_target = amb_bench.sweep.smc_metrics:SMC_LAMBDA_TARGET',
+        ],
     },
 )

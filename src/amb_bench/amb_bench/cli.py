@@ -10,6 +10,7 @@
     amb analyze CONFIG --smc-gains --json
     amb study smc CONFIG -o DIR [--speeds RPM...] [--lambdas L...] [--target M] [--json]
     amb config --keys [--format text|markdown]
+    amb sweep STUDY.yaml -o DIR [--workers N] [--scheduler ADDR] [--json]
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import signal
 import sys
 
 from amb_bench.bag import commands as bag_commands
+from amb_bench.sweep import command as sweep_command
 from amb_plant.config import ConfigError, load_config
 from amb_plant.lti import BEARING_AXES
 
@@ -133,6 +135,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="plain columns or a markdown table [text]")
     bag_commands.add_run_options(sub.choices["run"])  # --record DIR
     bag_commands.add_parsers(sub)  # record, bag, replay, assess
+    sweep_command.add_parser(sub)
     return parser
 
 
@@ -150,6 +153,8 @@ def main(argv: list[str] | None = None) -> int:
 
         print(table(args.format), end="")
         return 0
+    if args.command == "sweep":
+        return sweep_command.command(args)
     if args.command in bag_commands.COMMANDS:
         return bag_commands.run(args)
     try:
