@@ -16,6 +16,8 @@ F(Omega) = rho e Omega^2 (the config's ``unbalance`` section, or ``--unbalance-f
   the target (``--target`` [m], or ``--target-velocity`` [m/s] divided by Omega) (Fig. 6),
   with the coil currents at that lambda (Fig. 7).
 
+The grid and the lambda search are two studies run by ``amb sweep``'s engine in this process
+(metrics ``smc_steady_state``, ``smc_lambda_target`` of ``amb_bench.sweep.smc_metrics``).
 Writes ``smc_steady_state.csv``, ``smc_lambda_target.csv``, ``fig3_gain_vs_speed.png``,
 ``fig4_amplitude_vs_speed.png``, ``fig5_amplitude_vs_lambda.png``,
 ``fig6_lambda_vs_speed.png``, ``fig7_current_vs_speed.png`` into DIR.
@@ -160,40 +162,57 @@ def parse_values(text: str, what: str) -> list[float]:
     return values
 
 
+def study_text(config_name: str, overrides: Sequence[str], speeds_rpm: Sequence[float],
+               lambdas: Sequence[float], metric: dict, with_lambda: bool) -> str:
+    """The study file (``amb sweep``) of the steady-state grid or of the lambda search."""
+    import yaml
+
+    from amb_plant.config import parse_override
+
+    parameters = {"rotor.speed": {"grid": [rpm * RPM for rpm in speeds_rpm]}}
+    if with_lambda:
+        parameters["smc.lambda"] = {"grid": [float(v) for v in lambdas]}
+    study = {"base": {"config": config_name, "set": dict(map(parse_override, overrides))},
+             "parameters": parameters, "metrics": [metric],
+             "chunk_size": len(lambdas) if with_lambda else 1}
+    return yaml.safe_dump(study, sort_keys=False)
+
+
 def run_study(config: BenchConfig, speeds_rpm: Sequence[float], lambdas: Sequence[float],
               out: Path, target: float | None = None, target_velocity: float | None = None,
-              unbalance_force: float | None = None, unbalance_speed: float | None = None
-              ) -> dict:
-    """Compute the study, write the CSV and PNG files into ``out``, return a summary."""
-    study = SmcStudy(config, unbalance_force, unbalance_speed)
+              unbalance_force: float | None = None, unbalance_speed: float | None = None,
+              overrides: Sequence[str] = ()) -> dict:
+    """Compute the study with ``amb sweep``'s engine (in this process): the steady state on
+    the speed x lambda grid (metric ``smc_steady_state``), lambda for the target per speed
+    (``smc_lambda_target``); write the CSV and PNG files into ``out``, return a summary."""
+    import tempfile
+
+    from amb_bench.sweep import engine
+    from amb_bench.sweep.study import parse_study
+
+    SmcStudy(config, unbalance_force, unbalance_speed)  # refuses a config without magnets
     out.mkdir(parents=True, exist_ok=True)
-    rows = []
-    for rpm in speeds_rpm:
-        speed = rpm * RPM
-        for lam in lambdas:
-            point = study.point(speed, lam)
-            gains = study.gains(speed, lam)
-            bias = study.currents(point)
-            rows.append([rpm, lam, study.force_at(speed), *point.amplitude,
-                         float(np.max(point.amplitude)), point.disk, *gains.K_v,
-                         point.max_real, float(np.max(np.abs(bias.currents.incremental))),
-                         bias.currents.peak_top, max(bias.configured, bias.minimum),
-                         int(bias.raise_needed)])
-    target_rows = []
-    for rpm in speeds_rpm:
-        speed = rpm * RPM
-        wanted = target if target is not None else \
-            (target_velocity / speed if target_velocity is not None else 1.0e-5)
-        lam = study.lambda_for(speed, wanted, lambdas)
-        if math.isfinite(lam):
-            point = study.point(speed, lam)
-            bias = study.currents(point)
-            target_rows.append([rpm, wanted, lam, float(np.max(point.amplitude)),
-                                float(np.max(np.abs(bias.currents.incremental))),
-                                bias.currents.peak_top, max(bias.configured, bias.minimum),
-                                int(bias.raise_needed)])
-        else:
-            target_rows.append([rpm, wanted] + [float("nan")] * 5 + [0])
+    options = {"unbalance_force": unbalance_force, "unbalance_speed": unbalance_speed or 6963.0}
+    steady = study_text(config.source, overrides, speeds_rpm, lambdas,
+                        {"name": "smc_steady_state", **options}, with_lambda=True)
+    search = study_text(config.source, overrides, speeds_rpm, lambdas,
+                        {"name": "smc_lambda_target", "lambdas": [float(v) for v in lambdas],
+                         "target": target, "target_velocity": target_velocity, **options},
+                        with_lambda=False)
+    rpm_of = {rpm * RPM: rpm for rpm in speeds_rpm}
+    with tempfile.TemporaryDirectory() as work:
+        steady_rows = engine.run_study(parse_study(steady), Path(work) / "steady",
+                                       log=lambda _: None).to_pylist()
+        target_rows = engine.run_study(parse_study(search), Path(work) / "target",
+                                       log=lambda _: None).to_pylist()
+    for row in steady_rows + target_rows:
+        if row["error"] is not None:
+            raise ConfigError(row["error"])
+        row["speed_rpm"] = rpm_of[row["rotor.speed"]]
+        row["lambda"] = row.get("smc.lambda")
+        row["bias_raised"] = int(row["bias_raised"])
+    rows = [[row[name] for name in STEADY_FIELDS] for row in steady_rows]
+    target_rows = [[row[name] for name in TARGET_FIELDS] for row in target_rows]
     files = {"steady_state": out / "smc_steady_state.csv", "lambda_target": out /
              "smc_lambda_target.csv"}
     _write_csv(files["steady_state"], STEADY_FIELDS, rows)
@@ -340,7 +359,7 @@ def command(args, config: BenchConfig) -> int:
     result = run_study(config, parse_values(args.speeds, "--speeds"),
                        parse_values(args.lambdas, "--lambdas"), Path(args.output),
                        args.target, args.target_velocity, args.unbalance_force,
-                       args.unbalance_speed)
+                       args.unbalance_speed, args.overrides)
     if args.json:
         print(json.dumps(result))
     else:

@@ -53,9 +53,8 @@ def excited_band(f: np.ndarray, g_dd: np.ndarray, f_start: float, f_stop: float,
     return inside & (g_dd >= floor * np.max(g_dd[inside]))
 
 
-def model_sensitivity(config: BenchConfig, frequencies: Sequence[float],
-                      axis_index: int, speed: float | None = None) -> np.ndarray:
-    """S(e^{j w T}) from d to e' at controller position input ``axis_index`` (model)."""
+def sensitivity_system(config: BenchConfig, speed: float | None = None) -> control.StateSpace:
+    """S = (I - P K)^-1 of the sampled loop, measured signals -> measured signals."""
     model = plant_model(config, config.rotor.speed if speed is None else speed)
     ss = model.state_space()
     c_pos, c_vel = measurement_map(config, model)
@@ -67,22 +66,31 @@ def model_sensitivity(config: BenchConfig, frequencies: Sequence[float],
     controller = build_controller(config).discrete_system(config.sensors.velocity)
     loop = plant * controller  # measured signals -> measured signals
     n = loop.noutputs
-    sens = control.feedback(control.ss([], [], [], np.eye(n), dt), loop, sign=1)
-    z = np.exp(2j * np.pi * np.asarray(frequencies, float) * dt)
+    return control.feedback(control.ss([], [], [], np.eye(n), dt), loop, sign=1)
+
+
+def model_sensitivity(config: BenchConfig, frequencies: Sequence[float],
+                      axis_index: int, speed: float | None = None,
+                      system: control.StateSpace | None = None) -> np.ndarray:
+    """S(e^{j w T}) from d to e' at controller position input ``axis_index`` (model;
+    ``system``: the ``sensitivity_system`` when already built)."""
+    sens = system if system is not None else sensitivity_system(config, speed)
+    z = np.exp(2j * np.pi * np.asarray(frequencies, float) * config.sample_time)
     return np.array([sens(zk)[axis_index, axis_index] for zk in z])
 
 
 def model_peak(config: BenchConfig, f_low: float, f_high: float, axis_index: int,
-               step: float) -> tuple[float, float]:
+               step: float, system: control.StateSpace | None = None) -> tuple[float, float]:
     """(max |S|, its frequency [Hz]) of the model on a grid of ``step`` Hz over
     [f_low, f_high]: the estimate has lines only every 1/period Hz and can miss the peak."""
+    sens = system if system is not None else sensitivity_system(config)
     grid = np.append(np.arange(f_low, f_high, step), f_high)
-    magnitude = np.abs(model_sensitivity(config, grid, axis_index))
+    magnitude = np.abs(model_sensitivity(config, grid, axis_index, system=sens))
     at = int(np.argmax(magnitude))
     lo, hi = grid[max(at - 1, 0)], grid[min(at + 1, len(grid) - 1)]
     best = optimize.minimize_scalar(  # refined between the grid neighbours
-        lambda f: -abs(model_sensitivity(config, [f], axis_index)[0]), bounds=(lo, hi),
-        method="bounded", options={"xatol": 1e-3})
+        lambda f: -abs(model_sensitivity(config, [f], axis_index, system=sens)[0]),
+        bounds=(lo, hi), method="bounded", options={"xatol": 1e-3})
     if -best.fun > magnitude[at]:
         return float(-best.fun), float(best.x)
     return float(magnitude[at]), float(grid[at])

@@ -93,7 +93,7 @@ def critical_speeds(config: BenchConfig, top: float = 1000.0, support: str = "fr
     row: Row = {}
     for direction in ("forward", "backward"):
         found = rotordynamics.critical_speeds(config, float(top), direction, support)
-        row[f"first_{direction}_critical_speed"] = found[0] if found else math.nan
+        row[f"first_{direction}_critical_speed"] = float(found[0]) if found else math.nan
     return row
 
 
@@ -109,7 +109,8 @@ def sensitivity(config: BenchConfig, f_low: float = 1.0, f_high: float = 1000.0,
     over [f_low, f_high] (refined, ``bag.sensitivity.model_peak``) and its zone."""
     from amb_bench.bag import sensitivity as s
 
-    peaks = [s.model_peak(config, f_low, f_high, i, step) for i in range(4)]
+    system = s.sensitivity_system(config)
+    peaks = [s.model_peak(config, f_low, f_high, i, step, system) for i in range(4)]
     worst = int(np.argmax([p[0] for p in peaks]))
     peak, frequency = peaks[worst]
     limits = config.section("assessment").get("sensitivity_zones") or [3.0, 4.0, 5.0]
@@ -145,15 +146,18 @@ def unbalance_response(config: BenchConfig, speeds: str = "0:1000:21") -> Row:
             raise ConfigError(f"unbalance.mass: model {config.model} has no unbalanced disk")
         c_pos, c_vel = measurement_map(config, model)
         measured = np.vstack([c_pos, c_vel]) if config.sensors.velocity else c_pos
-        outputs = np.vstack([measured, ss.C_actuator, ss.C_sensor])
-        plant = control.c2d(control.ss(ss.A, np.hstack([ss.B, ss.B_unbalance]), outputs, 0),
-                            config.sample_time, method="zoh")
         m = len(measured)
-        loop = control.feedback(plant, law, feedin=list(range(4)), feedout=list(range(m)),
-                                sign=1)
-        response = np.asarray(loop(np.exp(1j * speed * config.sample_time)))[:, 4:6]
+        ys, us = [f"y{i}" for i in range(m)], [f"u{i}" for i in range(4)]
+        seen = [f"b{i}" for i in range(4)] + [f"s{i}" for i in range(4)]
+        plant = control.c2d(control.ss(ss.A, np.hstack([ss.B, ss.B_unbalance]),
+                                       np.vstack([measured, ss.C_actuator, ss.C_sensor]), 0,
+                                       inputs=us + ["fx", "fy"], outputs=ys + seen),
+                            config.sample_time, method="zoh")
+        controller = control.ss(law.A, law.B, law.C, law.D, law.dt, inputs=ys, outputs=us)
+        loop = control.interconnect([plant, controller], inputs=["fx", "fy"], outputs=seen)
+        response = np.asarray(loop(np.exp(1j * speed * config.sample_time)))
         amplitude = np.abs(response @ np.array([1.0, -1.0j])) * rho_e * speed**2
-        for group, rows in (("bearing", slice(m, m + 4)), ("sensor", slice(m + 4, m + 8))):
+        for group, rows in (("bearing", slice(0, 4)), ("sensor", slice(4, 8))):
             peak = float(np.max(amplitude[rows]))
             if peak > best[group][0] or math.isnan(best[group][1]):
                 best[group] = (peak, float(speed))

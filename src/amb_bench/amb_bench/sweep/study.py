@@ -338,9 +338,13 @@ def _mapping(value: Any, where: str) -> dict:
 
 
 def _number(value: Any, where: str) -> float:
+    """A number, also as text (YAML 1.1 reads 1.5e6 as a string)."""
+    if isinstance(value, str):
+        try:
+            return float(value.strip().lstrip("."))
+        except ValueError:
+            pass
     if isinstance(value, bool) or not isinstance(value, int | float):
-        if isinstance(value, str) and value.strip().lower() in ("nan", ".nan", "inf", "-inf"):
-            return float(value.strip(". "))
         raise StudyError(f"{where}: expected a number, got {value!r}")
     return float(value)
 

@@ -1,0 +1,316 @@
+"""``amb sweep``: study files, metrics (per point and batch), Dask execution, resume, errors.
+
+The seed 000 map's border is checked against ``analysis.sensor_border_positions`` (the
+function behind ``amb analyze --sensor-border``); tables computed on a LocalCluster, on a
+separate ``dask scheduler`` with two ``dask worker`` processes (one of them killed
+mid-study) and after a killed client are compared with a plain loop in this process.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import re
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from amb_bench.analysis import continuous_closed_loop, sensor_border_positions
+from amb_bench.cli import main
+from amb_bench.sweep import metrics
+from amb_bench.sweep.engine import evaluate_chunk, run_study
+from amb_bench.sweep.study import MetricUse, parse_study
+from amb_bench.sweep.summary import border_positions, summarize
+
+STUDIES = Path(__file__).resolve().parents[1] / "studies"
+SEED000 = STUDIES / "seed000_sensor_speed.yaml"
+SMALL = """
+base: {config: rigid_seed000, set: {controller.input: raw, sensors.positions: [-0.5412, 0.3608]}}
+parameters:
+  sensors.positions[1]: {grid: [-0.5412, 0.0, 0.05, 0.07, 0.12, 0.2706]}
+  rotor.speed: {grid: "0:3000:3"}
+metrics: [stability]
+chunk_size: CHUNK
+"""
+
+
+def small_study(tmp_path: Path, chunk: int = 3) -> Path:
+    """18 rows; the first grid value puts sensor d onto sensor c: an invalid config."""
+    path = tmp_path / "small.yaml"
+    path.write_text(SMALL.replace("CHUNK", str(chunk)))
+    return path
+
+
+def columns(path: Path) -> dict:
+    return pq.read_table(path).to_pydict()
+
+
+def assert_same_table(got: dict, want: dict) -> None:
+    assert list(got) == list(want)
+    for name in want:
+        if name in ("controller", "error"):
+            assert got[name] == want[name], name
+        else:  # identical numbers, NaN where NaN
+            np.testing.assert_array_equal(np.array(got[name], float),
+                                          np.array(want[name], float), err_msg=name)
+
+
+def loop_table(study_path: Path, out: Path) -> dict:
+    run_study(parse_study(study_path.read_text()), out, workers=0, log=lambda _: None)
+    return columns(out / "table.parquet")
+
+
+# ---------------------------------------------------------------- study files -----------
+def test_points_grids_distributions_and_array_elements():
+    study = parse_study("""
+base: rigid_seed000
+parameters:
+  sensors.positions[1]: {grid: "0.1:0.3:3"}
+  rotor.speed: {grid: [0, 500]}
+  bearings.k_s: {uniform: {low: 1.5e6, high: 1.7e6}}
+  bearings.k_i: {normal: {mean: 100.0, std: 5.0}}
+  unbalance.phase: {latin_hypercube: {low: 0.0, high: 360.0}}
+samples: 8
+seed: 7
+metrics: [stability]
+""")
+    assert study.points.shape == (3 * 2 * 8, 5)
+    np.testing.assert_allclose(np.unique(study.points[:, 0]), [0.1, 0.2, 0.3], rtol=1e-15)
+    rng = np.random.default_rng(7)  # uniform and normal in parameter order, one generator
+    want_ks, want_ki = rng.uniform(1.5e6, 1.7e6, 8), rng.normal(100.0, 5.0, 8)
+    for block in range(6):  # every grid point has the same draws
+        rows = study.points[8 * block: 8 * block + 8]
+        np.testing.assert_array_equal(rows[:, 2], want_ks)
+        np.testing.assert_array_equal(rows[:, 3], want_ki)
+    phase = study.points[:8, 4]  # Latin hypercube: one draw in each of 8 strata of 45 deg
+    assert sorted(np.floor(phase / 45.0).astype(int).tolist()) == list(range(8))
+    config = study.config_at(9, 0)
+    assert config.sensors.positions == (-0.6314, study.points[9, 0])
+    assert config.rotor.speed == study.points[9, 1] and config.bearings.k_s == study.points[9, 2]
+
+
+@pytest.mark.parametrize(("text", "key"), [
+    ("metric: [stability]", "metric: unknown key"),
+    ("parameters: {rotor.sped: {grid: [1]}}", "parameters.rotor.sped: unknown config key"),
+    ("parameters: {rotor.speed: {gaussian: {mean: 1, std: 1}}}",
+     "parameters.rotor.speed.gaussian: unknown distribution"),
+    ("parameters: {rotor.speed: {normal: {mean: 1, std: -1}}}",
+     "parameters.rotor.speed.normal.std: must be positive"),
+    ("parameters: {rotor.speed: {grid: []}}", "parameters.rotor.speed.grid: empty grid"),
+    ("parameters: {rotor.speed: {grid: '0:100:0'}}", "parameters.rotor.speed.grid: empty grid"),
+    ("parameters: {rotor.speed: {uniform: {low: .nan, high: 1}}}\nsamples: 2",
+     "parameters.rotor.speed.uniform.low: must be finite"),
+    ("parameters: {\"sensors.positions[2]\": {grid: [0.1]}}",
+     "parameters.sensors.positions[2]: index 2 outside sensors.positions"),
+    ("parameters: {controller.type: {grid: [1]}}", "parameters.controller.type: not a numeric"),
+    ("metrics: [stabilty]", "metrics[0]: unknown metric 'stabilty'"),
+    ("metrics: [{name: closed_loop, durations: 1}]", "metrics[0].durations: unknown option"),
+    ("controllers: [{name: a, sett: {}}]", "controllers[0].sett: unknown key"),
+])
+def test_invalid_study_file_gives_one_line(tmp_path, capsys, text, key):
+    lines = {"base": "base: rigid_seed000", "parameters": "parameters: {rotor.speed: "
+             "{grid: [0.0]}}", "metrics": "metrics: [stability]"}
+    top = text.split(":")[0]
+    lines[top] = text
+    path = tmp_path / "bad.yaml"
+    path.write_text("\n".join(lines.values()) + "\n")
+    assert main(["sweep", str(path), "-o", str(tmp_path / "out"), "--workers", "0"]) == 2
+    err = capsys.readouterr().err
+    print(err)
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert err.startswith(f"amb sweep: {key}")
+
+
+# ---------------------------------------------------------------- metrics -----------------
+def test_batch_path_equals_point_path_and_keeps_errors_per_row(tmp_path):
+    """A batch metric (eigenvalues of the stacked continuous PD loops at once) gives the rows
+    of the point path; a batch that raises falls back to the points, errors in their rows."""
+    study = parse_study(small_study(tmp_path).read_text())
+
+    def point(config):
+        return {"max_real_part": metrics.stability(config)["max_real_part"]}
+
+    def batch(configs):
+        stack = np.stack([continuous_closed_loop(c, c.rotor.speed) for c in configs])
+        return [{"max_real_part": float(v)} for v in np.max(np.linalg.eigvals(stack).real,
+                                                             axis=1)]
+
+    def failing(configs):
+        raise RuntimeError("no batch today")
+
+    def run(metric):
+        used = dataclasses.replace(study, metrics=(MetricUse(metric, {}),))
+        return [r for chunk in used.chunks() for r in evaluate_chunk(used, chunk)]
+
+    per_point = run(metrics.Metric("fake", point))
+    assert run(metrics.Metric("fake", point, batch)) == per_point
+    assert run(metrics.Metric("fake", point, failing)) == per_point
+    errors = [r["error"] for r in per_point]
+    assert errors[:3] == [errors[0]] * 3 and "sensors.positions" in errors[0]  # c == d
+    assert all(e is None for e in errors[3:])
+    assert [r["max_real_part"] > 0 for r in per_point[3:]] == [True] * 6 + [False] * 9
+
+
+@pytest.mark.slow
+def test_seed000_map_border_equals_sensor_border(tmp_path, capsys):
+    """Zero contour of the map along sensor d (worst over the speeds) vs Brent's method on
+    the same speeds (``amb analyze --sensor-border 1``): within 1e-3 m; delta = 0.30 m."""
+    study = parse_study(SEED000.read_text())
+    assert main(["sweep", str(SEED000), "-o", str(tmp_path), "--workers", "0"]) == 0
+    data = columns(tmp_path / "table.parquet")
+    got = border_positions(data, "sensors.positions[1]", "rotor.speed", "pd")
+    speeds = sorted(set(data["rotor.speed"]))
+    want = [z for z in sensor_border_positions(study.base, 1, speeds) if 0.0 <= z <= 0.12]
+    print(f"map border {got} m, sensor_border_positions {want} m, delta "
+          f"{[0.3608 - z for z in got]} m (paper 0.302)")
+    assert len(got) == len(want) == 1
+    assert abs(got[0] - want[0]) < 1e-3
+    assert abs(0.3608 - got[0] - 0.30) < 0.005
+    png = (tmp_path / "stability_map_pd.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+    meta = pq.read_schema(tmp_path / "table.parquet").metadata
+    assert meta[b"amb.study"].decode() == SEED000.read_text()
+    assert b"dask" in meta[b"amb.versions"] and meta[b"amb.git_revision"]
+    csv = (tmp_path / "table.csv").read_text().splitlines()
+    assert len(csv) == 1 + 13 * 4 and csv[0].startswith('"point","controller"')
+
+
+@pytest.mark.slow
+def test_flexible_montecarlo_zones(tmp_path):
+    """Every row has a zone consistent with its peak (ISO 14839-2: 0.3 x clearance for A;
+    14839-3: |S| < 3 for A), or an error and no metric values; the summary counts them."""
+    study = parse_study((STUDIES / "flexible_montecarlo.yaml").read_text())
+    table = run_study(study, tmp_path, workers=0, log=lambda _: None)
+    data = table.to_pydict()
+    assert table.num_rows == 3 * 3 and data["controller"][:3] == ["pd", "lqr", "smc"]
+    for i in range(table.num_rows):
+        if data["error"][i] is not None:
+            assert data["iso_zone"][i] is None and math.isnan(data["sensitivity_peak"][i])
+            continue
+        assert (data["iso_zone"][i] == "A") == (data["peak_displacement_bearing"][i]
+                                                < 0.3 * 2.54e-4)
+        assert (data["sensitivity_zone"][i] == "A") == (data["sensitivity_peak"][i] < 3.0)
+    result = summarize(study, table)
+    print(result)
+    for name in ("pd", "smc"):
+        entry = result["controllers"][name]
+        zones = [z for z, c in zip(data["iso_zone"], data["controller"], strict=True)
+                 if c == name]
+        assert entry["errors"] == 0
+        assert entry["iso_zone"]["probability_A"] == zones.count("A") / 3
+
+
+# ---------------------------------------------------------------- execution ---------------
+@pytest.mark.graph
+@pytest.mark.slow
+def test_local_cluster_equals_plain_loop(tmp_path):
+    path = small_study(tmp_path)
+    want = loop_table(path, tmp_path / "loop")
+    assert main(["sweep", str(path), "-o", str(tmp_path / "dask"), "--workers", "2"]) == 0
+    assert_same_table(columns(tmp_path / "dask" / "table.parquet"), want)
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start(*args: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "dask", *args], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+
+
+def wait_for_workers(address: str, count: int, timeout: float = 60.0) -> None:
+    from distributed import Client
+
+    with Client(address, timeout=timeout) as client:
+        client.wait_for_workers(count, timeout=timeout)
+
+
+@pytest.mark.graph
+@pytest.mark.slow
+def test_scheduler_two_workers_and_a_killed_worker_equal_the_loop(tmp_path):
+    path = small_study(tmp_path, chunk=1)
+    want = loop_table(path, tmp_path / "loop")
+    address = f"tcp://127.0.0.1:{free_port()}"
+    processes = []
+    try:
+        processes.append(start("scheduler", "--host", "127.0.0.1", "--port",
+                               address.rsplit(":", 1)[1], "--no-dashboard"))
+        for _ in range(2):
+            processes.append(start("worker", address, "--host", "127.0.0.1", "--nthreads", "1",
+                                   "--no-nanny", "--no-dashboard"))
+        wait_for_workers(address, 2)
+        assert main(["sweep", str(path), "-o", str(tmp_path / "remote"), "--scheduler",
+                     address]) == 0
+        assert_same_table(columns(tmp_path / "remote" / "table.parquet"), want)
+
+        killed = tmp_path / "killed"
+        victim = processes[2]
+
+        def kill_after_first_chunk():
+            deadline = time.monotonic() + 60
+            while time.monotonic() < deadline and not list(killed.glob("chunks/*.parquet")):
+                time.sleep(0.01)
+            victim.kill()
+
+        killer = threading.Thread(target=kill_after_first_chunk)
+        killer.start()
+        assert main(["sweep", str(path), "-o", str(killed), "--scheduler", address]) == 0
+        killer.join()
+        stored = len(list(killed.glob("chunks/*.parquet")))
+        print(f"worker killed (exit {victim.wait(10)}); {stored} of 18 chunks stored")
+        assert victim.returncode == -signal.SIGKILL and stored == 18
+        assert_same_table(columns(killed / "table.parquet"), want)
+    finally:
+        for process in reversed(processes):
+            process.terminate()
+        for process in processes:
+            try:
+                process.wait(10)
+            except subprocess.TimeoutExpired:
+                process.kill()
+
+
+@pytest.mark.graph
+@pytest.mark.slow
+def test_killed_client_restarts_with_only_the_missing_chunks(tmp_path, capsys):
+    path = small_study(tmp_path, chunk=1)
+    out = tmp_path / "resumed"
+    client = subprocess.Popen([sys.executable, "-m", "amb_bench.cli", "sweep", str(path),
+                               "-o", str(out), "--workers", "0"], stderr=subprocess.PIPE,
+                              text=True, env=os.environ.copy())
+    try:
+        done = 0
+        for line in client.stderr:
+            done += line.startswith("amb sweep: computed chunk")
+            if done == 4:
+                client.kill()
+                break
+        client.wait(10)
+    finally:
+        if client.poll() is None:
+            client.kill()
+            client.wait(10)
+        client.stderr.close()
+    stored = len(list(out.glob("chunks/chunk-*.parquet")))
+    assert client.returncode == -signal.SIGKILL and 4 <= stored < 18
+    assert not (out / "table.parquet").exists()
+    capsys.readouterr()
+    assert main(["sweep", str(path), "-o", str(out), "--workers", "0"]) == 0
+    err = capsys.readouterr().err
+    header = re.search(r"18 rows in 18 chunks: (\d+) stored, computing (\d+)", err)
+    computed = err.count("amb sweep: computed chunk")
+    print(f"killed after {stored} chunks; restart: {header.group(0)}, {computed} computed")
+    assert int(header.group(1)) == stored and int(header.group(2)) == 18 - stored == computed
+    assert_same_table(columns(out / "table.parquet"), loop_table(path, tmp_path / "loop"))
