@@ -245,11 +245,12 @@ def test_scheduler_two_workers_and_a_killed_worker_equal_the_loop(tmp_path):
     address = f"tcp://127.0.0.1:{free_port()}"
     processes = []
     try:
-        processes.append(start("scheduler", "--host", "127.0.0.1", "--port",
-                               address.rsplit(":", 1)[1], "--no-dashboard"))
+        loopback = ("--host", "127.0.0.1", "--dashboard-address", "127.0.0.1:0",
+                    "--no-dashboard")
+        processes.append(start("scheduler", "--port", address.rsplit(":", 1)[1], *loopback))
         for _ in range(2):
-            processes.append(start("worker", address, "--host", "127.0.0.1", "--nthreads", "1",
-                                   "--no-nanny", "--no-dashboard"))
+            processes.append(start("worker", address, "--nthreads", "1", "--no-nanny",
+                                   *loopback))
         wait_for_workers(address, 2)
         assert main(["sweep", str(path), "-o", str(tmp_path / "remote"), "--scheduler",
                      address]) == 0
@@ -257,20 +258,23 @@ def test_scheduler_two_workers_and_a_killed_worker_equal_the_loop(tmp_path):
 
         killed = tmp_path / "killed"
         victim = processes[2]
+        at_kill = []
 
         def kill_after_first_chunk():
             deadline = time.monotonic() + 60
             while time.monotonic() < deadline and not list(killed.glob("chunks/*.parquet")):
                 time.sleep(0.01)
             victim.kill()
+            at_kill.append(len(list(killed.glob("chunks/*.parquet"))))
 
         killer = threading.Thread(target=kill_after_first_chunk)
         killer.start()
         assert main(["sweep", str(path), "-o", str(killed), "--scheduler", address]) == 0
         killer.join()
         stored = len(list(killed.glob("chunks/*.parquet")))
-        print(f"worker killed (exit {victim.wait(10)}); {stored} of 18 chunks stored")
-        assert victim.returncode == -signal.SIGKILL and stored == 18
+        print(f"worker killed (exit {victim.wait(10)}) with {at_kill[0]} of 18 chunks stored; "
+              f"at the end {stored} of 18")
+        assert victim.returncode == -signal.SIGKILL and at_kill[0] < 18 and stored == 18
         assert_same_table(columns(killed / "table.parquet"), want)
     finally:
         for process in reversed(processes):

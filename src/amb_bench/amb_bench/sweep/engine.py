@@ -160,6 +160,7 @@ def run_chunks(study: Study, store: ChunkStore, missing: Sequence[int],
                                worker_dashboard_address=None)
     try:
         with Client(scheduler or cluster) as client:
+            progress.start = time.monotonic()  # the rate without the cluster's start
             futures = {client.submit(evaluate_chunk, study, chunks[i],
                                      key=f"amb-sweep-{study.digest[:12]}-{i}"): i
                        for i in missing}

@@ -13,7 +13,7 @@ def border_positions(data: dict, x: str, y: str, controller: str) -> list[float]
     """Values of ``x`` where the largest real part, maximized over ``y``, changes sign
     (linear interpolation between grid neighbours): the stability border along x."""
     xs, _, grid = border_map(data, x, y, controller)
-    worst = np.nanmax(grid, axis=0)
+    worst = np.fmax.reduce(grid, axis=0)  # NaN only where every row is invalid
     found = []
     for x0, x1, v0, v1 in zip(xs[:-1], xs[1:], worst[:-1], worst[1:], strict=True):
         if np.isfinite(v0) and np.isfinite(v1) and (v0 < 0) != (v1 < 0):
