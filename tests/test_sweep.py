@@ -131,6 +131,16 @@ def test_invalid_study_file_gives_one_line(tmp_path, capsys, text, key):
 
 
 # ---------------------------------------------------------------- metrics -----------------
+def test_docs_metric_table_lists_the_registered_metrics():
+    text = (STUDIES.parent / "docs" / "studies.md").read_text()
+    table = text[text.index("| metric | options"):].split("\n\n")[0]
+    assert sorted(re.findall(r"^\| `(\w+)` \|", table, re.M)) == metrics.metric_names()
+    for name in metrics.metric_names():  # every documented option exists, and back
+        row = next(line for line in table.splitlines() if line.startswith(f"| `{name}`"))
+        assert set(re.findall(r"`(\w+)`", row.split(" | ")[1])) == set(
+            metrics.metric(name).options)
+
+
 def test_batch_path_equals_point_path_and_keeps_errors_per_row(tmp_path):
     """A batch metric (eigenvalues of the stacked continuous PD loops at once) gives the rows
     of the point path; a batch that raises falls back to the points, errors in their rows."""
