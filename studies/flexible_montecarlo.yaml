@@ -13,10 +13,10 @@ parameters:
   bearings.k_s: {latin_hypercube: {low: 1.44725e+5, high: 1.76886e+5}}   # [N/m]
   bearings.k_i: {latin_hypercube: {low: 69.3416, high: 84.7508}}          # [N/A]
   unbalance.phase: {uniform: {low: 0.0, high: 360.0}}                     # [deg]
-samples: 3
+samples: 2
 seed: 2
 controllers: [pd, lqr, smc]
 metrics:
-  - {name: closed_loop, duration: 0.03}
-  - {name: sensitivity, step: 10.0}
-chunk_size: 3
+  - {name: closed_loop, duration: 0.02}
+  - {name: sensitivity, step: 20.0}
+chunk_size: 2

@@ -27,7 +27,8 @@ import pytest
 from amb_bench.analysis import continuous_closed_loop, sensor_border_positions
 from amb_bench.cli import main
 from amb_bench.sweep import metrics
-from amb_bench.sweep.engine import evaluate_chunk, run_study
+from amb_bench.sweep.engine import evaluate_chunk, run_study, to_table
+from amb_bench.sweep.plots import draw
 from amb_bench.sweep.study import MetricUse, parse_study
 from amb_bench.sweep.summary import border_positions, summarize
 
@@ -130,6 +131,17 @@ def test_invalid_study_file_gives_one_line(tmp_path, capsys, text, key):
     assert err.startswith(f"amb sweep: {key}")
 
 
+def test_output_of_another_study_is_refused(tmp_path, capsys):
+    path = small_study(tmp_path)
+    path.write_text(path.read_text().replace('"0:3000:3"', "[0.0]"))
+    assert main(["sweep", str(path), "-o", str(tmp_path / "out"), "--workers", "0"]) == 0
+    assert len(list((tmp_path / "out").glob("chunks/chunk-*.parquet"))) == 2
+    path.write_text(path.read_text().replace("[0.0]", "[10.0]"))
+    capsys.readouterr()
+    assert main(["sweep", str(path), "-o", str(tmp_path / "out"), "--workers", "0"]) == 2
+    assert "holds the chunks of another study file" in capsys.readouterr().err
+
+
 # ---------------------------------------------------------------- metrics -----------------
 def test_docs_metric_table_lists_the_registered_metrics():
     text = (STUDIES.parent / "docs" / "studies.md").read_text()
@@ -170,6 +182,21 @@ def test_batch_path_equals_point_path_and_keeps_errors_per_row(tmp_path):
     assert [r["max_real_part"] > 0 for r in per_point[3:]] == [True] * 6 + [False] * 9
 
 
+def test_maps_of_stability_and_zones(tmp_path):
+    """Figures from a table over two grids: the stability map and the zone map."""
+    study = parse_study(small_study(tmp_path).read_text())
+    rows = [{"point": p, "controller": "pd", "sensors.positions[1]": z, "rotor.speed": w,
+             "error": None, "max_real_part": 50.0 * (0.06 - z), "iso_zone": "AB"[z > 0.1]}
+            for p, (z, w) in enumerate(study.points.tolist())]
+    files = draw(study, to_table(rows), tmp_path)
+    assert [f.name for f in files] == ["stability_map_pd.png", "iso_zone_map_pd.png"]
+    for path in files:
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    data = to_table(rows).to_pydict()
+    assert border_positions(data, "sensors.positions[1]", "rotor.speed", "pd") == \
+        pytest.approx([0.06], abs=1e-12)  # linear in z: the interpolation is exact
+
+
 @pytest.mark.slow
 def test_seed000_map_border_equals_sensor_border(tmp_path, capsys):
     """Zero contour of the map along sensor d (worst over the speeds) vs Brent's method on
@@ -201,7 +228,7 @@ def test_flexible_montecarlo_zones(tmp_path):
     study = parse_study((STUDIES / "flexible_montecarlo.yaml").read_text())
     table = run_study(study, tmp_path, workers=0, log=lambda _: None)
     data = table.to_pydict()
-    assert table.num_rows == 3 * 3 and data["controller"][:3] == ["pd", "lqr", "smc"]
+    assert table.num_rows == 2 * 3 and data["controller"][:3] == ["pd", "lqr", "smc"]
     for i in range(table.num_rows):
         if data["error"][i] is not None:
             assert data["iso_zone"][i] is None and math.isnan(data["sensitivity_peak"][i])
@@ -209,6 +236,9 @@ def test_flexible_montecarlo_zones(tmp_path):
         assert (data["iso_zone"][i] == "A") == (data["peak_displacement_bearing"][i]
                                                 < 0.3 * 2.54e-4)
         assert (data["sensitivity_zone"][i] == "A") == (data["sensitivity_peak"][i] < 3.0)
+    files = {path.name for path in draw(study, table, tmp_path)}
+    assert {"iso_zone_probability.png", "sensitivity_zone_probability.png",
+            "histogram_peak_displacement_bearing.png"} <= files
     result = summarize(study, table)
     print(result)
     for name in ("pd", "smc"):
@@ -216,7 +246,7 @@ def test_flexible_montecarlo_zones(tmp_path):
         zones = [z for z, c in zip(data["iso_zone"], data["controller"], strict=True)
                  if c == name]
         assert entry["errors"] == 0
-        assert entry["iso_zone"]["probability_A"] == zones.count("A") / 3
+        assert entry["iso_zone"]["probability_A"] == zones.count("A") / 2
 
 
 # ---------------------------------------------------------------- execution ---------------

@@ -49,6 +49,10 @@ def command(args: argparse.Namespace) -> int:
     except (ConfigError, ValueError) as error:
         print(f"amb sweep: {error}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"amb sweep: interrupted; the finished chunks are in {out / 'chunks'}, the same "
+              "command computes the rest", file=sys.stderr)
+        return 130
     figures = draw(study, table, out)
     result = summarize(study, table)
     result["files"] = [str(out / "table.parquet"), str(out / "table.csv"), *map(str, figures)]

@@ -72,7 +72,7 @@ def _maps(study: Study, data: dict, x: str, y: str, out: Path) -> list[Path]:
             mesh = ax.pcolormesh(xs, ys, grid, shading="nearest", cmap="coolwarm",
                                  norm=_centred(grid))
             fig.colorbar(mesh, ax=ax, label="max real part [1/s]")
-            if np.nanmin(grid) < 0 < np.nanmax(grid):
+            if min(grid.shape) >= 2 and np.nanmin(grid) < 0 < np.nanmax(grid):
                 ax.contour(xs, ys, grid, levels=[0.0], colors="k", linewidths=1.5)
             ax.set(xlabel=x, ylabel=y, title=f"stability map, {controller} (border: zero "
                                               "contour)")
@@ -110,11 +110,11 @@ def _monte_carlo(study: Study, data: dict, out: Path) -> list[Path]:
     skip = {"point", "controller", "error", *(p.name for p in study.parameters), *ZONE_COLUMNS}
     controllers = [c.name for c in study.controllers]
     for column in (c for c in data if c not in skip):
+        samples = {name: _finite(data, column, name) for name in controllers}
+        if not any(len(v) for v in samples.values()):
+            continue
         fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-        for controller in controllers:
-            values = np.array([v for v, n in zip(data[column], data["controller"], strict=True)
-                               if n == controller and v is not None], float)
-            values = values[np.isfinite(values)]
+        for controller, values in samples.items():
             if not len(values):
                 continue
             axes[0].hist(values, bins="auto", alpha=0.5, label=controller)
@@ -138,3 +138,9 @@ def _monte_carlo(study: Study, data: dict, out: Path) -> list[Path]:
         ax.legend(fontsize=7)
         _save(fig, out / f"{column}_probability.png", files)
     return files
+
+
+def _finite(data: dict, column: str, controller: str) -> np.ndarray:
+    values = np.array([v for v, n in zip(data[column], data["controller"], strict=True)
+                       if n == controller and v is not None], float)
+    return values[np.isfinite(values)]
