@@ -197,6 +197,61 @@ def test_maps_of_stability_and_zones(tmp_path):
         pytest.approx([0.06], abs=1e-12)  # linear in z: the interpolation is exact
 
 
+def test_unbalance_response_equals_the_steady_state_of_a_run():
+    """The harmonic amplitude of the sampled loop at 5750 rpm equals the peak of the last
+    three periods of a 0.2 s in-process run (transient decayed, first-order-hold unbalance)."""
+    from amb_bench.simulation import simulate
+    from amb_plant.config import load_config
+
+    config = load_config("flexible_seed002")
+    speed = config.rotor.speed
+    row = metrics.unbalance_response(config, speeds=f"{speed}:{speed}:1")
+    run = simulate(config, 0.2)
+    last = round(3 * 2 * np.pi / speed / config.sample_time)
+    print(f"harmonic {row['unbalance_peak_bearing']:.6g} m, run "
+          f"{np.max(np.abs(run.bearing_position[-last:])):.6g} m")
+    assert row["unbalance_peak_bearing"] == pytest.approx(
+        np.max(np.abs(run.bearing_position[-last:])), rel=2e-3)
+    assert row["unbalance_peak_sensor"] == pytest.approx(
+        np.max(np.abs(run.sensor_position[-last:])), rel=2e-3)
+
+
+def test_stability_columns_equal_python_control(seed000):
+    """Least damping ratio: ``control.damp`` of the continuous PD loop; the sampled pole
+    magnitude: ``control.poles`` of the sampled loop built by python-control (ZOH plant and
+    the discrete PD in positive feedback)."""
+    import control
+
+    from amb_bench.analysis import measurement_map
+    from amb_controller.registry import build_controller
+    from amb_plant.models import plant_model
+
+    row = metrics.stability(seed000)
+    _, zeta, _ = control.damp(control.ss(continuous_closed_loop(seed000, 0.0), np.zeros((8, 1)),
+                                         np.zeros((1, 8)), 0), doprint=False)
+    assert row["min_damping_ratio"] == pytest.approx(float(np.min(zeta)), rel=1e-9)
+    model = plant_model(seed000, 0.0)
+    ss = model.state_space()
+    c_pos, c_vel = measurement_map(seed000, model)
+    plant = control.c2d(control.ss(ss.A, ss.B, np.vstack([c_pos, c_vel]), 0),
+                        seed000.sample_time)
+    law = build_controller(seed000).discrete_system(True)
+    loop = control.feedback(plant, law, sign=1)
+    assert row["max_sampled_pole_magnitude"] == pytest.approx(
+        float(np.max(np.abs(control.poles(loop)))), rel=1e-9)
+    assert row["max_real_part"] < 0 and row["max_sampled_pole_magnitude"] < 1
+
+
+def test_critical_speeds_of_seed002_as_documented():
+    """flexible_seed002.yaml: first critical speeds 6.97e3 rpm backward, 7.41e3 rpm forward."""
+    from amb_plant.config import load_config
+
+    row = metrics.critical_speeds(load_config("flexible_seed002"))
+    rpm = 60.0 / (2.0 * np.pi)
+    assert row["first_backward_critical_speed"] * rpm == pytest.approx(6.97e3, abs=5.0)
+    assert row["first_forward_critical_speed"] * rpm == pytest.approx(7.41e3, abs=5.0)
+
+
 @pytest.mark.slow
 def test_seed000_map_border_equals_sensor_border(tmp_path, capsys):
     """Zero contour of the map along sensor d (worst over the speeds) vs Brent's method on
