@@ -118,9 +118,10 @@ def _monte_carlo(study: Study, data: dict, out: Path) -> list[Path]:
             if not len(values):
                 continue
             axes[0].hist(values, bins="auto", alpha=0.5, label=controller)
-            ordered = np.sort(values)
-            axes[1].step(ordered, 1.0 - np.arange(1, len(ordered) + 1) / len(ordered),
-                         where="post", label=controller)
+            ordered = np.sort(values)  # P(X > x): 1 below the smallest value, 0 from the largest
+            exceed = 1.0 - np.arange(1, len(ordered) + 1) / len(ordered)
+            axes[1].step(np.r_[ordered[0], ordered], np.r_[1.0, exceed], where="post",
+                         label=controller)
         axes[0].set(xlabel=column, ylabel="count", title=f"histogram of {column}")
         axes[1].set(xlabel=column, ylabel="P(X > x)", title=f"exceedance of {column}")
         axes[0].legend(fontsize=7)
