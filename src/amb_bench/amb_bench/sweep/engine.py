@@ -62,13 +62,13 @@ def _metric_rows(use, configs: list) -> list[Row | Exception]:
     """The metric's rows (batch path); on an error, point by point, errors kept per row."""
     try:
         return list(use.metric.rows(configs, use.options))
-    except Exception:  # noqa: BLE001 -- a point's failure is data: found again per point
+    except Exception:  # a point's failure is data: found again per point
         pass
     found: list[Row | Exception] = []
     for config in configs:
         try:
             found.append(use.metric.evaluate(config, **use.options))
-        except Exception as error:  # noqa: BLE001 -- the row's error column
+        except Exception as error:  # the row's error column
             found.append(error)
     return found
 

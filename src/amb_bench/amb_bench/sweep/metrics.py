@@ -57,7 +57,7 @@ def metric(name: str, where: str = "metrics") -> Metric:
         raise ConfigError(f"{where}: unknown metric {name!r} (known: {known})")
     try:
         return points[0].load()
-    except Exception as error:  # noqa: BLE001 -- a plugin's import error, reported by name
+    except Exception as error:  # a plugin's import error, reported by name
         raise ConfigError(f"{where}: metric {name!r} does not load ({points[0].value}: "
                           f"{type(error).__name__}: {error})") from None
 
