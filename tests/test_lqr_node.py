@@ -250,3 +250,16 @@ def test_amb_analyze_cli_with_lqr():
     data = json.loads(result.stdout)
     assert data["controller"]["type"] == "lqr" and data["sampled_stable"] is True
     assert len(data["max_real_part"]) == 4 and all(r < 0 for r in data["max_real_part"])
+
+
+def test_lqr_designs_on_the_flexible_rotor():
+    """The weight Q = q_p C_a^T C_a + q_v C_av^T C_av is symmetric to the bit, as control.dlqr
+    asks: on flexible_seed002 the product rounded asymmetrically and every design failed. The
+    sampled loop (interlock: ZOH plant with the controller as an LTI system) is stable."""
+    from amb_controller.switching import interlock
+
+    config = load_config("flexible_seed002", ["controller.type=lqr", "controller.input=raw"])
+    controller = build_controller(config)
+    check = interlock(config, controller, config.rotor.speed)
+    print(f"flexible_seed002 lqr: max |z| {check.spectral_radius:.6f}")
+    assert check.spectral_radius < 1.0

@@ -475,6 +475,7 @@ class LQRController(Controller):
         c_a = design.C_actuator
         c_av = np.hstack([np.zeros_like(c_a[:, : n // 2]), c_a[:, : n // 2]])
         q = c.q_position * c_a.T @ c_a + c.q_velocity * c_av.T @ c_av
+        q = 0.5 * (q + q.T)  # symmetric to the bit, as control.dlqr requires
         r = c.r * np.eye(m)
         nz = c_a.shape[0] if c.integral else 0
         self.integral_map = np.zeros((nz, cy.shape[0]))  # E y = C_a x
