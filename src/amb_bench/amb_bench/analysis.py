@@ -61,6 +61,11 @@ def sampled_closed_loop(config: BenchConfig, speed: float) -> np.ndarray:
     ])
 
 
+def continuous_form(config: BenchConfig) -> bool:
+    """True when the loop has a continuous form here: ideal PD (``controller.type: pd``)."""
+    return config.controller.type == "pd"
+
+
 def max_real_part(config: BenchConfig, speed: float) -> float:
     """Largest real part [1/s] of the closed-loop eigenvalues at rotor speed [rad/s].
 
@@ -68,7 +73,7 @@ def max_real_part(config: BenchConfig, speed: float) -> float:
     controllers have no continuous form here: the equivalent s = ln(z) / sample_time of the
     sampled loop's eigenvalues z, i.e. ln(max |z|) / sample_time.
     """
-    if config.controller.type == "pd":
+    if continuous_form(config):
         return float(np.max(np.linalg.eigvals(continuous_closed_loop(config, speed)).real))
     z = np.abs(np.linalg.eigvals(sampled_closed_loop(config, speed)))
     return float(np.log(np.max(z)) / config.sample_time)
