@@ -62,7 +62,7 @@ class LoopParts:
 
 def loop_parts(config: BenchConfig) -> LoopParts:
     """The ingredients ``analysis.continuous_closed_loop`` and ``sampled_closed_loop`` use."""
-    model = plant_model(config, config.rotor.speed)
+    model = plant_model(config)  # at rotor.speed
     ss = model.state_space()
     c_pos, c_vel = measurement_map(config, model)
     measured = np.vstack([c_pos, c_vel]) if config.sensors.velocity else c_pos

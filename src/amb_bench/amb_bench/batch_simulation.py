@@ -111,18 +111,22 @@ def _shared(configs: Sequence[BenchConfig], what: str, value: Callable) -> None:
         raise ConfigError(f"{what}: must be the same for every variant of a batch")
 
 
-def simulate_batch(configs: Sequence[BenchConfig], duration: float,
-                   impulses: Mapping[str, float] | None = None,
-                   ) -> list[Trajectory | PlantDiverged]:
-    """``simulate`` of every config, stepped together; a diverged variant gets its error."""
+def prepare_batch(configs: Sequence[BenchConfig]
+                  ) -> tuple[BatchPlantSimulator, BatchPD | PerVariant]:
+    """The stacked plant and the controllers of the variants (built once per batch)."""
     _shared(configs, "sample_time", lambda c: c.sample_time)
     _shared(configs, "sensors.velocity", lambda c: c.sensors.velocity)
-    plant = BatchPlantSimulator(configs)
+    return BatchPlantSimulator(configs), batch_controller(configs)
+
+
+def run_batch(plant: BatchPlantSimulator, controller: BatchPD | PerVariant, duration: float,
+              impulses: Mapping[str, float] | None = None) -> list[Trajectory | PlantDiverged]:
+    """The closed loop of ``simulate`` for every variant; a diverged variant gets its error."""
+    configs = plant.configs
     for axis, impulse in (impulses or {}).items():
         plant.apply_impulse(axis, impulse)
-    controller = batch_controller(configs)
     velocity_measured = configs[0].sensors.velocity
-    n, count, axes = round(duration / configs[0].sample_time), len(configs), len(BEARING_AXES)
+    n, count, axes = round(duration / configs[0].sample_time), plant.count, len(BEARING_AXES)
     state = np.empty((n + 1, count, plant.n))
     sensor, bearing = np.empty((n + 1, count, 4)), np.empty((n + 1, count, 4))
     currents = np.empty((n + 1, count, axes))
@@ -142,3 +146,10 @@ def simulate_batch(configs: Sequence[BenchConfig], duration: float,
         bearing_position=bearing[:, i].copy(), currents=currents[:, i].copy(),
         saturated=saturated[:, i].copy(), touchdown=touchdown[:, i].copy())
         for i in range(count)]
+
+
+def simulate_batch(configs: Sequence[BenchConfig], duration: float,
+                   impulses: Mapping[str, float] | None = None,
+                   ) -> list[Trajectory | PlantDiverged]:
+    """``simulate`` of every config over ``duration`` [s], stepped together."""
+    return run_batch(*prepare_batch(configs), duration, impulses)
