@@ -202,6 +202,8 @@ def affine_parts(base: BenchConfig, keys: Sequence[str], values: np.ndarray,
     built directly and must match the prediction to AFFINE_TOLERANCE."""
     origin = np.array([float(numeric_leaves(base.raw)[key]) for key in keys])
     spans = np.ptp(values, axis=0)
+    if not np.all(spans > 0):
+        return None
     try:
         at_base = loop_parts(base)
         shifted = [loop_parts(with_values(base, {key: origin[j] + spans[j]}))
@@ -243,9 +245,16 @@ def stability_map(base: BenchConfig, parameters: Mapping[str, Sequence[float]]
     ``parameters``: key (``rotor.speed``, ``sensors.positions[1]``) -> one value per point.
     Affine fast path when exact, else a config and a build per point.
     """
-    keys = list(parameters)
-    values = np.column_stack([np.asarray(parameters[k], dtype=float) for k in keys])
-    parts = affine_parts(base, keys, values, _check_rows(values)) if len(values) > 1 else None
+    columns = {k: np.asarray(v, dtype=float) for k, v in parameters.items()}
+    fixed = {k: v[0] for k, v in columns.items() if len(v) and np.all(v == v[0])}
+    if fixed:  # keys with one value for every point belong to the base
+        base = with_values(base, fixed)
+    keys = [k for k in columns if k not in fixed]
+    count = len(next(iter(columns.values())))
+    if not keys:
+        return _stack_results(stability_batch([base]) * count)
+    values = np.column_stack([columns[k] for k in keys])
+    parts = affine_parts(base, keys, values, _check_rows(values)) if count > 1 else None
     if parts is None:
         configs = [with_values(base, dict(zip(keys, row, strict=True))) for row in values]
         return _stack_results(stability_batch(configs))

@@ -70,7 +70,9 @@ def batch_pd(configs: Sequence[BenchConfig], controllers: Sequence[Controller],
         return BatchPD(controllers, None)
     if any(r is None for r in recollocations):
         return None
-    return BatchPD(controllers, np.stack([r.matrix for r in recollocations]))
+    matrices = np.stack([r.matrix for r in recollocations])
+    identity = np.array_equal(matrices, np.broadcast_to(np.eye(4), matrices.shape))
+    return BatchPD(controllers, None if identity else matrices)  # I y = y exactly
 
 
 #: controller.type -> builder of its batched law (None when the variants do not allow it)

@@ -128,8 +128,12 @@ class BatchPlantSimulator:
             self.bias_bottom = np.array([p.magnets.bias_bottom for p in self.plants])
         if self.unbalanced:
             terms = [self._unbalance_constants(p) for p in self.plants]
-            self.unbalance_speed, self.unbalance_phase, self.unbalance_mean, \
-                self.unbalance_rate = (np.array(column) for column in zip(*terms, strict=True))
+            self.unbalance_speed, self.unbalance_phase, mean, rate = (
+                np.array(column) for column in zip(*terms, strict=True))
+            zero = np.zeros(self.count)  # [cos, sin] @ terms: mean c, mean s, -rate s, rate c
+            self.unbalance_terms = np.stack([np.column_stack([mean, zero, zero, rate]),
+                                             np.column_stack([zero, mean, -rate, zero])],
+                                            axis=1)
 
     @staticmethod
     def _unbalance_constants(plant: PlantSimulator) -> tuple[float, float, float, float]:
@@ -266,9 +270,8 @@ class BatchPlantSimulator:
         """Unbalance.step_terms at constant speed for every variant: the mean force over the
         step and its rate at the midpoint (seed 002, eq. 4)."""
         phi = self.unbalance_speed * t_mid + self.unbalance_phase
-        c, s = np.cos(phi), np.sin(phi)
-        out[:, 0], out[:, 1] = self.unbalance_mean * c, self.unbalance_mean * s
-        out[:, 2], out[:, 3] = -self.unbalance_rate * s, self.unbalance_rate * c
+        rotation = np.stack([np.cos(phi), np.sin(phi)], axis=1)[:, None, :]
+        out[:] = np.matmul(rotation, self.unbalance_terms)[:, 0]
 
     def _touchdown(self, x_free: np.ndarray) -> np.ndarray:
         """Outputs of the free step; the rings' implicit contact force (amb_plant.touchdown)
@@ -279,9 +282,10 @@ class BatchPlantSimulator:
         y = self.outputs[:, 13:17]
         radius_squared = np.maximum(y[:, 0] * y[:, 0] + y[:, 2] * y[:, 2],
                                     y[:, 1] * y[:, 1] + y[:, 3] * y[:, 3])
-        candidates = np.flatnonzero(self.touchdown | (radius_squared > self.clearance_squared))
-        if len(candidates) == 0:
+        outside = self.touchdown | (radius_squared > self.clearance_squared)
+        if not outside.any():
             return x_free
+        candidates = np.flatnonzero(outside)
         x_free = x_free.copy()
         for i in candidates:
             plant = self.plants[i]
