@@ -17,7 +17,7 @@ OPENBLAS_NUM_THREADS=1 (set here, before numpy loads, and inherited by the Dask 
 the matrices are far too small for BLAS threads, and both sides of every comparison run
 with the same single-threaded BLAS.
 
-    python bench/sweep.py [--positions 41] [--speeds 16] [--variants 32] [--duration 0.05]
+    python bench/sweep.py [--positions 41] [--speeds 16] [--variants 64] [--duration 0.05]
 """
 
 from __future__ import annotations
@@ -190,7 +190,7 @@ def main() -> None:
     parser.add_argument("--dask-positions", type=int, default=800,
                         help="sensor positions in (b)")
     parser.add_argument("--chunk", type=int, default=800, help="points per Dask task")
-    parser.add_argument("--variants", type=int, default=32, help="variants in (c)")
+    parser.add_argument("--variants", type=int, default=64, help="variants in (c)")
     parser.add_argument("--duration", type=float, default=0.05, help="simulated s in (c)")
     parser.add_argument("--parts", default="abc", help="which parts to run")
     args = parser.parse_args()

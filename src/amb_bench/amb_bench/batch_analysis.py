@@ -156,23 +156,23 @@ def with_values(config: BenchConfig, values: Mapping[str, float]) -> BenchConfig
     """``replace_keys`` for keys that may name one array element (``sensors.positions[1]``)."""
     updates: dict[str, Any] = {}
     for key, value in values.items():
-        base = _INDEX.split(key, maxsplit=1)[0]
-        indices = [int(i) for i in _INDEX.findall(key)]
+        name, indices = key.split("[", 1)[0], [int(i) for i in _INDEX.findall(key)]
         if not indices:
             updates[key] = float(value)
             continue
-        section, name = base.rsplit(".", 1)
-        current = updates.get(base, config.section(section.split(".")[0]))
-        if base not in updates:
-            for part in section.split(".")[1:] + [name]:
-                current = current[part]
-            current = _deep_copy(current)
-        target = current
+        if name not in updates:
+            updates[name] = _deep_copy(_lookup(config.raw, name))
+        target = updates[name]
         for i in indices[:-1]:
             target = target[i]
         target[indices[-1]] = float(value)
-        updates[base] = current
     return replace_keys(config, updates)
+
+
+def _lookup(tree: Mapping[str, Any], dotted: str) -> Any:
+    for part in dotted.split("."):
+        tree = tree[part]
+    return tree
 
 
 def _deep_copy(value: Any) -> Any:

@@ -49,7 +49,7 @@ class BatchPD:
         x = self._map(position)
         v = self._velocity_estimate(x) if velocity is None else self._map(velocity)
         raw = -(self.k_p * x + self.k_d * v)
-        currents = np.clip(raw, -self.limit, self.limit)
+        currents = np.minimum(np.maximum(raw, -self.limit), self.limit)  # np.clip
         return currents, np.any(currents != raw, axis=1)
 
     def _velocity_estimate(self, x: np.ndarray) -> np.ndarray:

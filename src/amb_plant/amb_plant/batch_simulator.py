@@ -114,6 +114,7 @@ class BatchPlantSimulator:
         if self.rings:
             self.clearance_squared = np.array([p.touchdown_bearings.clearance**2
                                                for p in self.plants])
+            self.clearance_squared_min = float(self.clearance_squared.min())
 
     def _stack_steps(self) -> None:
         if not self.physics:
@@ -126,6 +127,7 @@ class BatchPlantSimulator:
         if self.nonlinear:
             self.gap_min = np.array([p.gap_min for p in self.plants])[:, None]
             self.bias_bottom = np.array([p.magnets.bias_bottom for p in self.plants])
+            self.bias_bottom_min = float(self.bias_bottom.min())
         if self.unbalanced:
             terms = [self._unbalance_constants(p) for p in self.plants]
             self.unbalance_speed, self.unbalance_phase, mean, rate = (
@@ -134,6 +136,7 @@ class BatchPlantSimulator:
             self.unbalance_terms = np.stack([np.column_stack([mean, zero, zero, rate]),
                                              np.column_stack([zero, mean, -rate, zero])],
                                             axis=1)
+            self._rotation = np.zeros((self.count, 1, 2))
 
     @staticmethod
     def _unbalance_constants(plant: PlantSimulator) -> tuple[float, float, float, float]:
@@ -185,10 +188,10 @@ class BatchPlantSimulator:
         A variant whose sample would leave the physical range keeps its last good state and
         gets its PlantDiverged in ``diverged``; the others go on."""
         u = np.asarray(currents, dtype=float).reshape(self.count, len(BEARING_AXES))
-        if not np.isfinite(u).all():
+        if not math.isfinite(float(u.sum())) and not np.isfinite(u).all():
             bad = int(np.flatnonzero(~np.all(np.isfinite(u), axis=1))[0])
             raise ValueError(f"currents of variant {bad}: not finite: {u[bad].tolist()}")
-        u = np.clip(u, -self.current_limit, self.current_limit)
+        u = np.minimum(np.maximum(u, -self.current_limit), self.current_limit)  # np.clip
         x = self._physics_sample(u) if self.physics else self._linear_sample(u)
         self._guard_divergence(x)
         self.sample += 1
@@ -203,6 +206,10 @@ class BatchPlantSimulator:
 
     def _guard_divergence(self, x: np.ndarray) -> None:
         bearing, total = self.outputs[:, 8:12], self.outputs[:, 12]
+        if not self._any_diverged and float(np.abs(bearing).max()) < DIVERGENCE_LIMIT \
+                and math.isfinite(float(total.sum())):  # every variant within the range
+            self.state = x
+            return
         good = (np.abs(bearing) < DIVERGENCE_LIMIT).all(axis=1) & np.isfinite(total)
         if self._any_diverged or not good.all():
             good &= np.array([d is None for d in self.diverged])
@@ -221,6 +228,7 @@ class BatchPlantSimulator:
         self.state = x
 
     _any_diverged = False
+    _any_touchdown = False
 
     def _divergence(self, i: int, bearing: np.ndarray) -> PlantDiverged:
         """The variant's own PlantDiverged message (PlantSimulator._diverge)."""
@@ -242,8 +250,9 @@ class BatchPlantSimulator:
             xa, previous = self._xa, self._previous
             xa[:, n + 1:] = u
         if self.nonlinear:  # unipolar coils clip at 0 unless every |u| <= I_0
-            clip = ~(np.abs(u).max(axis=1) <= self.bias_bottom)[:, None]
-            clip_any = bool(clip.any())
+            largest = np.abs(u).max(axis=1)
+            clip_any = float(largest.max()) > self.bias_bottom_min
+            clip = ~(largest <= self.bias_bottom)[:, None] if clip_any else None
         for j in range(self.substeps):
             z = np.matmul(self.kernel, xa[:, :, None])[:, :, 0]
             if self.nonlinear:
@@ -270,7 +279,9 @@ class BatchPlantSimulator:
         """Unbalance.step_terms at constant speed for every variant: the mean force over the
         step and its rate at the midpoint (seed 002, eq. 4)."""
         phi = self.unbalance_speed * t_mid + self.unbalance_phase
-        rotation = np.stack([np.cos(phi), np.sin(phi)], axis=1)[:, None, :]
+        rotation = self._rotation  # (variants, 1, 2): [cos phi, sin phi]
+        np.cos(phi, out=rotation[:, 0, 0])
+        np.sin(phi, out=rotation[:, 0, 1])
         out[:] = np.matmul(rotation, self.unbalance_terms)[:, 0]
 
     def _touchdown(self, x_free: np.ndarray) -> np.ndarray:
@@ -280,10 +291,14 @@ class BatchPlantSimulator:
         if not self.rings:
             return x_free
         y = self.outputs[:, 13:17]
+        if not self._any_touchdown and 2.0 * float(np.abs(y).max())**2 \
+                < 0.99 * self.clearance_squared_min:  # inside every ring with margin
+            return x_free
         radius_squared = np.maximum(y[:, 0] * y[:, 0] + y[:, 2] * y[:, 2],
                                     y[:, 1] * y[:, 1] + y[:, 3] * y[:, 3])
         outside = self.touchdown | (radius_squared > self.clearance_squared)
         if not outside.any():
+            self._any_touchdown = False
             return x_free
         candidates = np.flatnonzero(outside)
         x_free = x_free.copy()
@@ -292,6 +307,7 @@ class BatchPlantSimulator:
             plant.sample = self.sample
             x_free[i] = plant._touchdown(x_free[i])
             self.touchdown[i] = plant.touchdown
+        self._any_touchdown = bool(self.touchdown.any())
         self.outputs[candidates] = np.matmul(self.output_matrix[candidates],
                                              x_free[candidates, :, None])[:, :, 0]
         return x_free
