@@ -4,7 +4,9 @@
     x ``rotor.speed``): points per second of ``amb_bench.batch_analysis.stability_map``
     (stacked matrices, one ZOH, one eigvals call) against a plain loop that builds each
     point's config and calls amb_bench.analysis per point (``continuous_closed_loop``,
-    ``sampled_closed_loop``, eigvals of each), in the same run.  Target: >= 10x.
+    ``sampled_closed_loop``, eigvals of each), in the same run.  Target: >= 10x.  Also, the
+    configs given (as a study hands them over): ``stability_batch`` against the same loop
+    without the config building.
 (b) The same map in chunks on a dask.distributed LocalCluster, one worker against two
     (threads_per_worker 1).  Target: >= 1.7x on this 2-core machine.
 (c) N variants of nonlinear flexible_seed002 (40 states, magnet law A.1, unbalance, PD;
@@ -32,7 +34,7 @@ import time
 import numpy as np
 
 from amb_bench.analysis import continuous_closed_loop, sampled_closed_loop
-from amb_bench.batch_analysis import stability_map, with_values
+from amb_bench.batch_analysis import stability_batch, stability_map, with_values
 from amb_bench.batch_simulation import prepare_batch, run_batch
 from amb_bench.simulation import simulate
 from amb_controller.registry import build_controller
@@ -82,6 +84,9 @@ def part_a(args) -> None:
     start = time.perf_counter()
     batch = stability_map(base, points)
     batch_time = time.perf_counter() - start
+    start = time.perf_counter()
+    stability_batch(configs)
+    configs_time = time.perf_counter() - start
     real, radius, zeta = (np.array(column) for column in zip(*plain, strict=True))
     scale = max(np.max(np.abs(real)), 1.0)
     error = max(np.max(np.abs(batch["max_real_part"] - real)) / scale,
@@ -91,11 +96,14 @@ def part_a(args) -> None:
     print(f"(a) seed 000 map, {args.positions} sensor positions x {args.speeds} speeds = "
           f"{count} points (raw PD)")
     print(f"    plain loop (config + analysis per point): {count / plain_time:9.0f} points/s "
-          f"({config_time / count * 1e3:.2f} ms of {plain_time / count * 1e3:.2f} ms per point "
-          f"building the config)")
+          f"({plain_time / count * 1e3:.2f} ms per point, {config_time / count * 1e3:.2f} ms of "
+          f"it building the config)")
     print(f"    batched stability_map:                    {count / batch_time:9.0f} points/s "
           f"-> {ratio:.1f}x (target >= 10x: {'met' if ratio >= 10 else 'NOT met'}); largest "
           f"relative difference {error:.1e}")
+    loop_time = plain_time - config_time
+    print(f"    given the configs: plain loop {count / loop_time:.0f} points/s, stability_batch "
+          f"{count / configs_time:.0f} points/s -> {loop_time / configs_time:.1f}x")
     print(f"    stable points: {int(np.sum(real < 0))} of {count}")
 
 
@@ -109,27 +117,34 @@ def part_b(args) -> None:
     count = len(points["rotor.speed"])
     chunks = [{k: v[i:i + args.chunk] for k, v in points.items()}
               for i in range(0, count, args.chunk)]
-    times, maps = {}, {}
     print(f"(b) Dask LocalCluster, {count} points in {len(chunks)} chunks of {args.chunk} "
-          f"(batched per chunk)")
-    for workers in (1, 2):
-        with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                          dashboard_address=None) as cluster, Client(cluster) as client:
-            client.gather(client.map(map_chunk, chunks[:workers], pure=False))  # warm up
-            start = time.perf_counter()
-            done = client.gather(client.map(map_chunk, chunks, pure=False))
-            times[workers] = time.perf_counter() - start
-        maps[workers] = np.concatenate([d[0] for d in done])
-        task_wall, task_cpu = sum(d[1] for d in done), sum(d[2] for d in done)
-        rate = count / times[workers]
-        print(f"    {workers} worker(s): {rate:8.0f} points/s ({times[workers]:.2f}"
-              f" s; tasks {task_cpu:.2f} s CPU in {task_wall:.2f} s wall: "
-              f"{task_cpu / task_wall:.0%} of a core each; load average "
-              f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
-    speedup = times[1] / times[2]
-    same = np.array_equal(maps[1], maps[2])
-    print(f"    2 workers against 1: {speedup:.2f}x (target >= 1.7x: "
-          f"{'met' if speedup >= 1.7 else 'NOT met'}); maps identical: {same}")
+          f"(batched per chunk), {args.rounds} interleaved rounds (the shared machine's load "
+          f"drifts)")
+    with LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=None) as one, \
+            LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as two, \
+            Client(one) as client_one, Client(two) as client_two:
+        clients = {1: client_one, 2: client_two}
+        for workers, client in clients.items():  # warm up: imports on every worker
+            client.gather(client.map(map_chunk, chunks[:workers], pure=False))
+        ratios, maps = [], {}
+        for round_ in range(args.rounds):
+            times = {}
+            for workers, client in clients.items():
+                start = time.perf_counter()
+                done = client.gather(client.map(map_chunk, chunks, pure=False))
+                times[workers] = time.perf_counter() - start
+                maps[workers] = np.concatenate([d[0] for d in done])
+                task_wall, task_cpu = sum(d[1] for d in done), sum(d[2] for d in done)
+                print(f"    round {round_ + 1}, {workers} worker(s): {count / times[workers]:6.0f} "
+                      f"points/s (tasks {task_cpu:.2f} s CPU in {task_wall:.2f} s wall: "
+                      f"{task_cpu / task_wall:.0%} of a core each; load average "
+                      f"{os.getloadavg()[0]:.1f})")
+            ratios.append(times[1] / times[2])
+    speedup = float(np.median(ratios))
+    print(f"    2 workers against 1: median {speedup:.2f}x (rounds "
+          f"{', '.join(f'{r:.2f}' for r in ratios)}; target >= 1.7x: "
+          f"{'met' if speedup >= 1.7 else 'NOT met'}); maps identical: "
+          f"{np.array_equal(maps[1], maps[2])}")
 
 
 def flexible_variants(count: int, seed: int = 2) -> list:
@@ -190,6 +205,7 @@ def main() -> None:
     parser.add_argument("--dask-positions", type=int, default=800,
                         help="sensor positions in (b)")
     parser.add_argument("--chunk", type=int, default=800, help="points per Dask task")
+    parser.add_argument("--rounds", type=int, default=3, help="interleaved rounds in (b)")
     parser.add_argument("--variants", type=int, default=64, help="variants in (c)")
     parser.add_argument("--duration", type=float, default=0.05, help="simulated s in (c)")
     parser.add_argument("--parts", default="abc", help="which parts to run")

@@ -95,10 +95,19 @@ def test_stability_map_equals_per_point_analysis():
     assert 0 < stable < len(values)  # the map crosses the stability border
 
 
+def test_with_values_sets_one_array_element():
+    config = with_values(raw_pd(), {"sensors.positions[1]": 0.25, "rotor.speed": 100.0})
+    assert config.sensors.positions == (-A_POS, 0.25)
+    assert config.rotor.speed == 100.0
+    assert raw_pd().sensors.positions == (-A_POS, B_POS)
+
+
 def test_stability_batch_of_configs_equals_stability_point():
+    """A raw-PD map (affine group) mixed with collocated points (a group of their own)."""
     base, points = raw_pd(), map_points(5, 3)
     configs = [with_values(base, dict(zip(points, row, strict=True)))
                for row in np.column_stack(list(points.values()))]
+    configs[3:3] = [load_config("rigid_seed000", [f"rotor.speed={s}"]) for s in (0.0, 900.0)]
     for got, config in zip(stability_batch(configs), configs, strict=True):
         assert_matches(got, reference(config), base.sample_time)
         assert got == pytest.approx(stability_point(config), rel=1e-12, abs=1e-9)

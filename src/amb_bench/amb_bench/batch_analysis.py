@@ -1,10 +1,14 @@
 """Stability numbers of many configs at once: stacked matrices, one eigenvalue call (no rclpy).
 
-The numbers per point are those of ``amb_bench.analysis`` at the config's ``rotor.speed``
-(seed 000 §3.4, eqs. 35-45): the largest real part of the continuous loop A - B K (ideal PD;
-other controllers: ln(max |z|) / T of the sampled loop), the spectral radius max |z| of the
-sampled-data loop (ZOH plant, discrete controller), its equivalent ln(max |z|) / T, and the
-damping ratio zeta = -Re(s) / |s| of the least damped closed-loop mode.
+The numbers per point (``STABILITY_KEYS``) are those of ``amb_bench.analysis`` at the
+config's ``rotor.speed`` (seed 000 §3.4, eqs. 35-45):
+
+- ``max_real_part`` [1/s]: largest real part of the continuous loop A - B K (ideal PD;
+  other controllers: ln(max |z|) / T of the sampled loop, as ``analysis.max_real_part``);
+- ``spectral_radius``: max |z| of the sampled-data loop (ZOH plant, discrete controller);
+- ``max_real_part_sampled`` [1/s]: its equivalent ln(max |z|) / T;
+- ``damping_ratio``: zeta = -Re(s) / |s| of the least damped mode (negative: unstable),
+  s from the continuous loop, or s = ln(z) / T without one.
 
 Points that share a loop structure are evaluated together: their loop ingredients
 (A, B, measurement map, PD gain, discrete controller) are stacked into (k, ., .) arrays, the
