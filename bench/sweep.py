@@ -120,8 +120,8 @@ def part_b(args) -> None:
     print(f"(b) Dask LocalCluster, {count} points in {len(chunks)} chunks of {args.chunk} "
           f"(batched per chunk), {args.rounds} interleaved rounds (the shared machine's load "
           f"drifts)")
-    with LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=None) as one, \
-            LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as two, \
+    with LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=":0") as one, \
+            LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=":0") as two, \
             Client(one) as client_one, Client(two) as client_two:
         clients = {1: client_one, 2: client_two}
         for workers, client in clients.items():  # warm up: imports on every worker

@@ -139,21 +139,32 @@ def stability_point(config: BenchConfig) -> dict[str, float]:
 # --- numeric keys and the affine fast path ------------------------------------------------
 def numeric_leaves(tree: Any, prefix: str = "") -> dict[str, Any]:
     """Flat ``key`` / ``key[i]`` -> leaf of a config tree (numbers, strings, None, bools)."""
-    if isinstance(tree, dict):  # the validated tree holds plain dicts and lists
-        out: dict[str, Any] = {}
+    out: dict[str, Any] = {}
+    _flatten_into(tree, prefix, out)
+    return out
+
+
+def _flatten_into(tree: Any, prefix: str, out: dict[str, Any]) -> None:
+    if type(tree) is dict:  # the validated tree holds plain dicts and lists
         for name, value in tree.items():
-            out.update(numeric_leaves(value, f"{prefix}.{name}" if prefix else str(name)))
-        return out
-    if isinstance(tree, list):
-        out = {f"{prefix}#len": len(tree)}
+            _flatten_into(value, f"{prefix}.{name}" if prefix else str(name), out)
+    elif type(tree) is list:
+        out[f"{prefix}#len"] = len(tree)
         for i, value in enumerate(tree):
-            out.update(numeric_leaves(value, f"{prefix}[{i}]"))
-        return out
-    return {prefix: tree}
+            _flatten_into(value, f"{prefix}[{i}]", out)
+    else:
+        out[prefix] = tree
 
 
 def _is_number(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool)
+    return type(value) in (int, float)  # not bool
+
+
+def differing_sections(trees: Sequence[Mapping[str, Any]]) -> list[str]:
+    """Top-level sections not equal in every tree (compared whole, without flattening)."""
+    first = trees[0]
+    names = sorted(set().union(*trees))
+    return [name for name in names if any(t.get(name) != first.get(name) for t in trees[1:])]
 
 
 def with_values(config: BenchConfig, values: Mapping[str, float]) -> BenchConfig:
@@ -278,7 +289,8 @@ def stability_batch(configs: Sequence[BenchConfig]) -> list[dict[str, float]]:
     stacked by structure.  A point whose loop cannot be built gets NaN numbers and its
     message under ``error``."""
     results: list[dict[str, Any] | None] = [None] * len(configs)
-    leaves = [numeric_leaves(c.raw) for c in configs]
+    sections = differing_sections([c.raw for c in configs])
+    leaves = [numeric_leaves({name: c.raw.get(name) for name in sections}) for c in configs]
     groups: dict[tuple, list[int]] = {}
     for i, flat in enumerate(leaves):
         signature = tuple(sorted((k, v) for k, v in flat.items() if not _is_number(v)))
