@@ -63,25 +63,37 @@ def metric(name: str, where: str = "metrics") -> Metric:
 
 
 # --------------------------------------------------------------- stability -----------
+#: batch_analysis.STABILITY_KEYS -> the column names of ``amb analyze`` and this table
+_STABILITY_COLUMNS = {"max_real_part": "max_real_part",
+                      "spectral_radius": "max_sampled_pole_magnitude",
+                      "damping_ratio": "min_damping_ratio"}
+
+
+def _stability_row(values: Mapping[str, float]) -> Row:
+    if "error" in values:  # the loop of this point cannot be built
+        raise ValueError(values["error"])
+    return {column: values[key] for key, column in _STABILITY_COLUMNS.items()}
+
+
 def stability(config: BenchConfig) -> Row:
     """Largest real part (seed 000 §3.4; ``analysis.max_real_part``), largest sampled pole
     magnitude, and the damping ratio -Re s / |s| of the least damped closed-loop mode (s of
-    the continuous PD loop, else ln(z) / T of the sampled loop) at ``rotor.speed``."""
-    from amb_bench.analysis import continuous_closed_loop, max_real_part, sampled_closed_loop
+    the continuous PD loop, else ln(z) / T of the sampled loop) at ``rotor.speed``
+    (``batch_analysis.stability_point``)."""
+    from amb_bench.batch_analysis import stability_point
 
-    speed = config.rotor.speed
-    z = np.linalg.eigvals(sampled_closed_loop(config, speed))
-    if config.controller.type == "pd":
-        s = np.linalg.eigvals(continuous_closed_loop(config, speed))
-    else:
-        s = np.log(z[np.abs(z) > 0]) / config.sample_time
-    s = s[np.abs(s) > 0]
-    return {"max_real_part": max_real_part(config, speed),
-            "max_sampled_pole_magnitude": float(np.max(np.abs(z))),
-            "min_damping_ratio": float(np.min(-s.real / np.abs(s))) if len(s) else math.nan}
+    return _stability_row(stability_point(config))
 
 
-STABILITY = Metric("stability", stability,
+def stability_rows(configs: Sequence[BenchConfig]) -> list[Row]:
+    """``stability`` of many configs at once: stacked matrices, one eigenvalue call per loop
+    structure (``batch_analysis.stability_batch``)."""
+    from amb_bench.batch_analysis import stability_batch
+
+    return [_stability_row(values) for values in stability_batch(configs)]
+
+
+STABILITY = Metric("stability", stability, evaluate_batch=stability_rows,
                    description="max real part, sampled pole magnitude, least damping ratio")
 
 
