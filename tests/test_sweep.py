@@ -296,7 +296,7 @@ def test_flexible_montecarlo_zones(tmp_path):
             "histogram_peak_displacement_bearing.png"} <= files
     result = summarize(study, table)
     print(result)
-    for name in ("pd", "smc"):
+    for name in ("pd", "lqr", "smc"):
         entry = result["controllers"][name]
         zones = [z for z, c in zip(data["iso_zone"], data["controller"], strict=True)
                  if c == name]
