@@ -36,5 +36,9 @@ setup(
             'recorder_node = amb_bench.bag.recorder_node:main',
             'replay_node = amb_bench.bag.replay_node:main',
         ],
+        # config keys this package reads (amb_plant.config.schema)
+        'amb_plant.config_keys': [
+            'amb_bench = amb_bench.config_schema:KEYS',
+        ],
     },
 )

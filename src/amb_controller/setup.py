@@ -27,5 +27,9 @@ setup(
             'lqr = amb_controller.registry:lqr_controller',
             'smc = amb_controller.smc:SlidingModeController',
         ],
+        # config keys this package reads (amb_plant.config.schema)
+        'amb_plant.config_keys': [
+            'amb_controller = amb_controller.config_schema:KEYS',
+        ],
     },
 )

@@ -21,5 +21,9 @@ setup(
         'console_scripts': [
             'recollocation_node = amb_observer.recollocation_node:main',
         ],
+        # config keys this package reads (amb_plant.config.schema)
+        'amb_plant.config_keys': [
+            'amb_observer = amb_observer.config_schema:KEYS',
+        ],
     },
 )

@@ -1,8 +1,9 @@
 """The config key table of ``amb config --keys``, generated from ``amb_plant.config.schema()``
-(the built-in keys and those the registered models declare).
+(the keys every installed package declares and those the registered models declare).
 
 One row per dotted key: type, default, whether it is required, the models that use it, the
-rule its check enforces (the check's docstring) and the description with its unit.
+rule its check enforces (the check's docstring), its physical range (inclusive, of each
+entry for a list), the package that declares it and the description with its unit.
 ``docs/configuration.md`` holds the markdown form between ``BEGIN``/``END`` markers.
 """
 
@@ -11,9 +12,10 @@ from __future__ import annotations
 import inspect
 from typing import Any
 
-from amb_plant.config import Field, key_models, schema
+from amb_plant.config import Field, key_models, key_package, range_text, schema
 
-COLUMNS = ("key", "type", "default", "required", "models", "check", "description")
+COLUMNS = ("key", "type", "default", "required", "models", "check", "range", "package",
+           "description")
 BEGIN = "<!-- BEGIN amb config --keys --format markdown -->"
 END = "<!-- END amb config --keys --format markdown -->"
 
@@ -32,7 +34,11 @@ def _default_text(value: Any) -> str:
 
 
 def _type_text(field: Field) -> str:
-    return field.kind if field.length is None else f"{field.kind}[{field.length}]"
+    """``float``; a list with its length: ``floats[2]`` exactly, ``floats[<=1000]`` at most."""
+    if field.kind not in ("floats", "ints", "matrix"):
+        return field.kind
+    return f"{field.kind}[{field.length}]" if field.length is not None \
+        else f"{field.kind}[<={field.max_length}]"
 
 
 def _check_text(field: Field) -> str:
@@ -52,6 +58,8 @@ def key_rows() -> list[dict[str, str]]:
             "required": "yes" if field.required else "",
             "models": "all" if models is None else ", ".join(models),
             "check": _check_text(field),
+            "range": range_text(field),
+            "package": key_package(key),
             "description": field.description,
         })
     return rows

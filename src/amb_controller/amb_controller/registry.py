@@ -11,7 +11,9 @@ and smc), then ``colcon build``.  The config checks ``controller.type`` against 
 installed names on load (package metadata, no import); ``CONTROLLERS`` loads them when this
 module is imported, and a name whose module does not import (or that two entry points
 claim) is in ``UNAVAILABLE`` with the reason, which ``build_controller`` gives.  A
-controller with config keys of its own also adds them to ``amb_plant.config.SCHEMA``.
+controller with config keys of its own declares them in its own package: a mapping
+``KEYS`` of ``amb_plant.config.Field`` and one entry point ``name = module:KEYS`` in the
+group ``amb_plant.config_keys`` (amb_controller's own: ``amb_controller.config_schema``).
 """
 
 from __future__ import annotations
@@ -19,10 +21,11 @@ from __future__ import annotations
 from collections.abc import Callable
 from importlib.metadata import entry_points
 
+from amb_controller.config_schema import CONTROLLER_GROUP
 from amb_controller.interface import Controller
 from amb_controller.lqr import LQRController
 from amb_observer.recollocation import build_recollocation
-from amb_plant.config import CONTROLLER_GROUP, BenchConfig
+from amb_plant.config import BenchConfig
 
 
 def lqr_controller(config: BenchConfig) -> LQRController:

@@ -45,7 +45,7 @@ from amb_controller.interface import Controller, ControlOutput, DiscreteControll
 from amb_controller.lqr import bench_measurement, closed_loop_eigenvalues
 from amb_controller.registry import build_controller
 from amb_observer.recollocation import ObserverRecollocation, build_recollocation
-from amb_plant.config import SCHEMA, BenchConfig, ConfigError, replace_keys
+from amb_plant.config import BenchConfig, ConfigError, replace_keys, schema
 from amb_plant.disturbance import SpeedProfile
 from amb_plant.lti import discretize
 from amb_plant.models import plant_model
@@ -100,7 +100,7 @@ def candidate_config(config: BenchConfig, controller: str,
     values: dict[str, object] = {"controller.type": controller}
     for key, text in parameters.items():
         dotted = key if key.startswith("controller.") else f"controller.{key}"
-        if dotted not in SCHEMA or dotted == "controller.input":
+        if dotted not in schema() or dotted == "controller.input":
             raise ConfigError(f"{key}: not a switchable controller key (controller.* except "
                               "controller.input)")
         try:

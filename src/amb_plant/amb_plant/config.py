@@ -4,6 +4,16 @@ A config is named either by a built-in name (``rigid_seed000``, files in
 ``amb_plant/configs``) or by a path to a user YAML file.  It is validated on
 load; every error names the dotted key it is about (``rotor.mass: must be > 0``).
 Overrides use the same dotted keys with YAML values (``rotor.speed=3000``).
+
+Each package declares the keys it reads: amb_plant's are ``SCHEMA`` below; another
+package lists a mapping ``KEYS: dict[str, Field]`` as one entry point ``name =
+module:KEYS`` in the group ``amb_plant.config_keys`` of its setup.py, and a model type
+lists its own in its class ``schema`` (amb_plant.models).  ``schema()`` merges them;
+``key_package`` names the package that declares a key.
+
+Every input is bounded before it is parsed or validated: the file size, the YAML nesting
+depth and node count (a safe loader that refuses aliases), the list lengths, and every
+number lies in its key's declared physical range ``[low, high]``.
 """
 
 from __future__ import annotations
@@ -12,6 +22,7 @@ import copy
 import dataclasses
 import functools
 import math
+import re
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from importlib import resources
@@ -23,6 +34,16 @@ import yaml
 
 class ConfigError(ValueError):
     """A config that cannot be used; the message names the offending key."""
+
+
+#: bounds on a config before it is parsed and validated
+MAX_FILE_BYTES = 1 << 20  # YAML text of a config file or of one override value
+MAX_DEPTH = 32  # nesting of mappings and lists
+MAX_NODES = 200_000  # YAML nodes of one document
+MAX_ENTRIES = 1000  # entries of a list key, rows and columns of a matrix (unless its Field says)
+MAX_SUBSTEPS = 1000  # plant integration steps per control sample
+#: entry-point group of the config keys other packages declare (name = module:KEYS)
+KEYS_GROUP = "amb_plant.config_keys"
 
 
 @dataclass(frozen=True)
@@ -38,38 +59,50 @@ class Field:
     group: str | None = None  # key group (None: every model; SECTION_GROUPS for a section);
     # models that do not read the group reject the key and have None in the validated tree
     description: str = ""  # meaning, symbol and unit [in brackets], citing the seed equation
+    low: float | None = None  # physical range of a number (each entry of a list), inclusive
+    high: float | None = None
+    max_length: int = MAX_ENTRIES  # most entries of a list, rows and columns of a matrix
 
 
-def _positive(value: float) -> str | None:
+def positive(value: float) -> str | None:
     """> 0"""
     return None if value > 0 else f"must be > 0, got {value}"
 
 
-def _non_negative(value: float) -> str | None:
+def non_negative(value: float) -> str | None:
     """>= 0"""
     return None if value >= 0 else f"must be >= 0, got {value}"
 
 
-def _one_of(*choices: str) -> Callable[[Any], str | None]:
+def one_of(*choices: str) -> Callable[[Any], str | None]:
+    """A check that the value is one of ``choices``."""
     def check(value: str) -> str | None:
-        return None if value in choices else f"must be one of {list(choices)}, got {value!r}"
+        return None if value in choices else \
+            f"must be one of {list(choices)}, got {_shown(value)}"
 
     check.__doc__ = f"one of {', '.join(choices)}"
     return check
 
 
-def _distinct(values: list[float]) -> str | None:
+def distinct(values: list[float]) -> str | None:
     """distinct positions"""
     if len(set(values)) == len(values):
         return None
     return f"planes must be at distinct positions (T would be singular), got {values}"
 
 
-def _all_negative(values: list[float]) -> str | None:
+def distinct_indices(values: list[int]) -> str | None:
+    """distinct"""
+    if len(set(values)) == len(values):
+        return None
+    return f"must not repeat an element, got {_shown(values)}"
+
+
+def all_negative(values: list[float]) -> str | None:
     """non-empty, all < 0"""
     if values and all(v < 0 for v in values):
         return None
-    return f"must be a non-empty list of negative real poles [1/s], got {values}"
+    return f"must be a non-empty list of negative real poles [1/s], got {_shown(values)}"
 
 
 def _lever_arms(values: list[float]) -> str | None:
@@ -84,17 +117,17 @@ def _terms(value: int) -> str | None:
     return None if 2 <= value <= 40 else f"must be between 2 and 40, got {value}"
 
 
-def _all_positive(values: list[float]) -> str | None:
+def all_positive(values: list[float]) -> str | None:
     """all > 0"""
-    return None if all(v > 0 for v in values) else f"must all be > 0, got {values}"
+    return None if all(v > 0 for v in values) else f"must all be > 0, got {_shown(values)}"
 
 
-def _all_non_negative(values: list[float]) -> str | None:
+def all_non_negative(values: list[float]) -> str | None:
     """all >= 0"""
-    return None if all(v >= 0 for v in values) else f"must all be >= 0, got {values}"
+    return None if all(v >= 0 for v in values) else f"must all be >= 0, got {_shown(values)}"
 
 
-def _increasing_positive(values: list[float]) -> str | None:
+def increasing_positive(values: list[float]) -> str | None:
     """> 0, increasing"""
     pairs = zip(values, values[1:], strict=False)
     if all(v > 0 for v in values) and all(a < b for a, b in pairs):
@@ -107,36 +140,15 @@ def _open_angle(value: float) -> str | None:
     return None if 0 < value < 90 else f"must be in (0, 90) deg, got {value}"
 
 
-def _unit_margin(value: float) -> str | None:
+def unit_margin(value: float) -> str | None:
     """in [0, 1)"""
     return None if 0 <= value < 1 else f"must be in [0, 1), got {value}"
 
 
-RECOLLOCATION_MODES = ("auto", "static", "observer")
 #: key groups read by the models with the four bench axes and by those with axial plane
 #: positions (amb_plant.models: a model type's bench_axes, plane_positions)
 BENCH_GROUP = "bench"
 PLANES_GROUP = "planes"
-#: entry-point group of the controller types (amb_controller's setup.py: one entry each)
-CONTROLLER_GROUP = "amb_controller.controllers"
-
-
-@functools.cache
-def controller_types() -> tuple[str, ...]:
-    """The installed controller types: names in the CONTROLLER_GROUP entry points (package
-    metadata only, nothing is imported), sorted; read once per process (a scan of sys.path
-    takes about 6 ms)."""
-    from importlib.metadata import entry_points
-
-    return tuple(sorted({ep.name for ep in entry_points(group=CONTROLLER_GROUP)}))
-
-
-def _controller_type(value: str) -> str | None:
-    """an installed controller type (any without amb_controller)"""
-    types = controller_types()
-    if not types or value in types:
-        return None
-    return f"must be one of the installed controllers {list(types)}, got {value!r}"
 
 
 def _registered_model(value: str) -> str | None:
@@ -144,371 +156,296 @@ def _registered_model(value: str) -> str | None:
     from amb_plant.models import model_types  # the models import this module
 
     names = list(model_types())
-    return None if value in names else f"must be one of {names}, got {value!r}"
+    return None if value in names else f"must be one of {names}, got {_shown(value)}"
 
 
-CONTROLLER_INPUTS = ("collocated", "raw")
+SPEED = 1.0e5  # |Ω| bound [rad/s] (about 955,000 rpm)
+LENGTH = 100.0  # bound on axial positions and lengths [m]
+INDEX = MAX_ENTRIES - 1  # largest element index of a list key
 
 SCHEMA: dict[str, Field] = {
     "model": Field("str", check=_registered_model,
                    description=("structural model, a registered model type: rigid_rotor (seed "
                                 "000), flexible_beam (seed 002 eqs. 1-10), rfe (seed 001 §2), "
                                 "matrices, or a plug-in's")),
-    "rotor.mass": Field("float", check=_positive, group="rigid",
+    "rotor.mass": Field("float", check=positive, group="rigid", low=1e-6, high=1e6,
                         description="m, rotor mass [kg]"),
-    "rotor.inertia_transverse": Field("float", check=_positive, group="rigid",
+    "rotor.inertia_transverse": Field("float", check=positive, group="rigid", low=1e-12,
+                                      high=1e6,
                                       description=("I_x = I_y, transverse moment of inertia [kg "
                                                    "m²]")),
-    "rotor.inertia_polar": Field("float", check=_non_negative, group="rigid",
+    "rotor.inertia_polar": Field("float", check=non_negative, group="rigid", low=0.0, high=1e6,
                                  description=("I_z, polar moment of inertia (gyroscopic coupling)"
                                               " [kg m²]")),
     "rotor.speed": Field("float", required=False, default=0.0, group=BENCH_GROUP,
+                         low=-SPEED, high=SPEED,
                          description="Ω, rotor speed (start speed of a speed_ramp) [rad/s]"),
-    "bearings.positions": Field("floats", length=2, check=_distinct, group=PLANES_GROUP,
+    "bearings.positions": Field("floats", length=2, check=distinct, group=PLANES_GROUP,
+                                low=-LENGTH, high=LENGTH,
                                 description=("signed axial positions of bearing planes a, b "
                                              "(rigid_rotor: from the mass centre; flexible_beam: "
                                              "z from the left shaft end) [m]")),
-    "bearings.k_s": Field("float", check=_non_negative, group=BENCH_GROUP,
+    "bearings.k_s": Field("float", check=non_negative, group=BENCH_GROUP, low=0.0, high=1e10,
                           description="position stiffness k_s of F = k_i i + k_s x [N/m]"),
-    "bearings.k_i": Field("float", check=_positive, group=BENCH_GROUP,
+    "bearings.k_i": Field("float", check=positive, group=BENCH_GROUP, low=1e-6, high=1e6,
                           description="current stiffness k_i [N/A]"),
-    "bearings.current_limit": Field("float", check=_positive, group=BENCH_GROUP,
+    "bearings.current_limit": Field("float", check=positive, group=BENCH_GROUP, low=1e-6,
+                                    high=1e4,
                                     description="control current limit per axis [A]"),
-    "sensors.positions": Field("floats", length=2, check=_distinct, group=PLANES_GROUP,
+    "sensors.positions": Field("floats", length=2, check=distinct, group=PLANES_GROUP,
+                               low=-LENGTH, high=LENGTH,
                                description=("signed axial positions of sensor planes c, d (as "
                                             "bearings.positions) [m]")),
     "sensors.velocity": Field("bool", required=False, default=True, group=BENCH_GROUP,
                               description="the sensors also deliver velocities"),
-    "controller.type": Field("str", required=False, default="pd",
-                             check=_controller_type,
-                             description=("controller type: pd (seed 000 eq. 17), lqr (discrete "
-                                          "LQR + estimator), smc (seed 002 sliding mode) or a "
-                                          "plugin's name")),
-    "controller.input": Field("str", required=False, default="collocated",
-                              check=_one_of(*CONTROLLER_INPUTS),
-                              description=("collocated (after recollocation) or raw (sensor "
-                                           "planes)")),
-    "controller.k_p": Field("float", required=False, check=_positive,
-                            description=("PD proportional gain [A/m] (default 1.5 k_s / k_i, seed"
-                                         " 000 §3.1)")),
-    "controller.k_d": Field("float", required=False, check=_non_negative,
-                            description="PD derivative gain [A s/m] (default 0.001 k_p)"),
-    "controller.derivative_filter": Field("float", required=False, default=2.0e-4,
-                                          check=_non_negative,
-                                          description=("time constant of the filtered difference "
-                                                       "used when no velocity is measured [s]")),
-    # controller.type lqr (amb_controller.lqr.LQRController)
-    "controller.q_position": Field("float", required=False, default=1.0e11, check=_positive,
-                                   description=("lqr: weight on the bearing-plane displacements "
-                                                "in Σ xᵀQx + uᵀRu on the ZOH plant [1/m²]")),
-    "controller.q_velocity": Field("float", required=False, default=0.0, check=_non_negative,
-                                   description=("lqr: weight on the bearing-plane velocities "
-                                                "[s²/m²]")),
-    "controller.r": Field("float", required=False, default=1.0, check=_positive,
-                          description="lqr: weight on each coil current [1/A²]"),
-    "controller.integral": Field("bool", required=False, default=False,
-                                 description=("lqr: integral action on the bearing-plane "
-                                              "displacements")),
-    "controller.q_integral": Field("float", required=False, default=1.0e15, check=_positive,
-                                   description=("lqr: weight on the time integrals of the "
-                                                "displacements [1/(m² s²)]")),
-    "controller.estimator": Field("str", required=False, default="kalman",
-                                  check=_one_of("kalman", "luenberger"),
-                                  description=("lqr: full-order estimator, kalman (steady state) "
-                                               "or luenberger (estimator_poles)")),
-    "controller.process_noise": Field("float", required=False, default=1.0, check=_positive,
-                                      description=("lqr Kalman: std of a force held over a sample"
-                                                   " at each bearing axis [N]")),
-    "controller.position_noise": Field("float", required=False, default=1.0e-7,
-                                       check=_positive,
-                                       description="lqr Kalman: std of each sensor position [m]"),
-    "controller.velocity_noise": Field("float", required=False, default=1.0e-4,
-                                       check=_positive,
-                                       description=("lqr Kalman: std of each sensor velocity "
-                                                    "[m/s]")),
-    "controller.estimator_poles": Field("floats", required=False, check=_all_negative,
-                                        description=("lqr Luenberger: estimator poles, repeated "
-                                                     "cyclically to the plant order (required "
-                                                     "with luenberger) [1/s]")),
-    "controller.design_speed": Field("float", required=False,
-                                     description=("rotor speed of the design model (default "
-                                                  "rotor.speed) [rad/s]")),
-    "recollocation.mode": Field("str", required=False, default="auto",
-                                check=_one_of(*RECOLLOCATION_MODES),
-                                description=("auto (static when P_r has the zero blocks of seed "
-                                             "000 eq. 85, else observer), static (eq. 14) or "
-                                             "observer (eqs. 73-76)")),
-    "recollocation.observer_poles": Field("floats", required=False, check=_all_negative,
-                                          description=("reduced-order observer poles, n - m "
-                                                       "negative reals (default evenly from -2000"
-                                                       " to -2600) [1/s]")),
-    "sample_time": Field("float", check=_positive,
+    "sample_time": Field("float", check=positive, low=1e-6, high=0.1,
                          description="control sample period [s]"),
-    "plant.integration_step": Field("float", required=False, check=_positive,
+    "plant.integration_step": Field("float", required=False, check=positive, low=1e-8,
+                                    high=0.1,
                                     description=("plant step; sample_time must be a whole "
-                                                 "multiple (default sample_time) [s]")),
+                                                 f"multiple, at most {MAX_SUBSTEPS} steps per "
+                                                 "sample (default sample_time) [s]")),
     # --- structural models (flexible_beam, rfe, matrices) --------------------------------
     # flexible_beam: seed 002 eqs. (1)-(10) (amb_plant.flexible_rotor); z from the left end
-    "beam.length": Field("float", check=_positive,
+    "beam.length": Field("float", check=positive, low=1e-3, high=LENGTH,
                          description="L, shaft length [m]"),
-    "beam.mass_per_length": Field("float", check=_positive,
+    "beam.mass_per_length": Field("float", check=positive, low=1e-6, high=1e5,
                                   description="m, shaft mass per length [kg/m]"),
-    "beam.EI": Field("float", check=_positive,
+    "beam.EI": Field("float", check=positive, low=1e-6, high=1e12,
                      description="EI, bending stiffness [N m²]"),
-    "beam.damping_cd": Field("float", required=False, default=0.0, check=_non_negative,
+    "beam.damping_cd": Field("float", required=False, default=0.0, check=non_negative,
+                             low=0.0, high=1.0,
                              description="C_D of the damping matrix C_D K [s]"),
-    "beam.galerkin_terms": Field("int", required=False, default=10, check=_terms,
+    "beam.galerkin_terms": Field("int", required=False, default=10, check=_terms, low=2,
+                                 high=40,
                                  description=("N, free-free beam eigenfunctions per plane (seed "
                                               "002 eq. 5)")),
     "beam.reduction": Field("str", required=False, default="none",
-                            check=_one_of("none", "modal"),
+                            check=one_of("none", "modal"),
                             description=("none (full Galerkin model on the bench) or modal "
                                          "(retained normal modes, seed 002 eq. 8)")),
-    "beam.retained_modes": Field("int", required=False, default=3, check=_terms,
+    "beam.retained_modes": Field("int", required=False, default=3, check=_terms, low=2,
+                                 high=40,
                                  description=("n, retained modes per plane for modal and the "
                                               "reduced model (3: 2 rigid + 1 flexible)")),
-    "disks.positions": Field("floats", required=False, default=[],
+    "disks.positions": Field("floats", required=False, default=[], low=0.0, high=LENGTH,
                              description="axial z of each rigid disk from the left shaft end [m]"),
-    "disks.masses": Field("floats", required=False, default=[], check=_all_positive,
-                          description="disk masses [kg]"),
+    "disks.masses": Field("floats", required=False, default=[], check=all_positive,
+                          low=1e-9, high=1e5, description="disk masses [kg]"),
     "disks.inertia_transverse": Field("floats", required=False, default=[],
-                                      check=_all_non_negative,
+                                      check=all_non_negative, low=0.0, high=1e4,
                                       description="I_t of each disk about a diameter [kg m²]"),
     "disks.inertia_polar": Field("floats", required=False, default=[],
-                                 check=_all_non_negative,
+                                 check=all_non_negative, low=0.0, high=1e4,
                                  description="I_p of each disk (gyroscopic) [kg m²]"),
-    "disks.unbalanced": Field("int", required=False, default=0,
+    "disks.unbalanced": Field("int", required=False, default=0, low=0, high=INDEX,
                               description=("index of the disk carrying the unbalance "
                                            "(B_unbalance, D of seed 002 eq. 9)")),
     # rfe: seed 001 §2 eqs. (1)-(8) (amb_plant.rfe), one translation per rigid element
-    "rfe.masses": Field("floats", check=_all_non_negative,
+    "rfe.masses": Field("floats", check=all_non_negative, low=0.0, high=1e6,
                         description=("mass of each rigid element; elements of given motion may "
                                      "have 0 [kg]")),
-    "rfe.given": Field("ints", required=False, default=[],
+    "rfe.given": Field("ints", required=False, default=[], check=distinct_indices, low=0,
+                       high=INDEX,
                        description=("indices of the elements with given (kinematic) motion, e.g. "
                                     "the ground")),
-    "rfe.sde.first": Field("ints",
+    "rfe.sde.first": Field("ints", low=0, high=INDEX,
                            description=("first element index joined by each spring-damping "
                                         "element")),
-    "rfe.sde.second": Field("ints",
+    "rfe.sde.second": Field("ints", low=0, high=INDEX,
                             description=("second element index joined by each spring-damping "
                                          "element")),
-    "rfe.sde.stiffness": Field("floats", check=_all_non_negative,
+    "rfe.sde.stiffness": Field("floats", check=all_non_negative, low=0.0, high=1e12,
                                description="k of each spring-damping element [N/m]"),
-    "rfe.sde.damping": Field("floats", required=False, check=_all_non_negative,
+    "rfe.sde.damping": Field("floats", required=False, check=all_non_negative, low=0.0,
+                             high=1e9,
                              description="b of each spring-damping element (default 0) [N s/m]"),
-    "rfe.inputs": Field("ints", required=False, default=[],
+    "rfe.inputs": Field("ints", required=False, default=[], check=distinct_indices, low=0,
+                        high=INDEX,
                         description=("elements where the control forces u act (default: every "
                                      "unknown element)")),
     # matrices: M q'' + (C + Omega G) q' + K q = B F (amb_plant.matrix_model)
-    "matrices.M": Field("matrix",
+    "matrices.M": Field("matrix", low=-1e12, high=1e12, max_length=200,
                         description=("n x n mass matrix (symmetric, positive definite) [kg, kg "
                                      "m²]")),
-    "matrices.C": Field("matrix", required=False,
+    "matrices.C": Field("matrix", required=False, low=-1e12, high=1e12, max_length=200,
                         description=("n x n damping matrix (symmetric, positive semidefinite; "
                                      "default 0) [N s/m]")),
-    "matrices.G": Field("matrix", required=False,
+    "matrices.G": Field("matrix", required=False, low=-1e12, high=1e12, max_length=200,
                         description=("n x n gyroscopic matrix per unit speed, times rotor.speed "
                                      "(skew; default 0) [kg m²]")),
-    "matrices.K": Field("matrix",
+    "matrices.K": Field("matrix", low=-1e12, high=1e12, max_length=200,
                         description="n x n stiffness matrix (symmetric) [N/m]"),
-    "matrices.B": Field("matrix",
+    "matrices.B": Field("matrix", low=-1e12, high=1e12, max_length=200,
                         description=("n x 4 generalized forces of unit forces at x_a, x_b, y_a, "
                                      "y_b")),
-    "matrices.C_sensor": Field("matrix",
+    "matrices.C_sensor": Field("matrix", low=-1e12, high=1e12, max_length=200,
                                description="4 x n displacements at x_c, x_d, y_c, y_d"),
-    "matrices.C_actuator": Field("matrix", required=False,
+    "matrices.C_actuator": Field("matrix", required=False, low=-1e12, high=1e12,
+                                 max_length=200,
                                  description=("4 x n displacements at the bearing axes (default "
                                               "Bᵀ)")),
-    "matrices.B_unbalance": Field("matrix", required=False,
+    "matrices.B_unbalance": Field("matrix", required=False, low=-1e12, high=1e12,
+                                  max_length=200,
                                   description=("n x 2 generalized forces of unit unbalance forces"
                                                " in x, y")),
     # --- bearings, amplifier, sensors, unbalance, touchdown ------------------------------
     # magnets: seed 002 Appendix A.1-A.3 (amb_plant.magnets)
-    "magnets.air_gap": Field("float", required=False, check=_positive,
+    "magnets.air_gap": Field("float", required=False, check=positive, low=1e-6, high=0.1,
                              description="h_0, nominal air gap (seed 002 A.1) [m]"),
-    "magnets.pole_area": Field("float", required=False, check=_positive,
+    "magnets.pole_area": Field("float", required=False, check=positive, low=1e-8, high=1.0,
                                description="A_p, face area per pole [m²]"),
-    "magnets.turns": Field("float", required=False, check=_positive,
+    "magnets.turns": Field("float", required=False, check=positive, low=1.0, high=1e5,
                            description="N_p, turns per coil"),
     "magnets.angle": Field("float", required=False, default=45.0, check=_open_angle,
+                           low=0.0, high=90.0,
                            description="θ, magnet axes from the vertical [deg]"),
-    "magnets.mu_0": Field("float", required=False, default=1.258e-6, check=_positive,
+    "magnets.mu_0": Field("float", required=False, default=1.258e-6, check=positive,
+                          low=1e-7, high=1e-5,
                           description="μ_0 as printed in seed 002 Table I [N/A²]"),
-    "magnets.bias_current": Field("float", required=False, check=_positive,
+    "magnets.bias_current": Field("float", required=False, check=positive, low=1e-6,
+                                  high=1e3,
                                   description=("I_0, bias current of the bottom magnets; I_b2 "
                                                "follows from A.2 [A]")),
-    "magnets.supported_mass": Field("float", required=False, check=_non_negative,
+    "magnets.supported_mass": Field("float", required=False, check=non_negative, low=0.0,
+                                    high=1e6,
                                     description=("m_t, the mass whose weight the bearings carry "
                                                  "[kg]")),
     "magnets.lever_arms": Field("floats", required=False, length=2, check=_lever_arms,
+                                low=0.0, high=LENGTH,
                                 description=("[l_1, l_2], distances of bearings a, b from the "
                                              "mass centre (default equal) [m]")),
-    "magnets.gravity": Field("float", required=False, default=9.81, check=_non_negative,
+    "magnets.gravity": Field("float", required=False, default=9.81, check=non_negative,
+                             low=0.0, high=100.0,
                              description="g (0: no weight, I_b2 = I_0) [m/s²]"),
     "bearings.law": Field("str", required=False, default="linear",
-                          check=_one_of("linear", "nonlinear"),
+                          check=one_of("linear", "nonlinear"),
                           description=("linear (F = k_i i + k_s x) or nonlinear (magnet law seed "
                                        "002 A.1, needs the magnets keys)")),
     # amplifier, sensors, unbalance, speed ramp, touchdown (amb_plant.simulator and its parts)
-    "amplifier.current_limit": Field("float", required=False, check=_positive,
+    "amplifier.current_limit": Field("float", required=False, check=positive, low=1e-6,
+                                     high=1e4,
                                      description=("commanded currents are clipped to ± this "
                                                   "(default none) [A]")),
-    "amplifier.bandwidth": Field("float", required=False, check=_positive,
+    "amplifier.bandwidth": Field("float", required=False, check=positive, low=1.0, high=1e6,
                                  description=("-3 dB bandwidth f_c of the first-order lag di/dt ="
                                               " (i_cmd - i)/τ, τ = 1/(2π f_c); adds 4 states "
                                               "(default ideal) [Hz]")),
-    "sensors.gain": Field("float", required=False, default=1.0, check=_positive,
+    "sensors.gain": Field("float", required=False, default=1.0, check=positive, low=1e-3,
+                          high=1e3,
                           description=("calibration factor on measured displacements and "
                                        "velocities")),
-    "sensors.noise": Field("float", required=False, default=0.0, check=_non_negative,
+    "sensors.noise": Field("float", required=False, default=0.0, check=non_negative, low=0.0,
+                           high=1e-2,
                            description="std of the position noise, one draw per sample [m]"),
-    "sensors.velocity_noise": Field("float", required=False, default=0.0, check=_non_negative,
+    "sensors.velocity_noise": Field("float", required=False, default=0.0, check=non_negative,
+                                    low=0.0, high=10.0,
                                     description="std of the velocity noise [m/s]"),
-    "sensors.quantization": Field("float", required=False, default=0.0, check=_non_negative,
+    "sensors.quantization": Field("float", required=False, default=0.0, check=non_negative,
+                                  low=0.0, high=1e-2,
                                   description="position resolution (LSB); 0: none [m]"),
-    "sensors.seed": Field("int", required=False, default=0,
+    "sensors.seed": Field("int", required=False, default=0, low=0, high=2**32 - 1,
                           description="seed of the noise generator (same seed, same run)"),
-    "unbalance.mass": Field("float", required=False, default=0.0, check=_non_negative,
+    "unbalance.mass": Field("float", required=False, default=0.0, check=non_negative, low=0.0,
+                            high=1e3,
                             description=("ρ, unbalance mass on the unbalanced disk (rigid rotor: "
                                          "at the mass centre) [kg]")),
-    "unbalance.eccentricity": Field("float", required=False, default=0.0, check=_non_negative,
+    "unbalance.eccentricity": Field("float", required=False, default=0.0, check=non_negative,
+                                    low=0.0, high=1.0,
                                     description=("e; force ρ e Ω² (cos Ωt, sin Ωt) (seed 002 eq. "
                                                  "4) [m]")),
-    "unbalance.phase": Field("float", required=False, default=0.0,
+    "unbalance.phase": Field("float", required=False, default=0.0, low=-360.0, high=360.0,
                              description="angular position of the unbalance at t = 0 [deg]"),
-    "speed_ramp.rate": Field("float", required=False, default=0.0,
+    "speed_ramp.rate": Field("float", required=False, default=0.0, low=-1e5, high=1e5,
                              description=("α: Ω(t) = rotor.speed + α t, its sign that of "
                                           "speed_ramp.target - rotor.speed [rad/s²]")),
-    "speed_ramp.target": Field("float", required=False,
+    "speed_ramp.target": Field("float", required=False, low=-SPEED, high=SPEED,
                                description=("speed where the ramp ends and is held (required when"
                                             " the rate is not 0) [rad/s]")),
-    "touchdown.clearance": Field("float", required=False, check=_positive,
+    "touchdown.clearance": Field("float", required=False, check=positive, low=1e-6, high=0.1,
                                  description=("radial clearance c of the touchdown rings, < 0.95 "
                                               "magnets.air_gap (unset: no rings) [m]")),
-    "touchdown.positions": Field("floats", required=False, length=2, check=_distinct,
+    "touchdown.positions": Field("floats", required=False, length=2, check=distinct,
+                                 low=-LENGTH, high=LENGTH,
                                  description=("axial z of the two rings, planes a, b (default the"
                                               " bearing planes) [m]")),
-    "touchdown.stiffness": Field("float", required=False, default=1.0e8, check=_positive,
+    "touchdown.stiffness": Field("float", required=False, default=1.0e8, check=positive,
+                                 low=1.0, high=1e12,
                                  description="contact stiffness k [N/m]"),
-    "touchdown.damping": Field("float", required=False, default=2.0e3, check=_non_negative,
+    "touchdown.damping": Field("float", required=False, default=2.0e3, check=non_negative,
+                               low=0.0, high=1e7,
                                description="contact damping d [N s/m]"),
-    "touchdown.friction": Field("float", required=False, default=0.1, check=_non_negative,
+    "touchdown.friction": Field("float", required=False, default=0.1, check=non_negative,
+                                low=0.0, high=2.0,
                                 description="Coulomb friction coefficient μ"),
     "touchdown.journal_radius": Field("float", required=False, default=0.0,
-                                      check=_non_negative,
+                                      check=non_negative, low=0.0, high=10.0,
                                       description="R: rotor surface speed Ω R in the slip [m]"),
     "touchdown.slip_velocity": Field("float", required=False, default=1.0e-3,
-                                     check=_positive,
+                                     check=positive, low=1e-9, high=10.0,
                                      description=("v_eps of the regularized friction sign v / "
                                                   "sqrt(v² + v_eps²) [m/s]")),
-    # --- runtime switching, watchdog, command source, excitation, assessment -------------
-    # runtime controller switch (amb_controller.switching), watchdog, command source
-    "switching.max_current_step": Field("float", required=False, default=0.5, check=_positive,
-                                        description=("bound on the current step per axis at a "
-                                                     "controller switch [A]")),
-    "switching.min_stability_margin": Field("float", required=False, default=5.0,
-                                            check=_non_negative,
-                                            description=("least decay rate -ln(max |z|)/T of the "
-                                                         "candidate's sampled closed loop [1/s]")),
-    "switching.transfer_time": Field("float", required=False, default=2.0e-3,
-                                     check=_non_negative,
-                                     description=("decay time of the bumpless-transfer term (0: "
-                                                  "none; an excess step then refuses the switch) "
-                                                  "[s]")),
-    "watchdog.periods": Field("int", required=False, default=50, check=_positive,
-                              description=("sample periods without a valid measurement before the"
-                                           " safe output [samples]")),
-    "watchdog.min_timeout": Field("float", required=False, default=0.25, check=_positive,
-                                  description="least watchdog time [s, wall]"),
-    "watchdog.safe_current": Field("floats", required=False, default=[0.0, 0.0, 0.0, 0.0],
-                                   length=4,
-                                   description=("output per bearing axis while the watchdog is "
-                                                "tripped [A]")),
+    # the command-source check of the plant and the nodes (amb_plant.command_source)
     "command_source.release_after": Field("float", required=False, default=1.0,
-                                          check=_positive,
+                                          check=positive, low=1e-3, high=3600.0,
                                           description=("silence of the active /amb/currents "
                                                        "source before another may take over [s, "
                                                        "wall]")),
-    # excitation added to the control error (amb_controller.excitation) and the
-    # assessment of recordings (amb_bench.bag.assess)
-    "excitation.type": Field("str", required=False, default="none",
-                             check=_one_of("none", "chirp", "swept_sine"),
-                             description=("test signal added to the control error: none, chirp "
-                                          "(linear sweep) or swept_sine (logarithmic sweep)")),
-    "excitation.axis": Field("str", required=False, default="all",
-                             description=("one controller input axis (e.g. x_a) or all (one after"
-                                          " the other)")),
-    "excitation.amplitude": Field("float", required=False, default=2.0e-6, check=_positive,
-                                  description="amplitude of the test signal [m]"),
-    "excitation.f_start": Field("float", required=False, default=20.0, check=_positive,
-                                description="start frequency, < f_stop [Hz]"),
-    "excitation.f_stop": Field("float", required=False, default=2000.0, check=_positive,
-                               description="stop frequency, below Nyquist [Hz]"),
-    "excitation.period": Field("float", required=False, default=0.05, check=_positive,
-                               description="duration of one sweep, at least 8 samples [s]"),
-    "excitation.repeats": Field("int", required=False, default=4, check=_positive,
-                                description="periods per axis; the estimator drops the first"),
-    "excitation.start": Field("float", required=False, default=0.0, check=_non_negative,
-                              description="sim time of the first period [s]"),
-    "excitation.seed": Field("int", required=False, default=0,
-                             description="seed of the start phase"),
-    "assessment.clearance": Field("float", required=False, check=_positive,
-                                  description=("minimum radial clearance for the zones (default "
-                                               "touchdown.clearance, else 2.5e-4) [m]")),
-    "assessment.zones": Field("floats", required=False, default=[0.3, 0.4, 0.5], length=3,
-                              check=_increasing_positive,
-                              description=("ISO 14839-2 zone limits A/B, B/C, C/D as fractions of"
-                                           " the clearance")),
-    "assessment.sensitivity_zones": Field("floats", required=False, default=[3.0, 4.0, 5.0],
-                                          length=3, check=_increasing_positive,
-                                          description=("ISO 14839-3 limits of the peak |S| (9.5, "
-                                                       "12.0, 14.0 dB by default)")),
-    "assessment.settling_band": Field("float", required=False, default=0.02,
-                                      check=_unit_margin,
-                                      description="settling band as a fraction of the peak"),
-    # --- sliding-mode controller and coil currents (amb_controller.smc) ------------------
-    "smc.lambda": Field("float", required=False, default=1000.0, check=_positive,
-                        description=("λ of the four sliding hyperplanes (seed 002 eqs. 11-16) "
-                                     "[rad/s]")),
-    "smc.eta": Field("float", required=False, default=0.5, check=_positive,
-                     description="η of seed 002 eq. 27 [N/kg]"),
-    "smc.unbalance_bound": Field("float", required=False, check=_non_negative,
-                                 description=("bound on each component of F_d in eqs. 27-28 "
-                                              "(default ρ e Ω² at the design speed) [N]")),
-    "smc.initial_state_bound": Field("floats", required=False, default=[],
-                                     check=_all_non_negative,
-                                     description=("bound on |X_0 - X̂_0| per design state, "
-                                                  "missing states 0 [m, m/s]")),
-    "smc.currents": Field("str", required=False, default="linear",
-                          check=_one_of("linear", "nonlinear"),
-                          description=("linear (seed 002 A.3) or nonlinear (A.6-A.9 with the "
-                                       "magnets keys) coil currents")),
-    "smc.design_model": Field("str", required=False, default="reduced",
-                              check=_one_of("reduced", "full"),
-                              description=("reduced (flexible_beam: retained modes of seed 002 "
-                                           "eqs. 7-10) or full (the bench model)")),
 }
 
 # Key groups of whole sections (a Field's own ``group`` takes precedence).
 SECTION_GROUPS: dict[str, str] = {
-    "controller": BENCH_GROUP, "recollocation": BENCH_GROUP, "sample_time": BENCH_GROUP,
-    "plant": BENCH_GROUP, "beam": "beam", "disks": "beam", "rfe": "rfe", "matrices": "matrices",
+    "sample_time": BENCH_GROUP, "plant": BENCH_GROUP, "beam": "beam", "disks": "beam",
+    "rfe": "rfe", "matrices": "matrices",
 }
+
+
+def _add_keys(merged: dict[str, tuple[Field, str]], keys: Mapping[str, Field], owner: str,
+              section_group: bool) -> None:
+    """Add one package's keys to ``merged`` (key -> (Field, owner)); a key two packages
+    declare is an error.  ``section_group``: a key without a group gets its top-level
+    section as group (the keys of a model type)."""
+    for key, field in keys.items():
+        if key in merged and merged[key][1] != owner:
+            raise ConfigError(f"{key}: declared by both {merged[key][1]} and {owner}")
+        if section_group and field.group is None:
+            field = dataclasses.replace(field, group=key.split(".")[0])
+        merged[key] = (field, owner)
+
+
+@functools.cache
+def _declared_keys() -> dict[str, tuple[Field, str]]:
+    """key -> (Field, owning package): SCHEMA, the KEYS_GROUP entry points (sorted by name),
+    then the model types' class ``schema``; read once per process."""
+    from importlib.metadata import entry_points
+
+    from amb_plant.models import model_types
+
+    merged: dict[str, tuple[Field, str]] = {}
+    _add_keys(merged, SCHEMA, "amb_plant", section_group=False)
+    for ep in sorted(entry_points(group=KEYS_GROUP), key=lambda ep: (ep.name, ep.value)):
+        try:
+            keys = ep.load()
+        except Exception as error:  # a broken plug-in is named, not a traceback
+            raise ConfigError(f"{KEYS_GROUP}: {ep.name} = {ep.value} does not load "
+                              f"({type(error).__name__}: {error})") from None
+        _add_keys(merged, keys, ep.module.split(".")[0], section_group=False)
+    for model in model_types().values():
+        _add_keys(merged, model.schema, model.__module__.split(".")[0], section_group=True)
+    return merged
 
 
 @functools.cache
 def schema() -> dict[str, Field]:
-    """SCHEMA with the keys the registered model types add (``schema`` of a model class;
-    group: the key's top-level section unless its Field names one)."""
-    from amb_plant.models import model_types
+    """Every declared key: amb_plant's SCHEMA, the keys of the packages in KEYS_GROUP and the
+    keys the registered model types add (group: the key's top-level section unless its
+    Field names one)."""
+    return {key: field for key, (field, _) in _declared_keys().items()}
 
-    full = dict(SCHEMA)
-    for model in model_types().values():
-        for key, field in model.schema.items():
-            full[key] = field if field.group else dataclasses.replace(
-                field, group=key.split(".")[0])
-    return full
+
+def key_package(key: str) -> str:
+    """The package that declares a dotted key (its top-level Python package)."""
+    return _declared_keys()[key][1]
 
 
 def key_group(key: str) -> str | None:
@@ -525,6 +462,35 @@ def key_models(key: str) -> tuple[str, ...] | None:
     if group is None:
         return None
     return tuple(name for name, model in model_types().items() if group in key_groups(model))
+
+
+def key_unit(field: Field) -> str:
+    """The unit at the end of a key's description (``[kg m²]`` -> ``kg m²``), or empty."""
+    match = re.search(r"\[([^\[\]]+)\]\s*$", field.description)
+    return match.group(1) if match else ""
+
+
+def range_text(field: Field) -> str:
+    """``[low, high]`` of a numeric key (``>= low``, ``<= high`` when one-sided), or empty."""
+    if field.low is None and field.high is None:
+        return ""
+    if field.high is None:
+        return f">= {field.low:g}"
+    if field.low is None:
+        return f"<= {field.high:g}"
+    return f"[{field.low:g}, {field.high:g}]"
+
+
+def _shown(value: Any, limit: int = 60) -> str:
+    """A value in an error message, cut to ``limit`` characters (huge integers by size)."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 128:
+        return f"an integer of about {round(value.bit_length() * math.log10(2))} digits"
+    return _cut(repr(value) if isinstance(value, str) else str(value), limit)
+
+
+def _cut(text: str, limit: int = 60) -> str:
+    """``text`` cut to ``limit`` characters."""
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 @dataclass(frozen=True)
@@ -627,7 +593,7 @@ def replace_keys(config: BenchConfig, values: Mapping[str, Any]) -> BenchConfig:
     tree = copy.deepcopy(dict(config.raw))
     for key, value in values.items():
         if key not in schema():
-            raise ConfigError(f"{key}: unknown key")
+            raise ConfigError(f"{_cut(key)}: unknown key")
         _set_dotted(tree, key, value)
     return config_from_tree(tree, source=config.source)
 
@@ -637,13 +603,56 @@ def parse_override(item: str) -> tuple[str, Any]:
     key, sep, text = item.partition("=")
     key = key.strip()
     if not sep or not key:
-        raise ConfigError(f"override {item!r}: expected KEY=VALUE")
+        raise ConfigError(f"override {_shown(item)}: expected KEY=VALUE")
     if key not in schema():
-        raise ConfigError(f"{key}: unknown key (known: {', '.join(schema())})")
+        raise ConfigError(f"{_cut(key)}: unknown key (known: {', '.join(schema())})")
+    return key, parse_value(key, text)
+
+
+def parse_value(key: str, text: str) -> Any:
+    """The YAML value of one key (an override, a service request), bounded like a file."""
     try:
-        return key, yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{key}: value {text!r} is not valid YAML ({exc})") from None
+        return load_yaml(text)
+    except ConfigError as error:
+        raise ConfigError(f"{key}: value {_shown(text)} is not valid YAML ({error})") from None
+
+
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+def _check_events(text: str) -> None:
+    """The YAML events of ``text`` before anything is built: no aliases (an alias bomb
+    grows without bound), at most MAX_DEPTH levels and MAX_NODES values."""
+    depth = nodes = 0
+    for event in yaml.parse(text, Loader=_LOADER):
+        if isinstance(event, yaml.AliasEvent):
+            raise ConfigError(f"aliases (*{_shown(event.anchor)}) are not allowed")
+        if isinstance(event, yaml.CollectionStartEvent):
+            depth += 1
+            if depth > MAX_DEPTH:
+                raise ConfigError(f"nested deeper than {MAX_DEPTH} levels")
+        elif isinstance(event, yaml.CollectionEndEvent):
+            depth -= 1
+        if isinstance(event, yaml.NodeEvent):
+            nodes += 1
+            if nodes > MAX_NODES:
+                raise ConfigError(f"more than {MAX_NODES} values")
+
+
+def load_yaml(text: str) -> Any:
+    """YAML text with the safe loader, bounded before it is built: at most MAX_FILE_BYTES,
+    MAX_DEPTH levels and MAX_NODES values, no aliases; any failure is a ConfigError."""
+    if len(text) > MAX_FILE_BYTES:
+        raise ConfigError(f"longer than {MAX_FILE_BYTES} characters")
+    try:
+        _check_events(text)
+        return yaml.load(text, Loader=_LOADER)  # noqa: S506 (a safe loader)
+    except ConfigError:
+        raise
+    except yaml.YAMLError as error:
+        raise ConfigError(" ".join(str(error).split())) from None
+    except (ValueError, OverflowError, TypeError) as error:  # e.g. a 5000-digit int, a date
+        raise ConfigError(f"{type(error).__name__}: {_shown(str(error), 120)}") from None
 
 
 def config_from_tree(tree: Mapping[str, Any], source: str = "<dict>") -> BenchConfig:
@@ -654,7 +663,7 @@ def config_from_tree(tree: Mapping[str, Any], source: str = "<dict>") -> BenchCo
     fields = schema()
     for key in flat:
         if key not in fields:
-            raise ConfigError(f"{key}: unknown key")
+            raise ConfigError(f"{_cut(key)}: unknown key")
     model = _leaf("model", fields["model"], flat)
     from amb_plant.models import key_groups, model_type
 
@@ -681,28 +690,32 @@ def _read_tree(name_or_path: str) -> dict[str, Any]:
     if path.suffix in (".yaml", ".yml") or path.exists():
         if not path.is_file():
             raise ConfigError(f"{name_or_path}: no such config file")
+        if path.stat().st_size > MAX_FILE_BYTES:
+            raise ConfigError(f"{name_or_path}: larger than {MAX_FILE_BYTES} bytes")
         text = path.read_text(encoding="utf-8", errors="replace")
     elif name_or_path in builtin_names():
         text = (resources.files("amb_plant") / "configs" / f"{name_or_path}.yaml").read_text()
     else:
         raise ConfigError(
-            f"{name_or_path}: neither a config file nor a built-in config "
+            f"{_cut(name_or_path)}: neither a config file nor a built-in config "
             f"(built-in: {', '.join(builtin_names())})")
     try:
-        tree = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{name_or_path}: not valid YAML ({exc})") from None
+        tree = load_yaml(text)
+    except ConfigError as error:
+        raise ConfigError(f"{name_or_path}: not valid YAML ({error})") from None
     if not isinstance(tree, dict):
         raise ConfigError(f"{name_or_path}: top level must be a mapping")
     return tree
 
 
-def _flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+def _flatten(tree: Mapping[str, Any], prefix: str = "", depth: int = 1) -> dict[str, Any]:
+    if depth > MAX_DEPTH:
+        raise ConfigError(f"{_cut(prefix.rstrip('.'))}: nested deeper than {MAX_DEPTH} levels")
     flat: dict[str, Any] = {}
     for key, value in tree.items():
         dotted = f"{prefix}{key}"
         if isinstance(value, Mapping) and dotted not in schema():
-            flat.update(_flatten(value, dotted + "."))
+            flat.update(_flatten(value, dotted + ".", depth + 1))
         else:
             flat[dotted] = value
     return flat
@@ -719,6 +732,7 @@ def _set_dotted(tree: dict[str, Any], key: str, value: Any) -> None:
 
 
 def _leaf(key: str, field: Field, flat: Mapping[str, Any]) -> Any:
+    """The validated value of one key: its type, its check, then its physical range."""
     if flat.get(key) is None:
         if field.required:
             raise ConfigError(f"{key}: missing")
@@ -726,7 +740,23 @@ def _leaf(key: str, field: Field, flat: Mapping[str, Any]) -> Any:
     value = _coerce(key, field, flat[key])
     if field.check is not None and (complaint := field.check(value)):
         raise ConfigError(f"{key}: {complaint}")
+    _check_range(key, field, value)
     return value
+
+
+def _check_range(key: str, field: Field, value: Any) -> None:
+    """Each number of ``value`` (a number, a list, a matrix) lies in [low, high]."""
+    if field.low is None and field.high is None or field.kind in ("bool", "str"):
+        return
+    numbers = [value] if field.kind in ("float", "int") else \
+        [v for row in value for v in row] if field.kind == "matrix" else value
+    low = -math.inf if field.low is None else field.low
+    high = math.inf if field.high is None else field.high
+    for number in numbers:
+        if not low <= number <= high:
+            unit = key_unit(field)
+            raise ConfigError(f"{key}: must be in {range_text(field)}{' ' + unit if unit else ''}"
+                              f", got {_shown(number)}")
 
 
 def _coerce(key: str, field: Field, value: Any) -> Any:
@@ -734,37 +764,45 @@ def _coerce(key: str, field: Field, value: Any) -> Any:
         return _finite_float(key, value)
     if field.kind == "int":
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{key}: must be an integer, got {value!r}")
+            raise ConfigError(f"{key}: must be an integer, got {_shown(value)}")
         return value
     if field.kind == "bool":
         if not isinstance(value, bool):
-            raise ConfigError(f"{key}: must be true or false, got {value!r}")
+            raise ConfigError(f"{key}: must be true or false, got {_shown(value)}")
         return value
     if field.kind == "str":
         if not isinstance(value, str):
-            raise ConfigError(f"{key}: must be a string, got {value!r}")
+            raise ConfigError(f"{key}: must be a string, got {_shown(value)}")
         return value
     if field.kind == "matrix":
-        return _matrix(key, value)
+        return _matrix(key, field, value)
     if not isinstance(value, list | tuple):
-        raise ConfigError(f"{key}: must be a list of numbers, got {value!r}")
-    if field.length is not None and len(value) != field.length:
-        raise ConfigError(f"{key}: must have {field.length} entries, got {len(value)}")
+        raise ConfigError(f"{key}: must be a list of numbers, got {_shown(value)}")
+    _check_length(key, field, len(value))
     if field.kind == "ints":
         if any(isinstance(v, bool) or not isinstance(v, int) for v in value):
-            raise ConfigError(f"{key}: must be a list of integers, got {value!r}")
+            raise ConfigError(f"{key}: must be a list of integers, got {_shown(value)}")
         return list(value)
     return [_finite_float(key, v) for v in value]
 
 
-def _matrix(key: str, value: Any) -> list[list[float]]:
+def _check_length(key: str, field: Field, length: int, what: str = "entries") -> None:
+    if field.length is not None and length != field.length:
+        raise ConfigError(f"{key}: must have {field.length} {what}, got {length}")
+    if length > field.max_length:
+        raise ConfigError(f"{key}: must have at most {field.max_length} {what}, got {length}")
+
+
+def _matrix(key: str, field: Field, value: Any) -> list[list[float]]:
     """A non-empty list of equally long rows of finite numbers."""
     if (not isinstance(value, list | tuple) or not value
             or not all(isinstance(row, list | tuple) and row for row in value)):
-        raise ConfigError(f"{key}: must be a matrix (a list of rows), got {value!r}")
+        raise ConfigError(f"{key}: must be a matrix (a list of rows), got {_shown(value)}")
+    _check_length(key, field, len(value), "rows")
     if len({len(row) for row in value}) != 1:
         raise ConfigError(f"{key}: rows must have equal lengths, got "
-                          f"{[len(row) for row in value]}")
+                          f"{_shown([len(row) for row in value])}")
+    _check_length(key, field, len(value[0]), "columns")
     return [[_finite_float(key, v) for v in row] for row in value]
 
 
@@ -773,21 +811,25 @@ def _finite_float(key: str, value: Any) -> float:
         try:
             value = float(value)
         except ValueError:
-            raise ConfigError(f"{key}: must be a number, got {value!r}") from None
+            raise ConfigError(f"{key}: must be a number, got {_shown(value)}") from None
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ConfigError(f"{key}: must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise ConfigError(f"{key}: must be finite, got {value}")
-    return float(value)
+        raise ConfigError(f"{key}: must be a number, got {_shown(value)}")
+    try:
+        number = float(value)
+    except OverflowError:  # an int beyond the float range
+        raise ConfigError(f"{key}: must be finite, got {_shown(value)}") from None
+    if not math.isfinite(number):
+        raise ConfigError(f"{key}: must be finite, got {number}")
+    return number
 
 
 def _fill_derived(values: dict[str, Any]) -> None:
     """Defaults that depend on other keys: PD gains of seed 000 §3.1, integration step."""
     if not _bench_axes(values):
         return
-    if values["controller.k_p"] is None:
+    if values.get("controller.k_p", 0.0) is None:
         values["controller.k_p"] = 1.5 * values["bearings.k_s"] / values["bearings.k_i"]
-    if values["controller.k_d"] is None:
+    if values.get("controller.k_d", 0.0) is None:
         values["controller.k_d"] = 0.001 * values["controller.k_p"]
     if values["plant.integration_step"] is None:
         values["plant.integration_step"] = values["sample_time"]
@@ -802,9 +844,11 @@ def _check_cross_fields(values: Mapping[str, Any]) -> None:
         raise ConfigError(
             f"plant.integration_step: sample_time {values['sample_time']} must be a whole "
             f"multiple of it, got {values['plant.integration_step']}")
+    if round(ratio) > MAX_SUBSTEPS:
+        raise ConfigError(
+            f"plant.integration_step: at most {MAX_SUBSTEPS} steps per sample_time "
+            f"{values['sample_time']}, got {round(ratio)}")
     _check_plant_physics(values)
-
-
 def _check_plant_physics(values: Mapping[str, Any]) -> None:
     """Bearing law, speed ramp and touchdown keys that only make sense together."""
     if values["bearings.law"] == "nonlinear":
@@ -841,6 +885,15 @@ def _check_structural_model(values: Mapping[str, Any]) -> None:
                           f"plane positions for the recollocation)")
 
 
+def _section(cls: type, section: Mapping[str, Any] | None, **fixed: Any) -> Any:
+    """A section dataclass from its validated subtree (keys it has no field for stay in
+    ``raw``, e.g. a plug-in's); None when no installed package declares the section."""
+    if section is None:
+        return None
+    names = {field.name for field in dataclasses.fields(cls)}
+    return cls(**{k: v for k, v in section.items() if k in names and k not in fixed}, **fixed)
+
+
 def _build(values: Mapping[str, Any], source: str) -> BenchConfig:
     tree: dict[str, Any] = {}
     for key, value in values.items():
@@ -849,22 +902,18 @@ def _build(values: Mapping[str, Any], source: str) -> BenchConfig:
         return BenchConfig(model=values["model"], rotor=None, bearings=None, sensors=None,
                            controller=None, recollocation=None, sample_time=None,
                            integration_step=None, source=source, raw=tree)
+    recollocation = tree.get("recollocation")
+    poles = None if recollocation is None else recollocation.get("observer_poles")
     return BenchConfig(
         model=values["model"],
         rotor=RotorConfig(**tree["rotor"]),
-        bearings=BearingsConfig(
-            positions=_pair(tree["bearings"]["positions"]),
-            k_s=tree["bearings"]["k_s"],
-            k_i=tree["bearings"]["k_i"],
-            current_limit=tree["bearings"]["current_limit"],
-        ),
-        sensors=SensorsConfig(positions=_pair(tree["sensors"]["positions"]),
-                              **{k: v for k, v in tree["sensors"].items() if k != "positions"}),
-        controller=ControllerConfig(**tree["controller"]),
-        recollocation=RecollocationConfig(
-            mode=tree["recollocation"]["mode"],
-            observer_poles=None if tree["recollocation"]["observer_poles"] is None
-            else tuple(tree["recollocation"]["observer_poles"])),
+        bearings=_section(BearingsConfig, tree["bearings"],
+                          positions=_pair(tree["bearings"]["positions"])),
+        sensors=_section(SensorsConfig, tree["sensors"],
+                         positions=_pair(tree["sensors"]["positions"])),
+        controller=_section(ControllerConfig, tree.get("controller")),
+        recollocation=_section(RecollocationConfig, recollocation,
+                               observer_poles=None if poles is None else tuple(poles)),
         sample_time=values["sample_time"],
         integration_step=values["plant.integration_step"],
         source=source,

@@ -1,0 +1,187 @@
+"""Config keys of amb_controller: ``controller.*`` (amb_controller.pd, lqr, registry),
+``smc.*`` (amb_controller.smc, coil_currents), ``switching.*`` (amb_controller.switching),
+``watchdog.*`` (amb_controller.watchdog) and ``excitation.*`` (amb_controller.excitation).
+
+Registered as ``amb_controller = amb_controller.config_schema:KEYS`` in the entry-point
+group ``amb_plant.config_keys`` (setup.py); ``amb_plant.config.schema()`` merges them.  This
+module imports nothing heavy: every config load reads it.
+"""
+
+from __future__ import annotations
+
+import functools
+from importlib.metadata import entry_points
+
+from amb_plant.config import (
+    BENCH_GROUP,
+    SPEED,
+    Field,
+    all_negative,
+    all_non_negative,
+    non_negative,
+    one_of,
+    positive,
+)
+
+#: entry-point group of the controller types (setup.py: one entry each)
+CONTROLLER_GROUP = "amb_controller.controllers"
+CONTROLLER_INPUTS = ("collocated", "raw")
+
+
+@functools.cache
+def controller_types() -> tuple[str, ...]:
+    """The installed controller types: names in the CONTROLLER_GROUP entry points (package
+    metadata only, nothing is imported), sorted; read once per process."""
+    return tuple(sorted({ep.name for ep in entry_points(group=CONTROLLER_GROUP)}))
+
+
+def _controller_type(value: str) -> str | None:
+    """an installed controller type"""
+    types = controller_types()
+    if value in types:
+        return None
+    return f"must be one of the installed controllers {list(types)}, got {value!r}"
+
+
+def _bench(kind: str, **options) -> Field:
+    """A controller key: read on the models with the bench axes only."""
+    return Field(kind, required=False, group=BENCH_GROUP, **options)
+
+
+KEYS: dict[str, Field] = {
+    "controller.type": _bench("str", default="pd", check=_controller_type,
+                              description=("controller type: pd (seed 000 eq. 17), lqr (discrete "
+                                           "LQR + estimator), smc (seed 002 sliding mode) or a "
+                                           "plugin's name")),
+    "controller.input": _bench("str", default="collocated", check=one_of(*CONTROLLER_INPUTS),
+                               description=("collocated (after recollocation) or raw (sensor "
+                                            "planes)")),
+    "controller.k_p": _bench("float", check=positive, low=1e-6, high=1e9,
+                             description=("PD proportional gain [A/m] (default 1.5 k_s / k_i, "
+                                          "seed 000 §3.1)")),
+    "controller.k_d": _bench("float", check=non_negative, low=0.0, high=1e7,
+                             description="PD derivative gain [A s/m] (default 0.001 k_p)"),
+    "controller.derivative_filter": _bench("float", default=2.0e-4, check=non_negative,
+                                           low=0.0, high=1.0,
+                                           description=("time constant of the filtered "
+                                                        "difference used when no velocity is "
+                                                        "measured [s]")),
+    # controller.type lqr (amb_controller.lqr.LQRController)
+    "controller.q_position": _bench("float", default=1.0e11, check=positive, low=1e-12,
+                                    high=1e20,
+                                    description=("lqr: weight on the bearing-plane displacements"
+                                                 " in Σ xᵀQx + uᵀRu on the ZOH plant [1/m²]")),
+    "controller.q_velocity": _bench("float", default=0.0, check=non_negative, low=0.0,
+                                    high=1e20,
+                                    description=("lqr: weight on the bearing-plane velocities "
+                                                 "[s²/m²]")),
+    "controller.r": _bench("float", default=1.0, check=positive, low=1e-12, high=1e12,
+                           description="lqr: weight on each coil current [1/A²]"),
+    "controller.integral": _bench("bool", default=False,
+                                  description=("lqr: integral action on the bearing-plane "
+                                               "displacements")),
+    "controller.q_integral": _bench("float", default=1.0e15, check=positive, low=1e-12,
+                                    high=1e25,
+                                    description=("lqr: weight on the time integrals of the "
+                                                 "displacements [1/(m² s²)]")),
+    "controller.estimator": _bench("str", default="kalman",
+                                   check=one_of("kalman", "luenberger"),
+                                   description=("lqr: full-order estimator, kalman (steady "
+                                                "state) or luenberger (estimator_poles)")),
+    "controller.process_noise": _bench("float", default=1.0, check=positive, low=1e-12,
+                                       high=1e6,
+                                       description=("lqr Kalman: std of a force held over a "
+                                                    "sample at each bearing axis [N]")),
+    "controller.position_noise": _bench("float", default=1.0e-7, check=positive, low=1e-12,
+                                        high=1e-2,
+                                        description=("lqr Kalman: std of each sensor position "
+                                                     "[m]")),
+    "controller.velocity_noise": _bench("float", default=1.0e-4, check=positive, low=1e-12,
+                                        high=10.0,
+                                        description=("lqr Kalman: std of each sensor velocity "
+                                                     "[m/s]")),
+    "controller.estimator_poles": _bench("floats", check=all_negative, low=-1e7, high=0.0,
+                                         description=("lqr Luenberger: estimator poles, repeated"
+                                                      " cyclically to the plant order (required "
+                                                      "with luenberger) [1/s]")),
+    "controller.design_speed": _bench("float", low=-SPEED, high=SPEED,
+                                      description=("rotor speed of the design model (default "
+                                                   "rotor.speed) [rad/s]")),
+    # runtime controller switch (amb_controller.switching) and watchdog
+    "switching.max_current_step": Field("float", required=False, default=0.5, check=positive,
+                                        low=1e-6, high=1e4,
+                                        description=("bound on the current step per axis at a "
+                                                     "controller switch [A]")),
+    "switching.min_stability_margin": Field("float", required=False, default=5.0,
+                                            check=non_negative, low=0.0, high=1e6,
+                                            description=("least decay rate -ln(max |z|)/T of the"
+                                                         " candidate's sampled closed loop "
+                                                         "[1/s]")),
+    "switching.transfer_time": Field("float", required=False, default=2.0e-3,
+                                     check=non_negative, low=0.0, high=10.0,
+                                     description=("decay time of the bumpless-transfer term (0:"
+                                                  " none; an excess step then refuses the "
+                                                  "switch) [s]")),
+    "watchdog.periods": Field("int", required=False, default=50, check=positive, low=1,
+                              high=1_000_000,
+                              description=("sample periods without a valid measurement before "
+                                           "the safe output [samples]")),
+    "watchdog.min_timeout": Field("float", required=False, default=0.25, check=positive,
+                                  low=1e-3, high=3600.0,
+                                  description="least watchdog time [s, wall]"),
+    "watchdog.safe_current": Field("floats", required=False, default=[0.0, 0.0, 0.0, 0.0],
+                                   length=4, low=-1e4, high=1e4,
+                                   description=("output per bearing axis while the watchdog is "
+                                                "tripped [A]")),
+    # excitation added to the control error (amb_controller.excitation)
+    "excitation.type": Field("str", required=False, default="none",
+                             check=one_of("none", "chirp", "swept_sine"),
+                             description=("test signal added to the control error: none, chirp "
+                                          "(linear sweep) or swept_sine (logarithmic sweep)")),
+    "excitation.axis": Field("str", required=False, default="all",
+                             description=("one controller input axis (e.g. x_a) or all (one after"
+                                          " the other)")),
+    "excitation.amplitude": Field("float", required=False, default=2.0e-6, check=positive,
+                                  low=1e-12, high=1e-2,
+                                  description="amplitude of the test signal [m]"),
+    "excitation.f_start": Field("float", required=False, default=20.0, check=positive,
+                                low=1e-3, high=1e6,
+                                description="start frequency, < f_stop [Hz]"),
+    "excitation.f_stop": Field("float", required=False, default=2000.0, check=positive,
+                               low=1e-3, high=1e6,
+                               description="stop frequency, below Nyquist [Hz]"),
+    "excitation.period": Field("float", required=False, default=0.05, check=positive,
+                               low=1e-5, high=1e4,
+                               description="duration of one sweep, at least 8 samples [s]"),
+    "excitation.repeats": Field("int", required=False, default=4, check=positive, low=1,
+                                high=10_000,
+                                description="periods per axis; the estimator drops the first"),
+    "excitation.start": Field("float", required=False, default=0.0, check=non_negative,
+                              low=0.0, high=1e6,
+                              description="sim time of the first period [s]"),
+    "excitation.seed": Field("int", required=False, default=0, low=0, high=2**32 - 1,
+                             description="seed of the start phase"),
+    # sliding-mode controller and coil currents (amb_controller.smc, coil_currents)
+    "smc.lambda": Field("float", required=False, default=1000.0, check=positive, low=1e-3,
+                        high=1e6,
+                        description=("λ of the four sliding hyperplanes (seed 002 eqs. 11-16) "
+                                     "[rad/s]")),
+    "smc.eta": Field("float", required=False, default=0.5, check=positive, low=1e-9, high=1e6,
+                     description="η of seed 002 eq. 27 [N/kg]"),
+    "smc.unbalance_bound": Field("float", required=False, check=non_negative, low=0.0,
+                                 high=1e6,
+                                 description=("bound on each component of F_d in eqs. 27-28 "
+                                              "(default ρ e Ω² at the design speed) [N]")),
+    "smc.initial_state_bound": Field("floats", required=False, default=[],
+                                     check=all_non_negative, low=0.0, high=1e3,
+                                     description=("bound on |X_0 - X̂_0| per design state, "
+                                                  "missing states 0 [m, m/s]")),
+    "smc.currents": Field("str", required=False, default="linear",
+                          check=one_of("linear", "nonlinear"),
+                          description=("linear (seed 002 A.3) or nonlinear (A.6-A.9 with the "
+                                       "magnets keys) coil currents")),
+    "smc.design_model": Field("str", required=False, default="reduced",
+                              check=one_of("reduced", "full"),
+                              description=("reduced (flexible_beam: retained modes of seed 002 "
+                                           "eqs. 7-10) or full (the bench model)")),
+}

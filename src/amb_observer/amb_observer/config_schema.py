@@ -1,0 +1,22 @@
+"""Config keys of amb_observer: ``recollocation.*`` (amb_observer.recollocation,
+reduced_observer), registered as ``amb_observer = amb_observer.config_schema:KEYS`` in the
+entry-point group ``amb_plant.config_keys`` (setup.py)."""
+
+from __future__ import annotations
+
+from amb_plant.config import BENCH_GROUP, Field, all_negative, one_of
+
+RECOLLOCATION_MODES = ("auto", "static", "observer")
+
+KEYS: dict[str, Field] = {
+    "recollocation.mode": Field("str", required=False, default="auto", group=BENCH_GROUP,
+                                check=one_of(*RECOLLOCATION_MODES),
+                                description=("auto (static when P_r has the zero blocks of seed "
+                                             "000 eq. 85, else observer), static (eq. 14) or "
+                                             "observer (eqs. 73-76)")),
+    "recollocation.observer_poles": Field("floats", required=False, group=BENCH_GROUP,
+                                          check=all_negative, low=-1e7, high=0.0,
+                                          description=("reduced-order observer poles, n - m "
+                                                       "negative reals (default evenly from "
+                                                       "-2000 to -2600) [1/s]")),
+}
