@@ -3,8 +3,10 @@
 A throw-away package (a module and a ``.dist-info`` with one line in ``entry_points.txt``,
 group ``amb_controller.controllers``) is put on PYTHONPATH of a fresh interpreter: the config
 accepts its ``controller.type``, the registry builds it, and the switching host switches to
-it through the stability interlock.  Without it on the path, the same name is refused on
-load.  A plug-in that subclasses ``amb_controller.interface.Controller`` with only update,
+it through the stability interlock.  Its own config key ``stiff_pd.scale`` is declared in the
+same distribution (entry-point group ``amb_plant.config_keys``): accepted in its range, used
+by the controller, listed as the plug-in's.  Without it on the path, the same name and the
+same key are refused on load.  A plug-in that subclasses ``amb_controller.interface.Controller`` with only update,
 reset and discrete_system gets the default hand-over (``initialize`` = ``reset``) and no
 diagnostics; an object that does not implement the interface is refused by name.  Run in
 subprocesses because the registry reads the entry points once, on import.
@@ -25,16 +27,22 @@ pytestmark = pytest.mark.graph
 
 PLUGIN = '''
 from amb_controller.pd import DecentralizedPD
+from amb_plant.config import BENCH_GROUP, Field
+
+KEYS = {"stiff_pd.scale": Field("float", required=False, default=1.25, group=BENCH_GROUP,
+                                low=0.1, high=10.0,
+                                description="factor on the config's k_p and k_d")}
 
 
 class StiffPD(DecentralizedPD):
-    """PD with 1.25 times the config's k_p and k_d."""
+    """PD with stiff_pd.scale times the config's k_p and k_d."""
 
     name = "stiff_pd"
 
     def __init__(self, config, n_axes=4):
         super().__init__(config, n_axes)
-        self.k_p, self.k_d = 1.25 * self.k_p, 1.25 * self.k_d
+        scale = config.section("stiff_pd")["scale"]
+        self.k_p, self.k_d = scale * self.k_p, scale * self.k_d
 
 
 import control
@@ -102,22 +110,38 @@ PROBE = textwrap.dedent('''
     minimal = ControllerHost(load_config("rigid_seed000"))
     minimal.update(x, v)  # a last measurement: the switch hands over with initialize
     minimal_report = minimal.switch("static_pd")
+    from amb_plant.config import ConfigError, key_package
+    scaled = build_controller(load_config("rigid_seed000", ["controller.type=stiff_pd",
+                                                            "stiff_pd.scale=2"]))
+    try:
+        load_config("rigid_seed000", ["stiff_pd.scale=100"])
+        out_of_range = "accepted"
+    except ConfigError as error:
+        out_of_range = str(error)
     print(json.dumps({"registered": sorted(CONTROLLERS), "type": type(controller).__name__,
                       "unavailable": sorted(UNAVAILABLE), "broken": broken,
                       "k_p": controller.k_p, "k_d": controller.k_d,
                       "currents": controller.update(x, v).currents.tolist(),
                       "switched": report.ok, "active": host.name, "bare": bare,
+                      "scaled": [scaled.k_p, scaled.k_d], "out_of_range": out_of_range,
+                      "owner": key_package("stiff_pd.scale"),
                       "minimal": [minimal_report.ok, minimal.name, minimal.active.resets,
                                   minimal.active.diagnostics(), minimal.active.description,
                                   minimal.active.measured_velocity]}))
 ''')
 
 
-def run_probe(extra_path: str | None) -> subprocess.CompletedProcess:
+KEY_PROBE = textwrap.dedent('''
+    from amb_plant.config import load_config
+    load_config("rigid_seed000", ["stiff_pd.scale=2"])
+''')
+
+
+def run_probe(extra_path: str | None, probe: str = PROBE) -> subprocess.CompletedProcess:
     env = dict(os.environ)
     if extra_path:
         env["PYTHONPATH"] = os.pathsep.join(p for p in [extra_path, env.get("PYTHONPATH")] if p)
-    return subprocess.run([sys.executable, "-c", PROBE], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
                           env=env, timeout=120)
 
 
@@ -133,7 +157,9 @@ def test_controller_of_another_package_is_one_class_and_one_entry_point(tmp_path
                                            "stiff_pd = amb_test_plugin:StiffPD\n"
                                            "static_pd = amb_test_plugin:StaticPD\n"
                                            "bare = amb_test_plugin:Bare\n"
-                                           "broken_pd = amb_no_such_module:PD\n")
+                                           "broken_pd = amb_no_such_module:PD\n"
+                                           "[amb_plant.config_keys]\n"
+                                           "amb_test_plugin = amb_test_plugin:KEYS\n")
     result = run_probe(str(tmp_path))
     assert result.returncode == 0, result.stderr[-3000:]
     got = json.loads(result.stdout.strip().splitlines()[-1])
@@ -148,6 +174,10 @@ def test_controller_of_another_package_is_one_class_and_one_entry_point(tmp_path
     x, v = [1e-5, -2e-5, 0.0, 3e-6], [1e-3, 0.0, -2e-3, 0.0]  # eq. 17 with the scaled gains
     want = [-(1.25 * base.k_p * xi + 1.25 * base.k_d * vi) for xi, vi in zip(x, v, strict=True)]
     assert np.allclose(got["currents"], want, rtol=1e-12, atol=0)
+    # the plug-in's own key: used by its controller, bounded by its range, owned by it
+    assert got["scaled"] == [2.0 * base.k_p, 2.0 * base.k_d]
+    assert got["out_of_range"] == "stiff_pd.scale: must be in [0.1, 10], got 100.0"
+    assert got["owner"] == "amb_test_plugin"
     # the defaults of the protocol: initialize = reset (once, at the hand-over), no counters
     assert got["minimal"] == [True, "static_pd", 1, {}, "", True]
     assert "controller.type: 'bare' builds a Bare that does not implement " \
@@ -157,3 +187,7 @@ def test_controller_of_another_package_is_one_class_and_one_entry_point(tmp_path
     assert refused.returncode != 0
     assert "controller.type: must be one of the installed controllers ['lqr', 'pd', 'smc'], " \
            "got 'stiff_pd'" in refused.stderr
+    unknown = run_probe(None, KEY_PROBE)
+    assert unknown.returncode != 0
+    assert "ConfigError: stiff_pd.scale: unknown key" in unknown.stderr
+    assert run_probe(str(tmp_path), KEY_PROBE).returncode == 0
