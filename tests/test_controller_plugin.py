@@ -6,10 +6,11 @@ accepts its ``controller.type``, the registry builds it, and the switching host 
 it through the stability interlock.  Its own config key ``stiff_pd.scale`` is declared in the
 same distribution (entry-point group ``amb_plant.config_keys``): accepted in its range, used
 by the controller, listed as the plug-in's.  Without it on the path, the same name and the
-same key are refused on load.  A plug-in that subclasses ``amb_controller.interface.Controller`` with only update,
-reset and discrete_system gets the default hand-over (``initialize`` = ``reset``) and no
-diagnostics; an object that does not implement the interface is refused by name.  Run in
-subprocesses because the registry reads the entry points once, on import.
+same key are refused on load.  A plug-in that subclasses
+``amb_controller.interface.Controller`` with only update, reset and discrete_system gets the
+default hand-over (``initialize`` = ``reset``) and no diagnostics; an object that does not
+implement the interface is refused by name.  Run in subprocesses because the registry reads
+the entry points once, on import.
 """
 
 from __future__ import annotations

@@ -21,6 +21,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import functools
+import itertools
 import math
 import re
 from collections.abc import Callable, Iterable, Mapping
@@ -66,12 +67,12 @@ class Field:
 
 def positive(value: float) -> str | None:
     """> 0"""
-    return None if value > 0 else f"must be > 0, got {value}"
+    return None if value > 0 else f"must be > 0, got {_shown(value)}"
 
 
 def non_negative(value: float) -> str | None:
     """>= 0"""
-    return None if value >= 0 else f"must be >= 0, got {value}"
+    return None if value >= 0 else f"must be >= 0, got {_shown(value)}"
 
 
 def one_of(*choices: str) -> Callable[[Any], str | None]:
@@ -88,7 +89,7 @@ def distinct(values: list[float]) -> str | None:
     """distinct positions"""
     if len(set(values)) == len(values):
         return None
-    return f"planes must be at distinct positions (T would be singular), got {values}"
+    return f"planes must be at distinct positions (T would be singular), got {_shown(values)}"
 
 
 def distinct_indices(values: list[int]) -> str | None:
@@ -109,12 +110,12 @@ def _lever_arms(values: list[float]) -> str | None:
     """>= 0, positive sum"""
     if all(v >= 0 for v in values) and sum(values) > 0:
         return None
-    return f"must be two distances >= 0 with a positive sum, got {values}"
+    return f"must be two distances >= 0 with a positive sum, got {_shown(values)}"
 
 
 def _terms(value: int) -> str | None:
     """2 to 40"""
-    return None if 2 <= value <= 40 else f"must be between 2 and 40, got {value}"
+    return None if 2 <= value <= 40 else f"must be between 2 and 40, got {_shown(value)}"
 
 
 def all_positive(values: list[float]) -> str | None:
@@ -132,7 +133,7 @@ def increasing_positive(values: list[float]) -> str | None:
     pairs = zip(values, values[1:], strict=False)
     if all(v > 0 for v in values) and all(a < b for a, b in pairs):
         return None
-    return f"must be positive and increasing, got {values}"
+    return f"must be positive and increasing, got {_shown(values)}"
 
 
 def _open_angle(value: float) -> str | None:
@@ -142,7 +143,7 @@ def _open_angle(value: float) -> str | None:
 
 def unit_margin(value: float) -> str | None:
     """in [0, 1)"""
-    return None if 0 <= value < 1 else f"must be in [0, 1), got {value}"
+    return None if 0 <= value < 1 else f"must be in [0, 1), got {_shown(value)}"
 
 
 #: key groups read by the models with the four bench axes and by those with axial plane
@@ -481,10 +482,23 @@ def range_text(field: Field) -> str:
     return f"[{field.low:g}, {field.high:g}]"
 
 
-def _shown(value: Any, limit: int = 60) -> str:
-    """A value in an error message, cut to ``limit`` characters (huge integers by size)."""
+def _shown(value: Any, limit: int = 60, depth: int = 0) -> str:
+    """A value in an error message, cut to ``limit`` characters: huge integers by size, the
+    first entries of lists and mappings, three levels deep."""
     if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 128:
         return f"an integer of about {round(value.bit_length() * math.log10(2))} digits"
+    more = ", ..." if isinstance(value, list | tuple | Mapping) and len(value) > 8 else ""
+    if isinstance(value, Mapping):
+        if depth >= 3:
+            return "{...}"
+        parts = [f"{_shown(k, limit, depth + 1)}: {_shown(v, limit, depth + 1)}"
+                 for k, v in itertools.islice(value.items(), 8)]
+        return _cut("{" + ", ".join(parts) + more + "}", limit)
+    if isinstance(value, list | tuple):
+        if depth >= 3:
+            return "[...]"
+        parts = [_shown(v, limit, depth + 1) for v in value[:8]]
+        return _cut("[" + ", ".join(parts) + more + "]", limit)
     return _cut(repr(value) if isinstance(value, str) else str(value), limit)
 
 
@@ -613,6 +627,8 @@ def parse_value(key: str, text: str) -> Any:
     """The YAML value of one key (an override, a service request), bounded like a file."""
     try:
         return load_yaml(text)
+    except _Unbounded as error:
+        raise ConfigError(f"{'.'.join(filter(None, (key, error.path)))}: {error.what}") from None
     except ConfigError as error:
         raise ConfigError(f"{key}: value {_shown(text)} is not valid YAML ({error})") from None
 
@@ -620,30 +636,70 @@ def parse_value(key: str, text: str) -> Any:
 _LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
+class _Unbounded(ConfigError):
+    """YAML text beyond a bound, found at the dotted key ``path`` ("" at the top)."""
+
+    def __init__(self, path: str, what: str) -> None:
+        super().__init__(f"{path}: {what}" if path else what)
+        self.path, self.what = path, what
+
+
+@dataclass
+class _Collection:
+    """An open mapping or list while the YAML events are checked."""
+
+    mapping: bool
+    expect_key: bool = True  # mapping: the next node is a key
+    key: str = ""  # mapping: the key of the value being read
+    entries: int = 0  # list: entries so far
+
+
 def _check_events(text: str) -> None:
     """The YAML events of ``text`` before anything is built: no aliases (an alias bomb
-    grows without bound), at most MAX_DEPTH levels and MAX_NODES values."""
-    depth = nodes = 0
+    grows without bound), at most MAX_DEPTH levels, MAX_ENTRIES entries per list and
+    MAX_NODES values; the error names the dotted key where the bound is passed."""
+    stack: list[_Collection] = []
+    nodes = 0
+
+    def path() -> str:
+        return ".".join(_cut(c.key, 40) for c in stack if c.mapping and not c.expect_key)
+
+    def node_done() -> None:
+        if stack and stack[-1].mapping:
+            stack[-1].expect_key = not stack[-1].expect_key
+
     for event in yaml.parse(text, Loader=_LOADER):
+        if isinstance(event, yaml.CollectionEndEvent):
+            stack.pop()
+            node_done()
+            continue
+        if not isinstance(event, yaml.NodeEvent):
+            continue
+        nodes += 1
+        if nodes > MAX_NODES:
+            raise _Unbounded(path(), f"more than {MAX_NODES} values")
         if isinstance(event, yaml.AliasEvent):
-            raise ConfigError(f"aliases (*{_shown(event.anchor)}) are not allowed")
+            raise _Unbounded(path(), f"aliases (*{_cut(event.anchor, 40)}) are not allowed")
+        parent = stack[-1] if stack else None
+        if parent is not None and parent.mapping and parent.expect_key:
+            parent.key = event.value if isinstance(event, yaml.ScalarEvent) else "?"
+        elif parent is not None and not parent.mapping:
+            parent.entries += 1
+            if parent.entries > MAX_ENTRIES:
+                raise _Unbounded(path(), f"must have at most {MAX_ENTRIES} entries")
         if isinstance(event, yaml.CollectionStartEvent):
-            depth += 1
-            if depth > MAX_DEPTH:
-                raise ConfigError(f"nested deeper than {MAX_DEPTH} levels")
-        elif isinstance(event, yaml.CollectionEndEvent):
-            depth -= 1
-        if isinstance(event, yaml.NodeEvent):
-            nodes += 1
-            if nodes > MAX_NODES:
-                raise ConfigError(f"more than {MAX_NODES} values")
+            if len(stack) >= MAX_DEPTH:
+                raise _Unbounded(path(), f"nested deeper than {MAX_DEPTH} levels")
+            stack.append(_Collection(mapping=isinstance(event, yaml.MappingStartEvent)))
+        else:
+            node_done()
 
 
 def load_yaml(text: str) -> Any:
     """YAML text with the safe loader, bounded before it is built: at most MAX_FILE_BYTES,
     MAX_DEPTH levels and MAX_NODES values, no aliases; any failure is a ConfigError."""
     if len(text) > MAX_FILE_BYTES:
-        raise ConfigError(f"longer than {MAX_FILE_BYTES} characters")
+        raise _Unbounded("", f"longer than {MAX_FILE_BYTES} characters")
     try:
         _check_events(text)
         return yaml.load(text, Loader=_LOADER)  # noqa: S506 (a safe loader)
@@ -701,6 +757,8 @@ def _read_tree(name_or_path: str) -> dict[str, Any]:
             f"(built-in: {', '.join(builtin_names())})")
     try:
         tree = load_yaml(text)
+    except _Unbounded as error:
+        raise ConfigError(f"{error} (in {name_or_path})") from None
     except ConfigError as error:
         raise ConfigError(f"{name_or_path}: not valid YAML ({error})") from None
     if not isinstance(tree, dict):
@@ -763,9 +821,7 @@ def _coerce(key: str, field: Field, value: Any) -> Any:
     if field.kind == "float":
         return _finite_float(key, value)
     if field.kind == "int":
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{key}: must be an integer, got {_shown(value)}")
-        return value
+        return _integer(key, field, value)
     if field.kind == "bool":
         if not isinstance(value, bool):
             raise ConfigError(f"{key}: must be true or false, got {_shown(value)}")
@@ -780,10 +836,17 @@ def _coerce(key: str, field: Field, value: Any) -> Any:
         raise ConfigError(f"{key}: must be a list of numbers, got {_shown(value)}")
     _check_length(key, field, len(value))
     if field.kind == "ints":
-        if any(isinstance(v, bool) or not isinstance(v, int) for v in value):
-            raise ConfigError(f"{key}: must be a list of integers, got {_shown(value)}")
-        return list(value)
+        return [_integer(key, field, v) for v in value]
     return [_finite_float(key, v) for v in value]
+
+
+def _integer(key: str, field: Field, value: Any) -> int:
+    """An int (not a bool) of at most 64 bits, before any check formats it."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ConfigError(f"{key}: must be an integer, got {_shown(value)}")
+    if value.bit_length() > 64:
+        raise ConfigError(f"{key}: must be in {range_text(field)}, got {_shown(value)}")
+    return value
 
 
 def _check_length(key: str, field: Field, length: int, what: str = "entries") -> None:

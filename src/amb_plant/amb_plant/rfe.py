@@ -142,6 +142,11 @@ def check_config(values: Mapping[str, Any]) -> None:
     given = values["rfe.given"]
     if len(set(given)) != len(given) or len(given) >= count:
         raise ConfigError(f"rfe.given: must be distinct and leave an unknown element, got {given}")
+    joined = set(values["rfe.sde.first"]) | set(values["rfe.sde.second"])
+    loose = [i for i in range(count) if i not in given and i not in joined]
+    if loose:
+        raise ConfigError(f"rfe.masses: {count} elements, but no spring-damping element joins "
+                          f"{loose} (one mass per element of rfe.sde)")
     light = [i for i in range(count) if i not in given and values["rfe.masses"][i] <= 0]
     if light:
         raise ConfigError(f"rfe.masses: elements of unknown motion need a mass > 0 "
