@@ -183,9 +183,8 @@ def test_fuzzed_configs_give_a_config_or_a_clean_error(tmp_path):
                     mutated = mutate_structure(rng, tree)
                     outcome = run_case(lambda m=mutated: config_from_tree(m))
                 elif kind == "override":
-                    override = mutate_override(rng)
-                    outcome = run_case(lambda o=override, n=rng.choice(names):
-                                       load_config(n, [o]))
+                    override, name = mutate_override(rng), rng.choice(names)
+                    outcome = run_case(lambda o=override, n=name: load_config(n, [o]))
                 else:
                     path.write_text(mutate_text(rng, text), encoding="utf-8",
                                     errors="surrogatepass")

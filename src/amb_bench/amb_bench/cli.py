@@ -218,14 +218,15 @@ def cmd_plot(args: argparse.Namespace, config) -> int:
 
 
 def cmd_run(args: argparse.Namespace, config) -> int:
-    from amb_bench.graph import GraphError, isolated_domain_id, run_graph
-    from amb_bench.scenario import controller_changes, load_scenario
-    from amb_bench.simulation import summarize
     from amb_plant.models import model_type
 
     if not model_type(config.model).bench_axes:
         raise ConfigError(f"model: {config.model!r} has no bench axes: it serves amb analyze "
                           f"only, not a closed-loop run")
+    from amb_bench.graph import GraphError, isolated_domain_id, run_graph
+    from amb_bench.scenario import controller_changes, load_scenario
+    from amb_bench.simulation import summarize
+
     scenario = load_scenario(args.scenario, config) if args.scenario else None
     duration = args.duration or (scenario.duration if scenario else None) or 0.1
     domain_id = isolated_domain_id() if args.domain_id is None else args.domain_id
