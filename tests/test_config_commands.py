@@ -6,6 +6,7 @@ speeds.  Subprocesses of the ``amb`` command line, as a user starts them."""
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -26,6 +27,7 @@ COMMANDS = {  # name -> arguments after the config; {out}: a fresh output path
     "study smc": ["study", "smc", "{config}", "-o", "{out}", "--speeds", "3000,6000",
                   "--lambdas", "1000", "--json"],
     "assess": ["assess", str(BAG), "--config", "{config}", "--json"],
+    "record": ["record", "--config", "{config}", "-o", "{out}", "--duration", "0.3"],
 }
 
 
@@ -37,9 +39,13 @@ def _no_nan(text: str) -> None:
 @pytest.mark.parametrize("config", builtin_names())
 def test_builtin_config_runs_or_is_refused_in_one_line(config, command, tmp_path):
     args = [a.format(config=config, out=tmp_path / "out") for a in COMMANDS[command]]
+    from amb_bench.graph import isolated_domain_id
+
     code = "import sys; from amb_bench.cli import main; sys.exit(main(sys.argv[1:]))"
+    env = dict(os.environ, ROS_DOMAIN_ID=str(isolated_domain_id()),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")  # a recorder hears no other graph
     result = subprocess.run([sys.executable, "-c", code, *args], capture_output=True,
-                            text=True, timeout=600)
+                            text=True, timeout=600, env=env)
     assert "Traceback" not in result.stderr, result.stderr[-3000:]
     if result.returncode == 0:
         if "--json" in args:

@@ -21,7 +21,7 @@ import signal
 import sys
 
 from amb_bench.bag import commands as bag_commands
-from amb_plant.config import ConfigError, load_config
+from amb_plant.config import ConfigError, load_config, require_bench_axes
 from amb_plant.lti import BEARING_AXES
 
 
@@ -218,11 +218,7 @@ def cmd_plot(args: argparse.Namespace, config) -> int:
 
 
 def cmd_run(args: argparse.Namespace, config) -> int:
-    from amb_plant.models import model_type
-
-    if not model_type(config.model).bench_axes:
-        raise ConfigError(f"model: {config.model!r} has no bench axes: it serves amb analyze "
-                          f"only, not a closed-loop run")
+    require_bench_axes(config, "a closed-loop run")
     from amb_bench.graph import GraphError, isolated_domain_id, run_graph
     from amb_bench.scenario import controller_changes, load_scenario
     from amb_bench.simulation import summarize

@@ -593,6 +593,15 @@ def builtin_names() -> list[str]:
     return sorted(p.name[: -len(".yaml")] for p in folder.iterdir() if p.name.endswith(".yaml"))
 
 
+def require_bench_axes(config: BenchConfig, use: str) -> BenchConfig:
+    """``config`` if its model has the bench axes; ConfigError for an analysis-only model
+    (no bench sections, e.g. rfe) asked for ``use`` (a closed-loop run, a recording)."""
+    if config.sample_time is None:
+        raise ConfigError(f"model: {config.model!r} has no bench axes: it serves amb analyze "
+                          f"only, not {use}")
+    return config
+
+
 def load_config(name_or_path: str, overrides: Iterable[str] = ()) -> BenchConfig:
     """Load a built-in config by name or a user file by path, apply overrides, validate."""
     tree = _read_tree(name_or_path)

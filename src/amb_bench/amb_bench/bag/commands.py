@@ -83,13 +83,13 @@ def add_config_options(parser, what: str) -> None:
 
 def config_option(args: argparse.Namespace):
     """The config of ``--config``/``--set``, or None (the bag's own)."""
-    from amb_plant.config import load_config
+    from amb_plant.config import load_config, require_bench_axes
 
     if args.config is None:
         if args.overrides:
             raise ValueError("--set needs --config NAME_OR_PATH")
         return None
-    return load_config(args.config, args.overrides)
+    return require_bench_axes(load_config(args.config, args.overrides), "a recorded run")
 
 
 def add_run_options(run_parser) -> None:
@@ -122,9 +122,10 @@ def cmd_record(args: argparse.Namespace) -> int:
     from rclpy.parameter import Parameter
 
     from amb_bench.bag.recorder_node import DEFAULT_TOPICS, RecorderNode, spin_recorder
-    from amb_plant.config import load_config
+    from amb_plant.config import load_config, require_bench_axes
 
-    load_config(args.config, args.overrides)  # bad config: clear error before anything starts
+    # bad config: clear error before anything starts
+    require_bench_axes(load_config(args.config, args.overrides), "a recording")
     params = [Parameter("output", value=args.output), Parameter("config", value=args.config),
               Parameter("topics", Parameter.Type.STRING_ARRAY, args.topics or DEFAULT_TOPICS)]
     if args.overrides:
