@@ -813,7 +813,7 @@ def _leaf(key: str, field: Field, flat: Mapping[str, Any]) -> Any:
 
 def _check_range(key: str, field: Field, value: Any) -> None:
     """Each number of ``value`` (a number, a list, a matrix) lies in [low, high]."""
-    if field.low is None and field.high is None or field.kind in ("bool", "str"):
+    if (field.low is None and field.high is None) or field.kind in ("bool", "str"):
         return
     numbers = [value] if field.kind in ("float", "int") else \
         [v for row in value for v in row] if field.kind == "matrix" else value

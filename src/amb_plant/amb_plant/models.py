@@ -14,7 +14,7 @@ say what the config and the tools may do with it:
 ``config_sections: tuple[str, ...]``
     its own key groups of ``amb_plant.config`` (e.g. ``"rigid"``: ``rotor.mass``, ...).
 ``schema: Mapping[str, Field]``
-    keys of its own beyond ``amb_plant.config.SCHEMA``; a key's group is its top-level
+    keys of its own (merged by ``amb_plant.config.schema()``); a key's group is its top-level
     section unless its Field names one, so list that section in ``config_sections``.
 ``analyses: tuple[str, ...]``
     of ``ANALYSES``: ``closed_loop`` (recollocation, stability of the bench loop),
