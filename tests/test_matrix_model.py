@@ -29,7 +29,7 @@ def rigid_as_matrices(path, **changes) -> str:
     matrices.update(changes)
     tree["matrices"] = matrices
     file = path / "matrices.yaml"
-    file.write_text(yaml.safe_dump(tree))
+    file.write_text(yaml.safe_dump(json.loads(json.dumps(tree))))  # rows unshared: no aliases
     return str(file)
 
 

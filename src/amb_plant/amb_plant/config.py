@@ -845,6 +845,8 @@ def _coerce(key: str, field: Field, value: Any) -> Any:
         raise ConfigError(f"{key}: must be a list of numbers, got {_shown(value)}")
     _check_length(key, field, len(value))
     if field.kind == "ints":
+        if any(isinstance(v, bool) or not isinstance(v, int) for v in value):
+            raise ConfigError(f"{key}: must be a list of integers, got {_shown(value)}")
         return [_integer(key, field, v) for v in value]
     return [_finite_float(key, v) for v in value]
 
