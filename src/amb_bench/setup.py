@@ -46,5 +46,9 @@ setup(
             'smc_steady_state = amb_bench.sweep.smc_metrics:SMC_STEADY_STATE',
             'smc_lambda_target = amb_bench.sweep.smc_metrics:SMC_LAMBDA_TARGET',
         ],
+        # config keys this package reads (amb_plant.config.schema)
+        'amb_plant.config_keys': [
+            'amb_bench = amb_bench.config_schema:KEYS',
+        ],
     },
 )

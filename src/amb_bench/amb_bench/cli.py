@@ -23,7 +23,7 @@ import sys
 
 from amb_bench.bag import commands as bag_commands
 from amb_bench.sweep import command as sweep_command
-from amb_plant.config import ConfigError, load_config
+from amb_plant.config import ConfigError, load_config, require_bench_axes
 from amb_plant.lti import BEARING_AXES
 
 
@@ -223,6 +223,7 @@ def cmd_plot(args: argparse.Namespace, config) -> int:
 
 
 def cmd_run(args: argparse.Namespace, config) -> int:
+    require_bench_axes(config, "a closed-loop run")
     from amb_bench.graph import GraphError, isolated_domain_id, run_graph
     from amb_bench.scenario import controller_changes, load_scenario
     from amb_bench.simulation import summarize
