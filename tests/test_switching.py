@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 import time
 
 import control
@@ -442,3 +443,22 @@ def test_interlock_closes_the_observer_loop_as_smc_runs_it_without_measured_velo
           f"with the observer's velocities {wrong_rate:.2f} 1/s")
     assert check.decay_rate == pytest.approx(simulated, rel=0.01)
     assert abs(wrong_rate - simulated) > 0.05 * simulated
+
+
+def test_request_values_are_bounded_before_they_are_parsed():
+    """A 378-byte YAML alias bomb in a request (nine levels of nine aliases) and a 3e6-digit
+    number are refused at once, naming the key; the active controller stays as it was."""
+    config = load_config("rigid_seed000")
+    host = ControllerHost(config)
+    bomb = "a: &a [x, x, x, x, x, x, x, x, x]\n" + "".join(
+        f"{c}: &{c} [*{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}]\n"
+        for p, c in zip("abcdefgh", "bcdefghi", strict=True))
+    for value, reason in ((bomb, r"controller\.k_p\.b: aliases \(\*a\) are not allowed"),
+                          ("1" * 3_000_000, r"controller\.k_p: longer than 1048576 characters")):
+        started = time.perf_counter()
+        report = host.switch("pd", {"k_p": value})
+        elapsed = time.perf_counter() - started
+        print(f"{len(value)}-character value: {report.message[:90]} ({elapsed * 1e3:.1f} ms)")
+        assert not report.ok and re.search(reason, report.message)
+    assert host.active.name == "pd" and host.active.k_p == build_controller(config).k_p
+    assert host.refused == 2

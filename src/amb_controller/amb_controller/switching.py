@@ -39,13 +39,12 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
-import yaml
 
 from amb_controller.interface import Controller, ControlOutput, DiscreteController
 from amb_controller.lqr import bench_measurement, closed_loop_eigenvalues
 from amb_controller.registry import build_controller
 from amb_observer.recollocation import ObserverRecollocation, build_recollocation
-from amb_plant.config import BenchConfig, ConfigError, replace_keys, schema
+from amb_plant.config import BenchConfig, ConfigError, parse_value, replace_keys, schema
 from amb_plant.disturbance import SpeedProfile
 from amb_plant.lti import discretize
 from amb_plant.models import plant_model
@@ -103,10 +102,7 @@ def candidate_config(config: BenchConfig, controller: str,
         if dotted not in schema() or dotted == "controller.input":
             raise ConfigError(f"{key}: not a switchable controller key (controller.* except "
                               "controller.input)")
-        try:
-            values[dotted] = yaml.safe_load(text)
-        except yaml.YAMLError:
-            raise ConfigError(f"{dotted}: value {text!r} is not valid YAML") from None
+        values[dotted] = parse_value(dotted, text)  # bounded: size, depth, no aliases
     return replace_keys(config, values)
 
 
