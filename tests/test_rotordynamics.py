@@ -167,3 +167,60 @@ def test_plot_bad_config_key_is_an_error(tmp_path, capsys):
     assert main(["plot", "campbell", "flexible_seed002", "-o", str(tmp_path / "x.png"),
                  "--set", "beam.EI=-1"]) == 2
     assert "beam.EI" in capsys.readouterr().err
+
+
+# Galerkin convergence of the synchronous crossings of seed 002 up to 3000 rad/s: the first
+# flexible pair (forward 776.30, backward 730.02 rad/s at N = 10) moves by < 0.1 % to N = 40,
+# the second backward crossing from 1987.6 (N = 10) to 1929.7 rad/s (N = 40)
+@pytest.mark.parametrize("terms", [10, 20, pytest.param(30, marks=pytest.mark.slow),
+                                   pytest.param(40, marks=pytest.mark.slow)])
+def test_no_overdamped_roots_among_the_critical_speeds(terms):
+    config = load_config("flexible_seed002", [f"beam.galerkin_terms={terms}"])
+    forward = rd.critical_speeds(config, 3000.0, "forward")
+    backward = rd.critical_speeds(config, 3000.0, "backward")
+    assert forward == pytest.approx([776.30], rel=1e-3)
+    assert backward[0] == pytest.approx(730.02, rel=1e-3)
+    assert len(backward) == 2 and 1929.0 < backward[1] < 1988.0
+    if terms == 10:
+        assert forward[0] * 60 / (2 * math.pi) == pytest.approx(7413, abs=0.5)
+    # from N = 20 the structure has overdamped pairs (zeta >= 1/sqrt 2) that are not whirl modes
+    values = np.linalg.eigvals(rd.state_matrix(rd.structure(config, 500.0)))
+    modes = rd.whirl_modes(rd.structure(config, 500.0))
+    whirling = np.concatenate([modes.forward, modes.backward])
+    zeta = -whirling.real / np.abs(whirling)
+    assert np.all(zeta < rd.RESONANT_DAMPING)
+    assert np.any((values.imag > rd.ZERO_FREQUENCY)
+                  & (-values.real >= rd.RESONANT_DAMPING * np.abs(values))) == (terms >= 20)
+
+
+def test_pd_support_on_non_collocated_sensors_is_the_raw_pd_loop(seed002):
+    """--support pd closes the PD on the sensor planes the controller reads."""
+    config = load_config("flexible_seed002", ["sensors.positions=[0.09, 0.35]",
+                                              "controller.input=raw"])
+    ours = rd.eigenvalues_at(config, 600.0, "pd")
+    loop = np.linalg.eigvals(continuous_closed_loop(config, 600.0))
+    expected, got = match_spectra(loop, ours)
+    assert got == pytest.approx(expected, rel=1e-8, abs=1e-6)
+    collocated = rd.eigenvalues_at(seed002, 600.0, "pd")
+    assert not np.allclose(np.sort(np.abs(collocated)), np.sort(np.abs(ours)), rtol=1e-3)
+
+
+def test_static_recollocation_on_a_flexible_shaft_warns_naming_the_mode():
+    from amb_observer.recollocation import build_recollocation
+    from amb_observer.static_recollocation import RecollocationWarning
+
+    config = load_config("flexible_seed002", ["sensors.positions=[0.09, 0.35]",
+                                              "recollocation.mode=static"])
+    with pytest.warns(RecollocationWarning, match=r"flexible mode 1 \(752\.3 rad/s.*observer"):
+        build_recollocation(config)
+    with pytest.warns(RecollocationWarning, match="flexible mode 1"):
+        rd_free = load_config("flexible_seed002", ["sensors.positions=[0.09, 0.35]"])
+        from amb_bench.analysis import analyze
+
+        analyze(rd_free, [0.0])
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RecollocationWarning)
+        build_recollocation(load_config("rigid_seed000", ["recollocation.mode=static"]))
+        build_recollocation(load_config("flexible_seed002", ["recollocation.mode=static"]))

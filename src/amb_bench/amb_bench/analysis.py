@@ -15,7 +15,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from amb_controller.registry import build_controller
-from amb_observer.static_recollocation import recollocation_matrix
+from amb_observer.static_recollocation import recollocation_matrix, warn_neglected_mode
 from amb_plant.config import BenchConfig, replace_keys
 from amb_plant.lti import BEARING_AXES, SENSOR_AXES, discretize
 from amb_plant.models import plant_model
@@ -107,8 +107,11 @@ def sensor_border_positions(config: BenchConfig, index: int, speeds: Sequence[fl
 
 def analyze(config: BenchConfig, speeds: Sequence[float],
             sensor_border: int | None = None) -> dict:
-    """The JSON object printed by ``amb analyze`` (keys documented in docs/nodes.md)."""
+    """The JSON object printed by ``amb analyze`` (keys documented in docs/nodes.md); a
+    RecollocationWarning when the static P of eq. (14) misreads a flexible mode."""
     model = plant_model(config)
+    if config.controller.input == "collocated" and config.sensors.positions is not None:
+        warn_neglected_mode(config)
     ss = model.state_space()
     coordinates = getattr(model, "coordinates", COORDINATES)
     real_parts = [max_real_part(config, s) for s in speeds]

@@ -6,11 +6,20 @@ synchronous critical speeds (whirl frequency = rotor speed) and the eigenvalues 
 M r'' + (G(Omega) + C) r' + K r = 0 at one speed (seed 002 eqs. 1, 8-9; seed 001 eq. 9).
 
 The bearings are "free" (free-free structure, as the paper's A of eq. 9, whose
-F_c is the net bearing force) or "pd": the ideal collocated PD of the config as a
-spring k_i k_p - k_s and a damper k_i k_d at each bearing axis (seed 000 eq. 17).
+F_c is the net bearing force) or "pd": the ideal PD of the config (seed 000 eq. 17) on the
+signals the controller sees (sensor planes, recollocated with ``controller.input:
+collocated``); with collocated sensors a spring k_i k_p - k_s and a damper k_i k_d at each
+bearing axis.
 Whirl direction of a mode with positive frequency omega and eigenvector (p, q) of the
 x and y planes: w = -2 Im(p^H M_1 q) / (p^H M_1 p + q^H M_1 q) in [-1, 1]; w > 0 is
 forward whirl (with the rotation x -> y), w < 0 backward.
+
+A whirl mode is a root with a positive imaginary part and a damping ratio below 1/sqrt(2):
+only then has its frequency response a resonance peak (a one-degree-of-freedom mode peaks
+at omega sqrt(1 - 2 zeta^2)).  Real roots, overdamped ones (C_D K makes every mode with
+C_D omega > 2 overdamped; the x and y planes give double real roots that the gyroscopic
+coupling or round-off turn into pairs with zeta = 1.000) and heavily damped ones are
+neither whirl modes nor critical speeds.
 """
 
 from __future__ import annotations
@@ -28,6 +37,8 @@ from amb_plant.models import plant_model, structural_model
 SUPPORTS = ("free", "pd")
 ZERO_FREQUENCY = 1e-2  # [rad/s] eigenvalues below this are rigid-body zeros
 CIRCULAR = 0.5  # |w| above this: the whirl direction is defined (else a degenerate pair)
+SYMMETRIC = 1e-9  # relative asymmetry of K below this: symmetric (round-off)
+RESONANT_DAMPING = 1.0 / np.sqrt(2.0)  # damping ratio below which a mode has a resonance peak
 
 
 @dataclass(frozen=True)
@@ -42,14 +53,24 @@ class Structure:
     grid: np.ndarray | None = None  # axial positions of the shape [m]
 
 
-def _support(config: BenchConfig, support: str) -> tuple[float, float]:
-    """(stiffness, damping) [N/m, N s/m] added at each bearing axis."""
-    if support not in SUPPORTS:
-        raise ValueError(f"support: must be one of {list(SUPPORTS)}, got {support!r}")
-    if support == "free":
-        return 0.0, 0.0
+def _pd_support(config: BenchConfig, model) -> tuple[np.ndarray, np.ndarray]:
+    """(stiffness, damping) the ideal PD adds to M q'' + D q' + K q through the sensors.
+
+    The PD acts on what the controller sees (``analysis.measurement_map``: the sensor planes,
+    recollocated with ``controller.input: collocated``): F = k_s u_bearing - k_i (k_p y +
+    k_d y'), so K gains B (k_i k_p C_y - k_s C_actuator) and D gains k_i k_d B C_y' (not
+    symmetric unless the sensors are collocated).
+    """
+    from amb_bench.analysis import measurement_map
+
+    ss = model.state_space()
+    mass = model.second_order()[0]
+    n = mass.shape[0]
+    force = mass @ ss.B_force[n:]  # generalized forces of unit forces at the bearing axes
+    c_pos, c_vel = measurement_map(config, model)
     c, b = config.controller, config.bearings
-    return b.k_i * c.k_p - b.k_s, b.k_i * c.k_d
+    stiffness = force @ (b.k_i * c.k_p * c_pos[:, :n] - b.k_s * ss.C_actuator[:, :n])
+    return stiffness, b.k_i * c.k_d * force @ c_vel[:, n:]
 
 
 @dataclass(frozen=True)
@@ -66,15 +87,17 @@ class Family:
 def family(config: BenchConfig, support: str = "free", points: int = 101) -> Family:
     """The structural matrices of ``config`` with the given bearings, for any rotor speed.
 
-    From the model's M, D(Omega), K (``second_order``) at Omega = 0 and 1; the bearings add
-    their stiffness and damping through B C_actuator.  A model without bench axes has no
+    From the model's M, D(Omega), K (``second_order``) at Omega = 0 and 1; ``pd`` bearings add
+    the PD through the sensor planes (``_pd_support``).  A model without bench axes has no
     bearings to add.
     """
+    if support not in SUPPORTS:
+        raise ValueError(f"support: must be one of {list(SUPPORTS)}, got {support!r}")
     model, unit = structural_model(config, 0.0), structural_model(config, 1.0)
-    stiffness_add, damping_add = _support(config, support) if model.bench_axes else (0.0, 0.0)
-    mass, damping, stiffness = model.second_order(-stiffness_add)
-    bearing = model.second_order(-1.0)[2] - model.second_order(0.0)[2]  # B C_actuator
-    damping = damping + damping_add * bearing
+    mass, damping, stiffness = model.second_order()
+    if support == "pd" and model.bench_axes:
+        stiffness_add, damping_add = _pd_support(config, model)
+        stiffness, damping = stiffness + stiffness_add, damping + damping_add
     gyroscopic = unit.second_order()[1] - model.second_order()[1]
     shape = model.mode_shape(points)
     if shape is None:
@@ -103,10 +126,17 @@ def natural_modes(s: Structure) -> tuple[np.ndarray, np.ndarray]:
 
     For plane models the x plane block (the y plane has the same modes); else the whole
     model.  Negative eigenvalues (unstable support) give negative "frequencies"
-    -sqrt(-lambda).
+    -sqrt(-lambda).  A PD on non-collocated sensors makes K unsymmetric: then the real
+    parts of the eigenvalues of (K, M), ascending, and the real parts of their vectors.
     """
     n = s.mass.shape[0] // 2 if s.planes else s.mass.shape[0]
-    values, vectors = scipy.linalg.eigh(s.stiffness[:n, :n], s.mass[:n, :n])
+    stiffness, mass = s.stiffness[:n, :n], s.mass[:n, :n]
+    if np.max(np.abs(stiffness - stiffness.T)) <= SYMMETRIC * np.max(np.abs(stiffness)):
+        values, vectors = scipy.linalg.eigh(stiffness, mass)
+    else:
+        values, vectors = scipy.linalg.eig(stiffness, mass)
+        order = np.argsort(values.real)
+        values, vectors = values.real[order], vectors.real[:, order]
     frequencies = np.sign(values) * np.sqrt(np.abs(values))
     frequencies[np.abs(frequencies) < ZERO_FREQUENCY] = 0.0
     return frequencies, vectors
@@ -132,20 +162,23 @@ class Whirl:
 
 
 def whirl_modes(s: Structure) -> Whirl:
-    """Split the eigenvalues with Im > 0 into forward and backward whirl.
+    """Split the resonant roots (Im > 0, damping ratio < 1/sqrt(2)) into forward and backward.
 
-    Where the direction is not defined (|w| < 0.5: the pairs at rest are degenerate),
-    consecutive frequencies pair up, the lower taken as backward.
+    The direction is each mode's own whirl measure w (module docstring).  Where it is not
+    defined (|w| < 0.5: a degenerate x/y pair at rest, or a model without planes), those
+    modes pair up by frequency, the lower of each pair taken as backward.
     """
     values, vectors = scipy.linalg.eig(state_matrix(s))
-    keep = values.imag > ZERO_FREQUENCY
+    keep = (values.imag > ZERO_FREQUENCY) & (-values.real < RESONANT_DAMPING * np.abs(values))
     values, vectors = values[keep], vectors[:, keep]
     order = np.argsort(values.imag)
     values, vectors = values[order], vectors[:, order]
     w = np.array([whirl(s, vectors[:, k]) for k in range(len(values))])
-    if s.planes and np.all(np.abs(w) > CIRCULAR):
-        return Whirl(forward=values[w > 0], backward=values[w < 0])
-    return Whirl(forward=values[1::2], backward=values[0::2])
+    degenerate = values[np.abs(w) <= CIRCULAR]
+    forward = np.concatenate([values[w > CIRCULAR], degenerate[1::2]])
+    backward = np.concatenate([values[w < -CIRCULAR], degenerate[0::2]])
+    return Whirl(forward=forward[np.argsort(forward.imag)],
+                 backward=backward[np.argsort(backward.imag)])
 
 
 def campbell(config: BenchConfig, speeds: Sequence[float], support: str = "free") -> dict:
