@@ -9,7 +9,7 @@ import pytest
 
 from amb_bench import cli
 from amb_bench.config_keys import BEGIN, END, embedded_table
-from amb_plant.config import SCHEMA
+from amb_plant.config import schema
 
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
@@ -40,12 +40,12 @@ def test_configuration_page_holds_the_generated_key_table(capsys):
 
 def test_every_schema_key_is_documented_once_in_schema_order(capsys):
     printed = amb_output(capsys, "config", "--keys", "--format", "markdown")
-    assert table_keys(printed) == list(SCHEMA)
-    assert table_keys(embedded_table(CONFIGURATION.read_text())) == list(SCHEMA)
+    assert table_keys(printed) == list(schema())
+    assert table_keys(embedded_table(CONFIGURATION.read_text())) == list(schema())
 
 
 def test_every_key_has_a_description_and_every_check_a_rule():
-    for key, field in SCHEMA.items():
+    for key, field in schema().items():
         assert field.description.strip(), f"{key}: no description"
         if field.check is not None:
             assert (field.check.__doc__ or "").strip(), f"{key}: check without a rule"
@@ -54,7 +54,7 @@ def test_every_key_has_a_description_and_every_check_a_rule():
 def test_text_key_table_has_a_header_and_one_line_per_key(capsys):
     lines = amb_output(capsys, "config", "--keys").splitlines()
     assert lines[0].split()[:3] == ["key", "type", "default"]
-    assert [line.split()[0] for line in lines[1:]] == list(SCHEMA)
+    assert [line.split()[0] for line in lines[1:]] == list(schema())
 
 
 def test_key_rows_show_default_models_and_check(capsys):

@@ -29,6 +29,7 @@ setup(
             'flexible_beam = amb_plant.flexible_rotor:FlexibleRotorModel',
             'matrices = amb_plant.matrix_model:MatrixModel',
             'rfe = amb_plant.rfe:RfeModel',
+            'shaft_elements = amb_plant.shaft_fe:ShaftElementModel',
         ],
     },
 )

@@ -1,0 +1,65 @@
+"""Reference natural frequencies from ROSS for tests/test_shaft_fe.py (not run by the tests).
+
+Run in a separate environment with ROSS (python3.11 -m venv /tmp/rossvenv;
+/tmp/rossvenv/bin/pip install ross-rotordynamics==2.3.0 'plotly<6'):
+
+    /tmp/rossvenv/bin/python tests/data/ross_shaft_fe.py
+
+It prints the figures pasted into tests/test_shaft_fe.py: the lateral natural frequencies
+[rad/s] of one plane at rest from ROSS's assembled rotor.M(0) and rotor.K(0), restricted to
+the lateral coordinates (x, y, alpha, beta; axial and torsional ones are uncoupled at rest).
+"""
+
+import numpy as np
+import ross as rs
+import scipy.linalg
+
+STEEL = rs.Material(name="steel_test", rho=7810.0, E=211e9, G_s=81.2e9)
+SECTIONS = [(0.20, 0.05, 0.0), (0.30, 0.08, 0.04), (0.25, 0.06, 0.0)]  # (L, od, id) [m]
+ELEMENT = 0.05  # [m]
+DISKS = [(0.30, 5.0, 0.01, 0.02), (0.60, 3.0, 0.006, 0.012)]  # (z, m, I_t, I_p)
+BEARINGS = (0.05, 0.70)  # [m]
+STIFFNESS = 1.0e5  # k_i k_p - k_s [N/m]
+
+
+def node(z: float) -> int:
+    return round(z / ELEMENT)
+
+
+def lateral_frequencies(rotor, count: int) -> list[float]:
+    mass, stiffness = rotor.M(0), rotor.K(0)
+    dof = rotor.number_dof
+    lateral = [k for k in range(mass.shape[0]) if k % dof in (0, 1, 3, 4)]
+    values = scipy.linalg.eigh(stiffness[np.ix_(lateral, lateral)],
+                               mass[np.ix_(lateral, lateral)], eigvals_only=True)
+    w = np.sqrt(np.abs(values)) * np.sign(values)
+    return [float(v) for v in w[::2][:count]]  # x and y planes alike: every other one
+
+
+def stepped(bearing_stiffness: float | None):
+    shaft = []
+    for length, od, id_ in SECTIONS:
+        n = round(length / ELEMENT)
+        shaft += [rs.ShaftElement(L=length / n, idl=id_, odl=od, material=STEEL,
+                                  shear_effects=True, rotary_inertia=True, gyroscopic=True)
+                  for _ in range(n)]
+    disks = [rs.DiskElement(n=node(z), m=m, Id=it, Ip=ip) for z, m, it, ip in DISKS]
+    k = bearing_stiffness or 0.0
+    bearings = [rs.BearingElement(n=node(z), kxx=k, kyy=k, cxx=0.0) for z in BEARINGS]
+    return rs.Rotor(shaft, disks, bearings)
+
+
+def uniform_timoshenko(elements: int = 40):
+    length, od = 0.3, 0.1  # L / D = 3
+    shaft = [rs.ShaftElement(L=length / elements, idl=0.0, odl=od, material=STEEL,
+                             shear_effects=True, rotary_inertia=True, gyroscopic=True)
+             for _ in range(elements)]
+    return rs.Rotor(shaft, [], [rs.BearingElement(n=0, kxx=0.0, kyy=0.0, cxx=0.0),
+                                rs.BearingElement(n=elements, kxx=0.0, kyy=0.0, cxx=0.0)])
+
+
+if __name__ == "__main__":
+    print("ross", rs.__version__)
+    print("stepped free-free", lateral_frequencies(stepped(None), 8))
+    print("stepped pd", lateral_frequencies(stepped(STIFFNESS), 8))
+    print("timoshenko L/D=3 free-free", lateral_frequencies(uniform_timoshenko(), 6))

@@ -1,0 +1,216 @@
+"""Rotor of shaft sections by finite elements (amb_plant.shaft_fe) against ROSS and theory.
+
+ROSS figures: ross-rotordynamics 2.3.0 (with plotly < 6, in its own venv), printed by
+tests/data/ross_shaft_fe.py: lateral natural frequencies of one plane at rest [rad/s] from
+ROSS's assembled M(0), K(0), the same geometry as STEPPED below on ROSS's mesh of 0.05 m
+elements (ShaftElement with shear_effects, rotary_inertia, gyroscopic; Cowper's kappa).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from amb_bench import rotordynamics as rd
+from amb_bench.analysis import continuous_closed_loop, max_real_part, sampled_closed_loop
+from amb_bench.simulation import simulate
+from amb_plant.config import ConfigError, config_from_tree
+from amb_plant.models import plant_model
+from amb_plant.spectra import match_spectra
+
+# ROSS 2.3.0: stepped shaft (3 sections, the middle one hollow), two disks, mesh 0.05 m
+ROSS_STEPPED_FREE = [3871.706276456115, 7453.905687948089, 13798.868210044959,
+                     21589.42701470142, 28997.87357090848, 35098.591923712826]
+# the same on two linear springs k = k_i k_p - k_s = 1e5 N/m at z = 0.05 and 0.70 m
+ROSS_STEPPED_PD = [88.24711047175855, 155.97444812568995, 3876.1402088815885,
+                   7455.135576340167, 13799.037452529312, 21589.457682864446]
+# ROSS 2.3.0: uniform solid shaft L = 0.3 m, D = 0.1 m (L/D = 3), 40 elements, free-free
+ROSS_TIMOSHENKO = [26032.496113867364, 55965.80053650725, 88306.18042559933,
+                   114256.86920370074]
+
+K_S, K_I = 2.0e5, 100.0  # k_i k_p - k_s = 1e5 N/m with the default k_p = 1.5 k_s / k_i
+
+
+def stepped(**shaft) -> dict:
+    """The stepped rotor of tests/data/ross_shaft_fe.py as a shaft_elements config tree."""
+    return {
+        "model": "shaft_elements",
+        "rotor": {"speed": 0.0},
+        "shaft": {"lengths": [0.20, 0.30, 0.25], "outer_diameters": [0.05, 0.08, 0.06],
+                  "inner_diameters": [0.0, 0.04, 0.0], "E": [211e9], "G": [81.2e9],
+                  "density": [7810.0], "disk_positions": [0.30, 0.60],
+                  "disk_masses": [5.0, 3.0], "disk_inertia_transverse": [0.01, 0.006],
+                  "disk_inertia_polar": [0.02, 0.012], **shaft},
+        "bearings": {"positions": [0.05, 0.70], "k_s": K_S, "k_i": K_I, "current_limit": 5.0},
+        "sensors": {"positions": [0.05, 0.70]},
+        "sample_time": 1.0e-4,
+    }
+
+
+def uniform(length: float = 0.3, diameter: float = 0.1, **shaft) -> dict:
+    tree = stepped(**shaft)
+    tree["shaft"].update({"lengths": [length], "outer_diameters": [diameter],
+                          "inner_diameters": [0.0], "disk_positions": [], "disk_masses": [],
+                          "disk_inertia_transverse": [], "disk_inertia_polar": []})
+    tree["bearings"]["positions"] = tree["sensors"]["positions"] = [0.0, length]
+    return tree
+
+
+def frequencies(tree: dict, support: str = "free") -> np.ndarray:
+    return rd.natural_modes(rd.structure(config_from_tree(tree), 0.0, support))[0]
+
+
+def test_same_mesh_as_ross_gives_ross_frequencies_element_for_element():
+    ours_free = frequencies(stepped(element_length=0.05))
+    ours_pd = frequencies(stepped(element_length=0.05), "pd")
+    assert ours_free[:2] == pytest.approx([0.0, 0.0])
+    assert ours_free[2:8] == pytest.approx(ROSS_STEPPED_FREE, rel=1e-9)
+    assert ours_pd[:6] == pytest.approx(ROSS_STEPPED_PD, rel=1e-9)
+
+
+def test_stepped_shaft_default_mesh_within_half_a_percent_of_ross():
+    assert frequencies(stepped())[2:8] == pytest.approx(ROSS_STEPPED_FREE, rel=5e-3)
+    assert frequencies(stepped(), "pd")[:6] == pytest.approx(ROSS_STEPPED_PD, rel=5e-3)
+
+
+def test_timoshenko_short_shaft_within_one_percent_of_ross_and_shear_matters():
+    timoshenko = frequencies(uniform())[2:6]
+    assert timoshenko == pytest.approx(ROSS_TIMOSHENKO, rel=1e-2)
+    euler = frequencies(uniform(beam="euler_bernoulli"))[2:6]
+    assert np.all(euler > 1.2 * np.array(ROSS_TIMOSHENKO))  # shear and rotary inertia: -20 %
+
+
+def test_euler_bernoulli_free_free_is_beta_n_l():
+    """omega_n = (beta_n L)^2 sqrt(EI / (m' L^4)), beta_n L = 4.7300, 7.8532, 10.9956, 14.1372."""
+    length, diameter, e, rho = 2.0, 0.05, 211e9, 7810.0
+    area, second = math.pi * diameter ** 2 / 4, math.pi * diameter ** 4 / 64
+    roots = np.array([4.730040745, 7.853204624, 10.995607838, 14.137165491])
+    exact = roots ** 2 * math.sqrt(e * second / (rho * area * length ** 4))
+    ours = frequencies(uniform(length, diameter, beam="euler_bernoulli"))[2:6]
+    assert ours == pytest.approx(exact, rel=2e-4)
+
+
+def test_default_mesh_convergence_against_a_fine_mesh():
+    """Default element length (shaft length / 20): modes 1-2 of the stepped rotor within
+    0.02 %, modes 1-4 within 0.2 %, modes 1-6 within 0.4 % of a mesh of 2.5 mm elements."""
+    coarse, fine = frequencies(stepped())[2:8], frequencies(stepped(element_length=0.0025))[2:8]
+    error = coarse / fine - 1.0
+    assert np.all(error > 0)  # the consistent FE model converges from above
+    assert np.all(error[:2] < 2e-4) and np.all(error[:4] < 2e-3) and np.all(error < 4e-3)
+
+
+def test_gyroscopic_nutation_of_the_rigid_rotor_is_omega_ip_over_it():
+    """Free-free at speed: the forward rigid-body whirl is Omega I_p / I_t about the centre
+    (to 1e-4: the gyroscopic coupling to the bending modes shifts it by ~(77 / 26000)^2)."""
+    length, diameter, rho = 0.3, 0.1, 7810.0
+    mass = rho * math.pi * diameter ** 2 / 4 * length
+    polar, transverse = mass * diameter ** 2 / 8, mass * (length ** 2 / 12 + diameter ** 2 / 16)
+    speed = 500.0
+    modes = rd.whirl_modes(rd.structure(config_from_tree(uniform()), speed))
+    assert modes.forward.imag[0] == pytest.approx(speed * polar / transverse, rel=1e-4)
+
+
+@pytest.mark.parametrize(("shaft", "ratio"), [
+    ({"damping_cd": 2e-5}, lambda w: 2e-5 * w / 2),
+    ({"rayleigh": [40.0, 1e-6]}, lambda w: 40.0 / (2 * w) + 1e-6 * w / 2),
+    ({"modal_damping": [0.0, 0.0, 0.02, 0.05]}, lambda w: 0.02 if w < 30000 else 0.05),
+])
+def test_damping_ratios_of_the_free_free_modes(shaft, ratio):
+    tree = uniform(**shaft)
+    undamped = frequencies(uniform())[2:4]
+    values = np.linalg.eigvals(rd.state_matrix(rd.structure(config_from_tree(tree), 0.0)))
+    for w in undamped:
+        root = values[np.argmin(np.abs(values.imag - w * math.sqrt(1 - ratio(w) ** 2)))]
+        assert -root.real / abs(root) == pytest.approx(ratio(w), rel=1e-6)
+        assert abs(root) == pytest.approx(w, rel=1e-6)
+
+
+def test_seed002_shaft_as_elements_matches_the_galerkin_model():
+    """Seed 002's shaft (m', EI) and disks as Euler-Bernoulli elements: the first flexible
+    frequency 752.3 rad/s of the Galerkin model (N = 10) and its N = 40 second mode."""
+    from amb_plant.config import load_config
+
+    seed = load_config("flexible_seed002")
+    tree = stepped(lengths=[0.4572], outer_diameters=[0.0095], inner_diameters=[0.0],
+                   mass_per_length=[0.558], EI=[83.64], beam="euler_bernoulli",
+                   disk_positions=[0.2286, 0.104, 0.3532],
+                   disk_masses=[0.618, 0.1984412, 0.1984412],
+                   disk_inertia_transverse=[2.2059e-4, 4.2836e-5, 4.2836e-5],
+                   disk_inertia_polar=[4.4117e-4, 8.5671e-5, 8.5671e-5])
+    tree["bearings"]["positions"] = tree["sensors"]["positions"] = [0.104, 0.333]
+    ours = frequencies(tree)
+    galerkin = rd.natural_modes(rd.structure(seed, 0.0))[0]
+    galerkin40 = rd.natural_modes(rd.structure(
+        load_config("flexible_seed002", ["beam.galerkin_terms=40"]), 0.0))[0]
+    assert ours[2] == pytest.approx(galerkin[2], rel=1e-3)
+    assert ours[2] == pytest.approx(752.3, abs=0.5)
+    assert ours[3] == pytest.approx(galerkin40[3], rel=1e-2)
+
+
+def test_bench_runs_the_shaft_model():
+    config = config_from_tree(stepped(damping_cd=1e-5))
+    model = plant_model(config)
+    ss = model.state_space()
+    n = len(model.coordinates)
+    assert ss.A.shape == (2 * n, 2 * n) and ss.B.shape == (2 * n, 4)
+    assert ss.C_sensor.shape == (4, 2 * n)
+    np.testing.assert_allclose(ss.C_sensor, ss.C_actuator)  # sensors at the bearings
+    assert max_real_part(config, 0.0) < 0 and max_real_part(config, 1000.0) < 0
+    # --support pd eigenvalues are those of the bench's ideal PD loop
+    expected, got = match_spectra(np.linalg.eigvals(continuous_closed_loop(config, 800.0)),
+                                  rd.eigenvalues_at(config, 800.0, "pd"))
+    assert got == pytest.approx(expected, rel=1e-8, abs=1e-6)
+    # the sampled PD needs the shaft's damping: without it a bending mode grows
+    assert np.max(np.abs(np.linalg.eigvals(sampled_closed_loop(config, 0.0)))) < 1.0
+    undamped = config_from_tree(stepped())
+    assert np.max(np.abs(np.linalg.eigvals(sampled_closed_loop(undamped, 0.0)))) > 1.0
+    trajectory = simulate(config, 0.3, {"x_a": 1e-3})
+    peak = np.max(np.abs(trajectory.bearing_position[:, 0]))
+    assert peak > 1e-7 and np.max(np.abs(trajectory.bearing_position[-100:, 0])) < 0.02 * peak
+
+
+@pytest.mark.slow
+def test_critical_speeds_of_the_pd_supported_stepped_rotor():
+    """The two rigid modes on the PD springs (88.2 and 156.0 rad/s undamped at rest) cross
+    Omega near their damped frequencies; the conical one splits backward/forward."""
+    config = config_from_tree(stepped())
+    forward = rd.critical_speeds(config, 200.0, "forward", "pd")
+    backward = rd.critical_speeds(config, 200.0, "backward", "pd")
+    assert len(forward) == 2 and len(backward) == 2
+    for speed in (*forward, *backward):
+        modes = rd.whirl_modes(rd.structure(config, speed, "pd"))
+        whirling = np.concatenate([modes.forward, modes.backward]).imag
+        assert np.min(np.abs(whirling - speed)) < 1e-4 * speed
+    assert forward == pytest.approx(ROSS_STEPPED_PD[:2], rel=0.02)
+    assert backward[1] < forward[1] and backward[0] == pytest.approx(forward[0], rel=1e-3)
+
+
+@pytest.mark.parametrize(("key", "value", "words"), [
+    ("shaft.inner_diameters", [0.0, 0.09, 0.0], "below the outer"),
+    ("shaft.outer_diameters", [0.05, 0.08], "one entry per section"),
+    ("shaft.disk_masses", [5.0], "one entry per disk"),
+    ("shaft.beam", "rayleigh", "timoshenko"),
+    ("shaft.disk_positions", [0.3, 0.9], "must lie on the shaft"),
+])
+def test_bad_shaft_config_names_the_key(key, value, words):
+    tree = stepped()
+    tree["shaft"][key.split(".")[1]] = value
+    with pytest.raises(ConfigError, match=words) as error:
+        config_from_tree(tree)
+    assert str(error.value).startswith(key)
+
+
+def test_modal_damping_uses_mass_normalized_modes():
+    """M Phi diag(2 zeta omega) Phi^T M is Phi^-T diag(2 zeta omega) Phi^-1 (Phi^T M Phi = I)."""
+    from amb_plant.shaft_fe import damping_matrix, shaft_rotor
+
+    config = config_from_tree(uniform(modal_damping=[0.0, 0.0, 0.03]))
+    rotor = shaft_rotor(config)
+    mass, stiffness, _ = rotor.plane_matrices
+    values, modes = scipy.linalg.eigh(stiffness, mass)
+    modal = modes.T @ damping_matrix(rotor, config.section("shaft")) @ modes
+    assert modal[2, 2] == pytest.approx(2 * 0.03 * math.sqrt(values[2]), rel=1e-9)
+    assert np.max(np.abs(modal - np.diag(np.diag(modal)))) < 1e-9 * modal[2, 2]
