@@ -214,3 +214,42 @@ def test_modal_damping_uses_mass_normalized_modes():
     modal = modes.T @ damping_matrix(rotor, config.section("shaft")) @ modes
     assert modal[2, 2] == pytest.approx(2 * 0.03 * math.sqrt(values[2]), rel=1e-9)
     assert np.max(np.abs(modal - np.diag(np.diag(modal)))) < 1e-9 * modal[2, 2]
+
+
+# ROSS 2.3.0, tests/data/ross_shaft_fe.py anisotropic(): the stepped rotor on springs
+# (kxx, kyy) = (1e5, 2e5) N/m at bearing a and (1.5e5, 0.8e5) N/m at bearing b, mesh 0.05 m:
+# positive imaginary parts of the lateral roots at rest and at 2000 rad/s [rad/s]
+ROSS_ANISOTROPIC = {
+    0.0: [87.68557172788454, 97.84692538081923, 172.25290370222254, 198.3863940887026,
+          3876.7359165676257, 3879.1469352193276, 7455.415511533051, 7455.69491140045],
+    2000.0: [85.23899544263764, 97.97441441184645, 144.92229421441735, 242.15564507157356,
+             3763.5825889484504, 3988.304762664511, 7242.94640599765, 7678.318153390807],
+}
+
+
+def anisotropic(**shaft) -> dict:
+    """k = k_i k_p - k_s per axis (k_p = 3000 A/m, no k_d): 1e5, 1.5e5, 2e5, 0.8e5 N/m at
+    x_a, x_b, y_a, y_b, with an unequal k_i at x_b."""
+    tree = stepped(bearing_k_s=[2.0e5, 2.1e5, 1.0e5, 2.2e5],
+                   bearing_k_i=[100.0, 120.0, 100.0, 100.0], **shaft)
+    tree["controller"] = {"k_p": 3000.0, "k_d": 0.0}
+    return tree
+
+
+@pytest.mark.parametrize("speed", [0.0, 2000.0])
+def test_unequal_anisotropic_bearings_against_ross(speed):
+    for shaft, tolerance in (({"element_length": 0.05}, 1e-8), ({}, 5e-3)):
+        values = rd.eigenvalues_at(config_from_tree(anisotropic(**shaft)), speed, "pd")
+        ours = np.sort(values.imag[values.imag > 1e-3])[:8]
+        assert ours == pytest.approx(ROSS_ANISOTROPIC[speed], rel=tolerance)
+
+
+def test_anisotropic_bearings_split_forward_and_backward_whirl():
+    """At 2000 rad/s the conical pair splits into backward 144.9 and forward 242.2 rad/s
+    (ROSS's roots); at rest the anisotropy alone splits x and y (172.3 and 198.4 rad/s)."""
+    config = config_from_tree(anisotropic(element_length=0.05))
+    modes = rd.whirl_modes(rd.structure(config, 2000.0, "pd"))
+    assert np.min(np.abs(modes.forward.imag - 242.15564507157356)) < 1e-6 * 242.2
+    assert np.min(np.abs(modes.backward.imag - 144.92229421441735)) < 1e-6 * 144.9
+    isotropic = rd.whirl_modes(rd.structure(config_from_tree(stepped()), 0.0, "pd"))
+    assert isotropic.forward.imag[:2] == pytest.approx(isotropic.backward.imag[:2], rel=1e-9)

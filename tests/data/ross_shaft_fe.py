@@ -36,6 +36,28 @@ def lateral_frequencies(rotor, count: int) -> list[float]:
     return [float(v) for v in w[::2][:count]]  # x and y planes alike: every other one
 
 
+def whirl_frequencies(rotor, speed: float, count: int) -> list[float]:
+    """Positive imaginary parts of the lateral roots of M q'' + speed G q' + K q = 0."""
+    dof = rotor.number_dof
+    mass = rotor.M(speed)
+    lateral = [k for k in range(mass.shape[0]) if k % dof in (0, 1, 3, 4)]
+    pick = np.ix_(lateral, lateral)
+    m, k, g = mass[pick], rotor.K(speed)[pick], rotor.G()[pick]
+    n = m.shape[0]
+    a = np.block([[np.zeros((n, n)), np.eye(n)],
+                  [-np.linalg.solve(m, k), -np.linalg.solve(m, speed * g)]])
+    values = np.linalg.eigvals(a)
+    return sorted(float(v) for v in values.imag if v > 1e-3)[:count]
+
+
+def anisotropic():
+    """The stepped rotor on unequal, anisotropic springs: (kxx, kyy) per bearing [N/m]."""
+    rotor = stepped(None)
+    bearings = [rs.BearingElement(n=node(BEARINGS[0]), kxx=1.0e5, kyy=2.0e5, cxx=0.0),
+                rs.BearingElement(n=node(BEARINGS[1]), kxx=1.5e5, kyy=0.8e5, cxx=0.0)]
+    return rs.Rotor(rotor.shaft_elements, rotor.disk_elements, bearings)
+
+
 def stepped(bearing_stiffness: float | None):
     shaft = []
     for length, od, id_ in SECTIONS:
@@ -63,3 +85,5 @@ if __name__ == "__main__":
     print("stepped free-free", lateral_frequencies(stepped(None), 8))
     print("stepped pd", lateral_frequencies(stepped(STIFFNESS), 8))
     print("timoshenko L/D=3 free-free", lateral_frequencies(uniform_timoshenko(), 6))
+    for speed in (0.0, 2000.0):
+        print(f"anisotropic at {speed} rad/s", whirl_frequencies(anisotropic(), speed, 8))

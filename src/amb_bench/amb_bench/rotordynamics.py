@@ -53,24 +53,22 @@ class Structure:
     grid: np.ndarray | None = None  # axial positions of the shape [m]
 
 
-def _pd_support(config: BenchConfig, model) -> tuple[np.ndarray, np.ndarray]:
-    """(stiffness, damping) the ideal PD adds to M q'' + D q' + K q through the sensors.
+def _pd_loop(config: BenchConfig, model) -> tuple[np.ndarray, np.ndarray]:
+    """(K, D) at rest of the bench loop with the ideal PD, in second-order form.
 
     The PD acts on what the controller sees (``analysis.measurement_map``: the sensor planes,
-    recollocated with ``controller.input: collocated``): F = k_s u_bearing - k_i (k_p y +
-    k_d y'), so K gains B (k_i k_p C_y - k_s C_actuator) and D gains k_i k_d B C_y' (not
-    symmetric unless the sensors are collocated).
+    recollocated with ``controller.input: collocated``): A - B (k_p C_y + k_d C_y') of the
+    model's bench state space, with its bearing stiffness k_s and current gain k_i per axis,
+    read back as M q'' + D q' + K q = 0 (K not symmetric unless the sensors are collocated).
     """
     from amb_bench.analysis import measurement_map
 
     ss = model.state_space()
     mass = model.second_order()[0]
     n = mass.shape[0]
-    force = mass @ ss.B_force[n:]  # generalized forces of unit forces at the bearing axes
     c_pos, c_vel = measurement_map(config, model)
-    c, b = config.controller, config.bearings
-    stiffness = force @ (b.k_i * c.k_p * c_pos[:, :n] - b.k_s * ss.C_actuator[:, :n])
-    return stiffness, b.k_i * c.k_d * force @ c_vel[:, n:]
+    loop = ss.A[n:] - ss.B[n:] @ (config.controller.k_p * c_pos + config.controller.k_d * c_vel)
+    return -mass @ loop[:, :n], -mass @ loop[:, n:]
 
 
 @dataclass(frozen=True)
@@ -88,7 +86,7 @@ def family(config: BenchConfig, support: str = "free", points: int = 101) -> Fam
     """The structural matrices of ``config`` with the given bearings, for any rotor speed.
 
     From the model's M, D(Omega), K (``second_order``) at Omega = 0 and 1; ``pd`` bearings add
-    the PD through the sensor planes (``_pd_support``).  A model without bench axes has no
+    the PD through the sensor planes (``_pd_loop``).  A model without bench axes has no
     bearings to add.
     """
     if support not in SUPPORTS:
@@ -96,8 +94,7 @@ def family(config: BenchConfig, support: str = "free", points: int = 101) -> Fam
     model, unit = structural_model(config, 0.0), structural_model(config, 1.0)
     mass, damping, stiffness = model.second_order()
     if support == "pd" and model.bench_axes:
-        stiffness_add, damping_add = _pd_support(config, model)
-        stiffness, damping = stiffness + stiffness_add, damping + damping_add
+        stiffness, damping = _pd_loop(config, model)
     gyroscopic = unit.second_order()[1] - model.second_order()[1]
     shape = model.mode_shape(points)
     if shape is None:

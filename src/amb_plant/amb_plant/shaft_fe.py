@@ -351,6 +351,12 @@ SCHEMA: dict[str, Field] = {
                                                    check=_non_negative_list),
     "shaft.disk_inertia_polar": _section_list("I_p of each disk (gyroscopic) [kg m²]",
                                               check=_non_negative_list),
+    "shaft.bearing_k_s": Field("floats", required=False, length=4, check=_non_negative_list,
+                               description=("k_s per bearing axis x_a, x_b, y_a, y_b: unequal, "
+                                            "anisotropic bearings (default bearings.k_s) [N/m]")),
+    "shaft.bearing_k_i": Field("floats", required=False, length=4, check=_positive_list,
+                               description=("k_i per bearing axis x_a, x_b, y_a, y_b (default "
+                                            "bearings.k_i) [N/A]")),
     "shaft.unbalanced_disk": Field("int", required=False, default=0,
                                    description="index of the disk carrying the unbalance"),
 }
@@ -392,7 +398,9 @@ class ShaftElementModel(StructuralModel):
 
     States [q, q'] (q: module docstring); bench axes: forces at the bearing planes x_a,
     x_b, y_a, y_b, displacements at the sensor planes x_c, x_d, y_c, y_d; bearing force
-    F = k_i i + k_s u (k_s in A, as in rigid_rotor); unbalance at the unbalanced disk.
+    F = k_i i + k_s u per axis (k_s in A, as in rigid_rotor; unequal and anisotropic
+    bearings with ``shaft.bearing_k_s``, ``shaft.bearing_k_i``); unbalance at the unbalanced
+    disk.
     """
 
     config_sections = ("shaft",)
@@ -429,14 +437,25 @@ class ShaftElementModel(StructuralModel):
             shapes[:, 2 * i] = np.interp(grid, nodes, np.eye(len(nodes))[i])
         return grid, shapes
 
+    def bearing_coefficients(self) -> tuple[np.ndarray, np.ndarray]:
+        """(k_s, k_i) per bearing axis x_a, x_b, y_a, y_b: ``shaft.bearing_k_s``,
+        ``shaft.bearing_k_i``, else the scalar ``bearings.k_s``, ``bearings.k_i``."""
+        section, bearings = self.config.section("shaft"), self.config.bearings
+        k_s = section.get("bearing_k_s") or [bearings.k_s] * 4
+        k_i = section.get("bearing_k_i") or [bearings.k_i] * 4
+        return np.array(k_s, dtype=float), np.array(k_i, dtype=float)
+
     def state_space(self) -> StateSpace:
-        """A, B = k_i B_force, B_force, C_sensor, C_actuator, B_unbalance (bench order)."""
+        """A, B = B_force diag(k_i), B_force, C_sensor, C_actuator, B_unbalance (bench
+        order), with K - B diag(k_s) B^T in A (k_s, k_i per axis: bearing_coefficients)."""
         bearings = self.config.bearings
-        mass, damping, stiffness = self.second_order(bearings.k_s)
+        k_s, k_i = self.bearing_coefficients()
+        b_bar = self.rotor.point_matrix(bearings.positions)
+        mass, damping, stiffness = self.second_order()
+        stiffness = stiffness - b_bar @ np.diag(k_s) @ b_bar.T
         n = mass.shape[0]
         m_inv = np.linalg.inv(mass)
         zeros = np.zeros((n, n))
-        b_bar = self.rotor.point_matrix(bearings.positions)
         c_sensor = self.rotor.point_matrix(self.config.sensors.positions).T
         b_force = np.vstack([np.zeros((n, 4)), m_inv @ b_bar])
         section = self.config.section("shaft")
@@ -445,7 +464,7 @@ class ShaftElementModel(StructuralModel):
             [disks[section["unbalanced_disk"]]])
         return StateSpace(
             A=np.block([[zeros, np.eye(n)], [-m_inv @ stiffness, -m_inv @ damping]]),
-            B=bearings.k_i * b_force,
+            B=b_force @ np.diag(k_i),
             B_force=b_force,
             C_sensor=np.hstack([c_sensor, np.zeros_like(c_sensor)]),
             C_actuator=np.hstack([b_bar.T, np.zeros_like(b_bar.T)]),
