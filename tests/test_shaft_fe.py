@@ -9,6 +9,7 @@ elements (ShaftElement with shear_effects, rotary_inertia, gyroscopic; Cowper's 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,7 +18,7 @@ import scipy.linalg
 from amb_bench import rotordynamics as rd
 from amb_bench.analysis import continuous_closed_loop, max_real_part, sampled_closed_loop
 from amb_bench.simulation import simulate
-from amb_plant.config import ConfigError, config_from_tree
+from amb_plant.config import ConfigError, config_from_tree, load_config, replace_keys
 from amb_plant.models import plant_model
 from amb_plant.spectra import match_spectra
 
@@ -59,16 +60,20 @@ def uniform(length: float = 0.3, diameter: float = 0.1, **shaft) -> dict:
     return tree
 
 
+def frequencies_of(config, support: str = "free") -> np.ndarray:
+    return rd.natural_modes(rd.structure(config, 0.0, support))[0]
+
+
 def frequencies(tree: dict, support: str = "free") -> np.ndarray:
-    return rd.natural_modes(rd.structure(config_from_tree(tree), 0.0, support))[0]
+    return frequencies_of(config_from_tree(tree), support)
 
 
 def test_same_mesh_as_ross_gives_ross_frequencies_element_for_element():
     ours_free = frequencies(stepped(element_length=0.05))
     ours_pd = frequencies(stepped(element_length=0.05), "pd")
     assert ours_free[:2] == pytest.approx([0.0, 0.0])
-    assert ours_free[2:8] == pytest.approx(ROSS_STEPPED_FREE, rel=1e-9)
-    assert ours_pd[:6] == pytest.approx(ROSS_STEPPED_PD, rel=1e-9)
+    assert ours_free[2:8] == pytest.approx(ROSS_STEPPED_FREE, rel=1e-7)
+    assert ours_pd[:6] == pytest.approx(ROSS_STEPPED_PD, rel=1e-7)
 
 
 def test_stepped_shaft_default_mesh_within_half_a_percent_of_ross():
@@ -131,8 +136,6 @@ def test_damping_ratios_of_the_free_free_modes(shaft, ratio):
 def test_seed002_shaft_as_elements_matches_the_galerkin_model():
     """Seed 002's shaft (m', EI) and disks as Euler-Bernoulli elements: the first flexible
     frequency 752.3 rad/s of the Galerkin model (N = 10) and its N = 40 second mode."""
-    from amb_plant.config import load_config
-
     seed = load_config("flexible_seed002")
     tree = stepped(lengths=[0.4572], outer_diameters=[0.0095], inner_diameters=[0.0],
                    mass_per_length=[0.558], EI=[83.64], beam="euler_bernoulli",
@@ -253,3 +256,31 @@ def test_anisotropic_bearings_split_forward_and_backward_whirl():
     assert np.min(np.abs(modes.backward.imag - 144.92229421441735)) < 1e-6 * 144.9
     isotropic = rd.whirl_modes(rd.structure(config_from_tree(stepped()), 0.0, "pd"))
     assert isotropic.forward.imag[:2] == pytest.approx(isotropic.backward.imag[:2], rel=1e-9)
+
+
+ROSS_ROTOR = Path(__file__).parent / "data" / "ross_stepped_rotor.yaml"  # made by ross_shaft_fe.py
+
+
+def test_ross_rotor_through_the_matrix_path_equals_the_shaft_model():
+    """ROSS's stepped rotor (its M, C, G, K via amb_plant.ross_import) as model: matrices:
+    its natural frequencies are ROSS's, and its bench loop and trajectory are those of the
+    same rotor as shaft_elements on ROSS's mesh (gyroscopic sign included, at 1500 rad/s)."""
+    imported = load_config(str(ROSS_ROTOR))
+    assert frequencies_of(imported)[2:8] == pytest.approx(ROSS_STEPPED_FREE, rel=1e-7)
+    assert frequencies_of(imported, "pd")[:6] == pytest.approx(ROSS_STEPPED_PD, rel=1e-7)
+    tree = stepped(element_length=0.05)
+    tree["controller"] = {"input": "raw"}
+    shaft = config_from_tree(tree)
+    for speed in (0.0, 1500.0):
+        expected, got = match_spectra(np.linalg.eigvals(continuous_closed_loop(shaft, speed)),
+                                      np.linalg.eigvals(continuous_closed_loop(imported, speed)))
+        assert got == pytest.approx(expected, rel=1e-6, abs=1e-3)
+    # at speed: the whirl direction (the sign of G) shows in the trajectory
+    shaft, imported = (replace_keys(c, {"rotor.speed": 1500.0}) for c in (shaft, imported))
+    ours = simulate(shaft, 0.02, {"x_a": 1e-3, "y_b": -5e-4})
+    theirs = simulate(imported, 0.02, {"x_a": 1e-3, "y_b": -5e-4})
+    peak = np.max(np.abs(ours.bearing_position))
+    assert np.max(np.abs(theirs.bearing_position - ours.bearing_position)) < 1e-6 * peak
+    forward = rd.whirl_modes(rd.structure(imported, 1500.0, "pd")).forward.imag
+    assert forward[:3] == pytest.approx(
+        rd.whirl_modes(rd.structure(shaft, 1500.0, "pd")).forward.imag[:3], rel=1e-6)

@@ -3,9 +3,11 @@
 Run in a separate environment with ROSS (python3.11 -m venv /tmp/rossvenv;
 /tmp/rossvenv/bin/pip install ross-rotordynamics==2.3.0 'plotly<6'):
 
-    /tmp/rossvenv/bin/python tests/data/ross_shaft_fe.py
+    PYTHONPATH=src/amb_plant /tmp/rossvenv/bin/python tests/data/ross_shaft_fe.py
 
-It prints the figures pasted into tests/test_shaft_fe.py: the lateral natural frequencies
+It writes tests/data/ross_stepped_rotor.yaml (the stepped rotor through
+amb_plant.ross_import as a model: matrices config) and prints the figures pasted into
+tests/test_shaft_fe.py: the lateral natural frequencies
 [rad/s] of one plane at rest from ROSS's assembled rotor.M(0) and rotor.K(0), restricted to
 the lateral coordinates (x, y, alpha, beta; axial and torsional ones are uncoupled at rest).
 """
@@ -80,10 +82,28 @@ def uniform_timoshenko(elements: int = 40):
                                 rs.BearingElement(n=elements, kxx=0.0, kyy=0.0, cxx=0.0)])
 
 
-if __name__ == "__main__":
+def main() -> None:
     print("ross", rs.__version__)
     print("stepped free-free", lateral_frequencies(stepped(None), 8))
     print("stepped pd", lateral_frequencies(stepped(STIFFNESS), 8))
     print("timoshenko L/D=3 free-free", lateral_frequencies(uniform_timoshenko(), 6))
     for speed in (0.0, 2000.0):
         print(f"anisotropic at {speed} rad/s", whirl_frequencies(anisotropic(), speed, 8))
+
+
+def export_stepped(path: str) -> None:
+    """The stepped rotor (ROSS bearings of zero stiffness) as a model: matrices config."""
+    from amb_plant.ross_import import matrices_section, write_config
+
+    section = matrices_section(stepped(None), bearing_nodes=[node(z) for z in BEARINGS],
+                               sensor_nodes=[node(z) for z in BEARINGS],
+                               unbalance_node=node(DISKS[0][0]))
+    bench = {"rotor": {"speed": 0.0},
+             "bearings": {"k_s": 2.0e5, "k_i": 100.0, "current_limit": 5.0},
+             "controller": {"input": "raw"}, "sample_time": 1.0e-4}
+    write_config(path, section, bench)
+
+
+if __name__ == "__main__":
+    main()
+    export_stepped("tests/data/ross_stepped_rotor.yaml")
