@@ -302,3 +302,19 @@ def test_ross_rotor_levitated_in_the_node_graph_equals_the_library(domain_id):
         got, want = getattr(run.trajectory, name), getattr(library, name)
         assert got.shape == want.shape
         assert np.max(np.abs(got - want)) <= 1e-9 * np.max(np.abs(want))
+
+
+def test_amb_analyze_the_stepped_shaft_config(capsys):
+    """The built-in stepped_shaft config: amb analyze --support pd reports its rigid modes on
+    the PD springs, and the loop is stable."""
+    import json
+
+    from amb_bench.cli import main
+
+    assert main(["analyze", "stepped_shaft", "--json", "--speeds", "0:1000:3",
+                 "--support", "pd"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["stable"] and data["sampled_stable"]
+    assert data["natural_frequencies"][:6] == pytest.approx(ROSS_STEPPED_PD, rel=5e-3)
+    assert len(data["mode_shapes"]["positions"]) == 101
+    assert data["critical_speeds"]["forward"][:2] == pytest.approx(ROSS_STEPPED_PD[:2], rel=0.02)

@@ -20,7 +20,7 @@ q = [x plane (u_1, psi_1, ..., u_n, psi_n), y plane (the same)], so that
 with the sign of seed 000 eq. (9) (forward whirl stiffens), as ``flexible_rotor``.  One
 element of length l (plane dofs u_1, psi_1, u_2, psi_2; Phi = 12 EI / (kappa G A l^2), 0 for
 Euler-Bernoulli): K_e of the shear-deformable beam, M_e = M_T + M_R (translational and
-rotary inertia, Nelson 1980 eqs. 13-15) and G_e = 2 M_R (the polar inertia rho J = 2 rho I
+rotary inertia, Nelson 1980) and G_e = 2 M_R (the polar inertia rho J = 2 rho I
 of a circular section).  kappa is Cowper's (1966) for a hollow
 circle, as ROSS's default.  Rigid disks add m, I_t to M_1 and I_p to G_1 at their node.
 Damping C = C_D K + alpha M + beta K + the modal damping of the free-free modes.
@@ -109,7 +109,7 @@ def element_stiffness(ei: float, length: float, phi: float) -> np.ndarray:
 
 
 def element_translational_mass(linear_mass: float, length: float, phi: float) -> np.ndarray:
-    """M_T of one plane (Nelson 1980 eq. 14; Phi = 0: the consistent mass m' l / 420 ...)."""
+    """M_T of one plane (Nelson 1980; Phi = 0: the consistent mass m' l / 420 [156 ...])."""
     h, p = length, phi
     m1 = 13 / 35 + 7 * p / 10 + p ** 2 / 3
     m2 = 11 / 210 + 11 * p / 120 + p ** 2 / 24
@@ -125,7 +125,7 @@ def element_translational_mass(linear_mass: float, length: float, phi: float) ->
 
 
 def element_rotary_mass(rotary_inertia: float, length: float, phi: float) -> np.ndarray:
-    """M_R of one plane (Nelson 1980 eq. 15) for rho I [kg m]; 2 M_R is the gyroscopic G_e."""
+    """M_R of one plane (Nelson 1980) for rho I [kg m]; 2 M_R is the gyroscopic G_e."""
     h, p = length, phi
     r1 = 6 / 5
     r2 = 1 / 10 - p / 2
