@@ -133,9 +133,15 @@ def test_damping_ratios_of_the_free_free_modes(shaft, ratio):
         assert abs(root) == pytest.approx(w, rel=1e-6)
 
 
-def test_seed002_shaft_as_elements_matches_the_galerkin_model():
-    """Seed 002's shaft (m', EI) and disks as Euler-Bernoulli elements: the first flexible
-    frequency 752.3 rad/s of the Galerkin model (N = 10) and its N = 40 second mode."""
+# ROSS 2.3.0, tests/data/ross_shaft_fe.py seed002_shaft(): seed 002's shaft and disks as
+# Euler-Bernoulli elements (48), free-free flexible modes 1-4 [rad/s]
+ROSS_SEED002 = [751.8609226333814, 2439.66051495753, 3385.367611573364, 4992.9348930806145]
+
+
+def test_seed002_shaft_as_elements_matches_ross_and_the_galerkin_model():
+    """Seed 002's shaft (m', EI) and disks as Euler-Bernoulli elements: ROSS's modes 1-4 to
+    1e-5 at the default mesh, where the Galerkin model (N = 10) is +11.9 % at mode 4 (N = 40:
+    +2.6 %); the first flexible frequency 752.3 rad/s of the Galerkin model to 0.1 %."""
     seed = load_config("flexible_seed002")
     tree = stepped(lengths=[0.4572], outer_diameters=[0.0095], inner_diameters=[0.0],
                    mass_per_length=[0.558], EI=[83.64], beam="euler_bernoulli",
@@ -145,12 +151,15 @@ def test_seed002_shaft_as_elements_matches_the_galerkin_model():
                    disk_inertia_polar=[4.4117e-4, 8.5671e-5, 8.5671e-5])
     tree["bearings"]["positions"] = tree["sensors"]["positions"] = [0.104, 0.333]
     ours = frequencies(tree)
+    assert ours[2:6] == pytest.approx(ROSS_SEED002, rel=1e-5)
     galerkin = rd.natural_modes(rd.structure(seed, 0.0))[0]
+    assert galerkin[5] / ROSS_SEED002[3] - 1 == pytest.approx(0.119, abs=5e-4)
     galerkin40 = rd.natural_modes(rd.structure(
         load_config("flexible_seed002", ["beam.galerkin_terms=40"]), 0.0))[0]
     assert ours[2] == pytest.approx(galerkin[2], rel=1e-3)
     assert ours[2] == pytest.approx(752.3, abs=0.5)
     assert ours[3] == pytest.approx(galerkin40[3], rel=1e-2)
+    assert galerkin40[5] / ROSS_SEED002[3] - 1 == pytest.approx(0.026, abs=1e-3)
 
 
 def test_bench_runs_the_shaft_model():

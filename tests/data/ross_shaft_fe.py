@@ -10,7 +10,10 @@ amb_plant.ross_import as a model: matrices config) and prints the figures pasted
 tests/test_shaft_fe.py: the lateral natural frequencies
 [rad/s] of one plane at rest from ROSS's assembled rotor.M(0) and rotor.K(0), restricted to
 the lateral coordinates (x, y, alpha, beta; axial and torsional ones are uncoupled at rest).
+ROSS's own rotor.run_modal(speed=0).wn gives the same frequencies (to 1e-9).
 """
+
+import math
 
 import numpy as np
 import ross as rs
@@ -82,11 +85,32 @@ def uniform_timoshenko(elements: int = 40):
                                 rs.BearingElement(n=elements, kxx=0.0, kyy=0.0, cxx=0.0)])
 
 
+def seed002_shaft(per_span: int = 12):
+    """Seed 002's shaft (m' = 0.558 kg/m, EI = 83.64 N m^2 as a solid steel-like circle) and
+    disks as Euler-Bernoulli elements (no shear, rotary inertia or shaft gyroscopics), free."""
+    length, mass_per_length, ei, rho = 0.4572, 0.558, 83.64, 7810.0
+    diameter = math.sqrt(4 * mass_per_length / rho / math.pi)
+    e = ei / (math.pi * diameter ** 4 / 64)
+    material = rs.Material(name="seed002_shaft", rho=rho, E=e, G_s=e / 2.6)
+    cuts = [0.0, 0.104, 0.2286, 0.3532, length]  # disks at the nodes
+    shaft = [rs.ShaftElement(L=(b - a) / per_span, idl=0.0, odl=diameter, material=material,
+                             shear_effects=False, rotary_inertia=False, gyroscopic=False)
+             for a, b in zip(cuts[:-1], cuts[1:], strict=True) for _ in range(per_span)]
+    disks = [rs.DiskElement(n=2 * per_span, m=0.618, Id=2.2059e-4, Ip=4.4117e-4),
+             rs.DiskElement(n=per_span, m=0.1984412, Id=4.2836e-5, Ip=8.5671e-5),
+             rs.DiskElement(n=3 * per_span, m=0.1984412, Id=4.2836e-5, Ip=8.5671e-5)]
+    free = [rs.BearingElement(n=0, kxx=0.0, kyy=0.0, cxx=0.0),
+            rs.BearingElement(n=4 * per_span, kxx=0.0, kyy=0.0, cxx=0.0)]
+    return rs.Rotor(shaft, disks, free)
+
+
 def main() -> None:
     print("ross", rs.__version__)
     print("stepped free-free", lateral_frequencies(stepped(None), 8))
     print("stepped pd", lateral_frequencies(stepped(STIFFNESS), 8))
     print("timoshenko L/D=3 free-free", lateral_frequencies(uniform_timoshenko(), 6))
+    print("seed 002 shaft free-free", lateral_frequencies(seed002_shaft(), 6))
+    print("run_modal(0).wn of stepped pd", sorted(stepped(STIFFNESS).run_modal(speed=0.0).wn)[:6])
     for speed in (0.0, 2000.0):
         print(f"anisotropic at {speed} rad/s", whirl_frequencies(anisotropic(), speed, 8))
 
