@@ -6,12 +6,13 @@ ross-rotordynamics==2.3.0 'plotly<6'``) assembles a ``ross.Rotor`` from its elem
 [x, y, z, alpha, beta, theta].  ``matrices_section`` keeps the lateral ones and orders them
 by bending plane, q = [x plane (x_i, beta_i), y plane (y_i, -alpha_i)] (beta = dx/dz,
 alpha = -dy/dz, so both planes have the same blocks, as ``shaft_fe``), and returns the
-``matrices.*`` keys: M, C, G (per unit speed) and K of the
-rotor at rest, B for forces at the bearing nodes a, b (axes x_a, x_b, y_a, y_b), C_sensor
-at the sensor nodes c, d and B_unbalance at a disk node.  ROSS's own bearing and seal
-elements stay in K and C; the magnetic bearings act at the bearing nodes.  Only numpy is
-needed here, so the function runs in ROSS's environment; ``write_config`` stores a config
-as JSON (which YAML reads) for the bench's.
+``matrices.*`` keys: M, C, G (per unit speed) and K of the rotor at rest, B for forces at
+the bearing nodes a, b (axes x_a, x_b, y_a, y_b), C_sensor at the sensor nodes c, d and
+B_unbalance at a disk node.  ROSS's own bearing and seal elements stay in K and C; the
+magnetic bearings act at the bearing nodes.  Only numpy is needed here, so the function
+runs in ROSS's environment; ``write_config`` stores a config as JSON (which YAML reads) for
+the bench's; ``python -m amb_plant.ross_import`` does both for a rotor file saved by
+``ross.Rotor.save``.
 """
 
 from __future__ import annotations
@@ -67,3 +68,36 @@ def write_config(path: str | Path, section: Mapping[str, list], bench: Mapping[s
     """A ``model: matrices`` config of a matrices section and the bench keys (JSON is YAML)."""
     tree = {"model": "matrices", "matrices": dict(section), **bench}
     Path(path).write_text(json.dumps(tree) + "\n", encoding="utf-8")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m amb_plant.ross_import ROTOR.toml -o CONFIG.yaml --bearing-nodes A B ...``
+    in ROSS's environment: a rotor saved by ``ross.Rotor.save`` as a bench config."""
+    import argparse
+
+    import ross  # the optional extra: only this command needs it
+
+    parser = argparse.ArgumentParser(prog="python -m amb_plant.ross_import",
+                                     description=main.__doc__)
+    parser.add_argument("rotor", help="file written by ross.Rotor.save")
+    parser.add_argument("-o", "--output", required=True, metavar="CONFIG.yaml")
+    parser.add_argument("--bearing-nodes", type=int, nargs=2, required=True, metavar="N")
+    parser.add_argument("--sensor-nodes", type=int, nargs=2, required=True, metavar="N")
+    parser.add_argument("--unbalance-node", type=int, default=None, metavar="N")
+    parser.add_argument("--k-s", type=float, required=True, help="bearings.k_s [N/m]")
+    parser.add_argument("--k-i", type=float, required=True, help="bearings.k_i [N/A]")
+    parser.add_argument("--current-limit", type=float, required=True, help="[A]")
+    parser.add_argument("--sample-time", type=float, required=True, help="[s]")
+    args = parser.parse_args(argv)
+    rotor = ross.Rotor.load(args.rotor)
+    section = matrices_section(rotor, args.bearing_nodes, args.sensor_nodes,
+                               args.unbalance_node)
+    bench = {"bearings": {"k_s": args.k_s, "k_i": args.k_i,
+                          "current_limit": args.current_limit},
+             "controller": {"input": "raw"}, "sample_time": args.sample_time}
+    write_config(args.output, section, bench)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
