@@ -144,7 +144,8 @@ def test_seed002_shaft_as_elements_matches_ross_and_the_galerkin_model():
     +2.6 %); the first flexible frequency 752.3 rad/s of the Galerkin model to 0.1 %."""
     seed = load_config("flexible_seed002")
     tree = stepped(lengths=[0.4572], outer_diameters=[0.0095], inner_diameters=[0.0],
-                   mass_per_length=[0.558], EI=[83.64], beam="euler_bernoulli",
+                   mass_per_length=[0.558], EI=[83.64], beam="euler_bernoulli", E=None,
+                   G=None, density=None,
                    disk_positions=[0.2286, 0.104, 0.3532],
                    disk_masses=[0.618, 0.1984412, 0.1984412],
                    disk_inertia_transverse=[2.2059e-4, 4.2836e-5, 4.2836e-5],
@@ -206,6 +207,8 @@ def test_critical_speeds_of_the_pd_supported_stepped_rotor():
     ("shaft.disk_masses", [5.0], "one entry per disk"),
     ("shaft.beam", "rayleigh", "timoshenko"),
     ("shaft.disk_positions", [0.3, 0.9], "must lie on the shaft"),
+    ("shaft.lengths", [], "at least one section"),
+    ("shaft.G", None, "missing"),
 ])
 def test_bad_shaft_config_names_the_key(key, value, words):
     tree = stepped()

@@ -53,9 +53,9 @@ class Section:
     length: float  # [m]
     outer_diameter: float  # [m]
     inner_diameter: float  # [m], 0 for a solid shaft
-    youngs_modulus: float  # E [Pa]
-    shear_modulus: float  # G [Pa]
-    density: float  # rho [kg/m^3]
+    youngs_modulus: float | None  # E [Pa] (None: EI given, Euler-Bernoulli)
+    shear_modulus: float | None  # G [Pa] (None: Euler-Bernoulli)
+    density: float | None  # rho [kg/m^3] (None: m' given)
     mass_per_length: float | None = None  # m' [kg/m] instead of rho A
     bending_stiffness: float | None = None  # EI [N m^2] instead of E I
 
@@ -261,10 +261,15 @@ DISK_KEYS = ("disk_positions", "disk_masses", "disk_inertia_transverse", "disk_i
 
 def check_config(values: Mapping[str, Any]) -> None:
     """Cross-key checks of a shaft_elements config (flat dotted values), naming the key."""
+    if not values["shaft.lengths"]:
+        raise ConfigError("shaft.lengths: must list at least one section")
     sections = sections_of(values)
-    for key in ("outer_diameters", "E", "G", "density"):
-        if values[f"shaft.{key}"] is None:
-            raise ConfigError(f"shaft.{key}: missing")
+    needs = {"outer_diameters": True, "density": values["shaft.mass_per_length"] is None,
+             "E": values["shaft.EI"] is None or values["shaft.beam"] == "timoshenko",
+             "G": values["shaft.beam"] == "timoshenko"}
+    for key, needed in needs.items():
+        if needed and values[f"shaft.{key}"] is None:
+            raise ConfigError(f"shaft.{key}: missing (needed by the sections as given)")
     for section in sections:
         if not 0.0 <= section.inner_diameter < section.outer_diameter:
             raise ConfigError(f"shaft.inner_diameters: must be >= 0 and below the outer "
