@@ -15,6 +15,7 @@ from amb_plant.config import (
     load_config,
     schema,
 )
+from amb_plant.models import model_types
 
 ALIAS_BOMB = """model: rigid_rotor
 a: &a ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]
@@ -125,7 +126,8 @@ def test_each_package_declares_the_keys_it_reads():
     for key in schema():
         section = key.split(".")[0]
         assert key_package(key) == owners.get(section, "amb_plant"), key
-        assert (key in SCHEMA) == (section not in owners), key
+        declared_by_a_model = any(key in model.schema for model in model_types().values())
+        assert (key in SCHEMA or declared_by_a_model) == (section not in owners), key
 
 
 def test_run_of_an_analysis_only_model_is_one_line(capsys):
