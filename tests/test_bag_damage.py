@@ -20,8 +20,9 @@ import numpy as np
 import pytest
 
 from amb_bench.bag.reader import open_bag
+from amb_bench.bag.recover import recover
 from amb_bench.bag.scenarios import record_scenario
-from amb_bench.bag.writer import BagError
+from amb_bench.bag.writer import BagError, BagWriter
 from amb_bench.cli import main
 from amb_bench.graph import executable
 
@@ -75,6 +76,82 @@ def test_damaged_bag_from_the_command_line_has_no_traceback(good_bag, tmp_path):
     assert done.returncode == 2
     assert "Traceback" not in done.stderr and "truncated" in done.stderr
     assert str(next(folder.glob("*.mcap"))) in done.stderr
+
+
+def killed_copy(good: Path, folder: Path, keep_metadata_yaml: bool = False) -> Path:
+    """``good`` written again in chunks of CHUNK bytes and copied as the file stands before
+    ``close`` (what SIGKILL leaves: no summary, no footer, no metadata.yaml)."""
+    bag = open_bag(good)
+    writer = BagWriter(folder.parent / f"{folder.name}_writing", bag.run_info,
+                       chunk_size=CHUNK)
+    for channel in bag.channels.values():
+        schema = bag.schemas[channel.schema_id]
+        writer.add_topic(channel.topic, schema.name, definition=schema.data.decode())
+    for m in bag.messages:
+        writer.write(bag.channels[m.channel_id].topic, bytes(m.data), m.log_time,
+                     m.publish_time)
+    folder.mkdir()
+    shutil.copy(writer.path, folder / f"{folder.name}_0.mcap")
+    writer.close()
+    if keep_metadata_yaml:
+        shutil.copy(writer.folder / "metadata.yaml", folder / "metadata.yaml")
+    return folder
+
+
+def leading_record(path: Path) -> int:
+    """Byte offset of the record after the Header (the amb_bench metadata record)."""
+    data = path.read_bytes()
+    return 8 + 9 + struct.unpack_from("<Q", data, 9)[0]
+
+
+def test_recovery_of_a_killed_recording_keeps_the_config(good_bag, tmp_path):
+    folder = killed_copy(good_bag, tmp_path / "killed")
+    done = recover(folder)
+    print(done.report())
+    assert "run metadata from the amb_bench record" in done.report()
+    bag = open_bag(folder)  # strict: the checksums of the kept run metadata hold
+    assert bag.notes == [] and bag.warnings == []
+    assert bag.run_info["config"] == open_bag(good_bag).run_info["config"]
+    assert done.messages == len(bag.messages) > 0
+
+
+@pytest.mark.parametrize("damage", ["name", "config", "unreadable"])
+def test_recovery_keeps_the_config_when_its_record_is_damaged(good_bag, tmp_path, damage):
+    """The amb_bench record's name changed, its config changed (fails its checksum), or a
+    field length beyond the record: the config comes from a copy that matches its
+    checksums, and every chunk after the record is kept."""
+    folder = killed_copy(good_bag, tmp_path / damage, keep_metadata_yaml=damage != "name")
+    path = next(folder.glob("*.mcap"))
+    data = bytearray(path.read_bytes())
+    at = leading_record(path)
+    assert data[at] == 0x0C  # Metadata
+    if damage == "name":
+        data[at + 9 + 4 + len("amb_benc")] ^= 0x01  # amb_bench -> amb_benci
+    elif damage == "config":
+        data[data.index(b"k_s: 1602400.0", at) + len("k_s: 1")] ^= 0x01
+    else:
+        struct.pack_into("<I", data, at + 9, 0xFFFF)  # the name's length
+    path.write_bytes(bytes(data))
+    done = recover(folder)
+    print(done.report())
+    where = {"name": "the metadata record 'amb_benci'", "config": "metadata.yaml custom_data",
+             "unreadable": "metadata.yaml custom_data"}[damage]
+    assert f"run metadata from {where}" in done.report()
+    assert done.skipped_records == (damage == "unreadable")
+    bag = open_bag(folder)
+    assert bag.run_info["config"] == open_bag(good_bag).run_info["config"]
+    assert len(bag.messages) == done.messages > 0.9 * len(open_bag(good_bag).messages)
+
+
+def test_recovery_refuses_run_metadata_that_fails_every_checksum(good_bag, tmp_path):
+    folder = killed_copy(good_bag, tmp_path / "tampered")
+    path = next(folder.glob("*.mcap"))
+    data = bytearray(path.read_bytes())
+    data[data.index(b"k_s: 1602400.0") + len("k_s: 1")] ^= 0x01
+    path.write_bytes(bytes(data))
+    with pytest.raises(BagError, match="every copy of the run metadata fails its checksums"):
+        recover(folder)
+    assert path.read_bytes() == bytes(data) and not (folder / "metadata.yaml").exists()
 
 
 def complete_chunk_messages(path: Path) -> tuple[int, int]:

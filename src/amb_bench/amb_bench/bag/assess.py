@@ -226,6 +226,7 @@ def assess(bag: Bag, keep_curves: bool = False, config: BenchConfig | None = Non
     result = {
         "bag": str(bag.folder or bag.path), "config": config.source,
         "git_revision": info.get("git_revision"), "scenario": info.get("scenario"),
+        "integrity": {"notes": list(bag.notes), "warnings": list(bag.warnings)},
         "messages": bag.counts, "sample_time": config.sample_time,
         "duration": float(all_series["/amb/displacement"].stamp[-1]
                           - all_series["/amb/displacement"].stamp[0]),
@@ -271,6 +272,10 @@ def print_assessment(result: dict) -> None:
     print(f"amb assess {result['bag']}: {result['config']} at {result['git_revision']}, "
           f"{result['duration']:.4g} s, clearance {result['clearance']:.3g} m "
           f"(zone limits {', '.join(f'{z:.3g}' for z in result['zone_limits'])} m)")
+    for note in result["integrity"]["notes"]:
+        print(f"note: {note}")
+    for warning in result["integrity"]["warnings"]:
+        print(f"warning: {warning}")
     print(f"{'axis':<6}{'peak [m]':>12}{'rms [m]':>12}{'zone':>6}{'settling [s]':>14}"
           f"{'peak [A]':>10}{'rms [A]':>10}{'sat [s]':>9}")
     currents = result.get("currents") or {}

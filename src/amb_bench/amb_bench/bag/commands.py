@@ -3,11 +3,13 @@
     amb record [TOPICS...] -o DIR [--duration S] [--config NAME] [--set KEY=VALUE]
     amb bag recover DIR
     amb bag scenario NAME -o DIR
-    amb replay BAG [--rate F | --lockstep] [--topics T ...]
+    amb replay BAG [--rate F | --lockstep] [--topics T ...] [--force]
     amb replay BAG --through controller=TYPE|observer=MODE -o DIR [--config NAME_OR_PATH]
     amb assess BAG [--json] [--plots DIR] [--config NAME_OR_PATH [--set KEY=VALUE ...]]
+        [--force]
 
-Every bag problem ends with one line naming the file and exit code 2, no traceback.
+Every bag problem ends with one line naming the file and exit code 2, no traceback; a run
+metadata checksum mismatch too, unless ``--force`` (then a warning on stderr).
 """
 
 from __future__ import annotations
@@ -65,11 +67,29 @@ def add_parsers(sub) -> None:
                         help="wall seconds to wait for subscribers first [2]")
     replay.add_argument("-o", "--output", metavar="DIR", help="bag folder for --through")
     add_config_options(replay, "for --through")
+    add_force_option(replay)
     assess = sub.add_parser("assess", help="figures of merit of a recorded run")
     assess.add_argument("bag", metavar="BAG")
     assess.add_argument("--json", action="store_true", help="print one JSON object")
     assess.add_argument("--plots", metavar="DIR", help="write PNG plots into DIR")
     add_config_options(assess, "")
+    add_force_option(assess)
+
+
+def add_force_option(parser) -> None:
+    parser.add_argument("--force", action="store_true",
+                        help="use a bag whose config or run metadata does not match its "
+                             "checksum (a warning instead of an error)")
+
+
+def open_checked(args: argparse.Namespace):
+    """The bag of ``args.bag``, checksums checked; forced mismatches warned on stderr."""
+    from amb_bench.bag.reader import open_bag
+
+    bag = open_bag(args.bag, force=args.force)
+    for warning in bag.warnings:
+        print(f"amb {args.command}: warning: {warning}", file=sys.stderr)
+    return bag
 
 
 def add_config_options(parser, what: str) -> None:
@@ -161,10 +181,8 @@ def cmd_bag(args: argparse.Namespace) -> int:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from amb_bench.bag.reader import open_bag
-
     config = config_option(args)
-    bag = open_bag(args.bag)
+    bag = open_checked(args)
     if args.through:
         if not args.output:
             raise ValueError("--through needs -o DIR for the new bag")
@@ -201,10 +219,9 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 def cmd_assess(args: argparse.Namespace) -> int:
     from amb_bench.bag.assess import assess, print_assessment
-    from amb_bench.bag.reader import open_bag
 
     config = config_option(args)
-    result = assess(open_bag(args.bag), keep_curves=bool(args.plots), config=config)
+    result = assess(open_checked(args), keep_curves=bool(args.plots), config=config)
     if args.plots:
         from amb_bench.bag.plots import write_plots
 

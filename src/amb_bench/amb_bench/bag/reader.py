@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import struct
+import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,14 +28,16 @@ from mcap.exceptions import (
     UnsupportedCompressionError,
 )
 from mcap.records import Channel, Chunk, Footer, McapRecord, Message, Metadata, Schema
-from mcap.stream_reader import CRCValidationError, StreamReader, breakup_chunk
+from mcap.stream_reader import MAGIC_SIZE, CRCValidationError, StreamReader, breakup_chunk
 from mcap_ros2.decoder import DecoderFactory
 
+from amb_bench.bag import integrity
 from amb_bench.bag.writer import AMB_METADATA, BagError
 
 #: what each chunk compression's decompressor raises on data that is not its format
 DECOMPRESSION_ERRORS = {"zstd": zstandard.ZstdError, "lz4": RuntimeError}
 RECOVER_HINT = "`amb bag recover` rebuilds what is complete"
+FOOTER_CRC_FIELDS = 1 + 8 + 8 + 8  # opcode, length, summary_start, summary_offset_start
 
 
 @dataclass
@@ -48,6 +51,7 @@ class Records:
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     chunks: int = 0  # intact chunks read
     damaged: list[BagError] = field(default_factory=list)  # chunks dropped (salvage only)
+    skipped: list[BagError] = field(default_factory=list)  # unreadable records (salvage only)
     stopped: BagError | None = None  # why the walk ended before the footer (salvage only)
 
     def keep(self, record: McapRecord) -> None:
@@ -61,11 +65,31 @@ class Records:
             self.metadata[record.name] = dict(record.metadata)
 
 
-def top_level_records(path: Path, stream: BinaryIO) -> Iterator[tuple[int, McapRecord]]:
-    """(byte offset, record) of each record outside the chunks, in file order, up to the
-    footer; BagError where the file ends inside a record or a record cannot be parsed."""
+class RecordFault(BagError):
+    """A top-level record that cannot be read; ``offset``: its first byte."""
+
+    def __init__(self, message: str, offset: int) -> None:
+        super().__init__(message)
+        self.offset = offset
+
+
+def record_end(stream: BinaryIO, offset: int) -> int:
+    """The byte after the record at ``offset`` by its declared length (opcode, uint64)."""
+    head = os.pread(stream.fileno(), 9, offset)
+    if len(head) < 9:
+        return offset + 9
+    return offset + 9 + struct.unpack_from("<Q", head, 1)[0]
+
+
+def top_level_records(path: Path, stream: BinaryIO,
+                      start: int = 0) -> Iterator[tuple[int, McapRecord]]:
+    """(byte offset, record) of each record outside the chunks, in file order, from the
+    magic (or from the record at ``start``) up to the footer; RecordFault where the file
+    ends inside a record, a record cannot be parsed or a record's fields overrun it."""
     size = path.stat().st_size
-    records = StreamReader(stream, emit_chunks=True, record_size_limit=size).records
+    stream.seek(start)
+    records = StreamReader(stream, skip_magic=start > 0, emit_chunks=True,
+                           record_size_limit=size).records
     while True:
         offset = stream.tell()
         try:
@@ -73,18 +97,23 @@ def top_level_records(path: Path, stream: BinaryIO) -> Iterator[tuple[int, McapR
         except StopIteration:
             return
         except InvalidMagic:
-            raise BagError(f"{path}: corrupted or not an MCAP file (no MCAP magic at byte "
-                           f"{offset})") from None
+            raise RecordFault(f"{path}: corrupted or not an MCAP file (no MCAP magic at byte "
+                              f"{offset})", offset) from None
         except (EndOfFile, struct.error, RecordLengthLimitExceeded) as error:
             # a short read of a field (struct.error, EndOfFile) or a length beyond the file
             # (RecordLengthLimitExceeded): the record runs past the end of the file
             where = f"the file ({size} bytes) ends before the footer" if offset >= size \
                 else f"the record at byte {offset} runs past the end of the file ({size} bytes)"
-            raise BagError(f"{path}: truncated: {where} ({type(error).__name__}: {error}); "
-                           f"{RECOVER_HINT}") from None
+            raise RecordFault(f"{path}: truncated: {where} ({type(error).__name__}: "
+                              f"{error}); {RECOVER_HINT}", offset) from None
         except (UnicodeDecodeError, McapError) as error:
-            raise BagError(f"{path}: corrupted: the record at byte {offset} cannot be parsed "
-                           f"({type(error).__name__}: {error}); {RECOVER_HINT}") from None
+            raise RecordFault(f"{path}: corrupted: the record at byte {offset} cannot be "
+                              f"parsed ({type(error).__name__}: {error}); {RECOVER_HINT}",
+                              offset) from None
+        offset = offset or MAGIC_SIZE  # the first read includes the magic
+        if not isinstance(record, Footer) and stream.tell() != record_end(stream, offset):
+            raise RecordFault(f"{path}: corrupted: the fields of the record at byte {offset} "
+                              f"do not fill its length; {RECOVER_HINT}", offset)
         yield offset, record
 
 
@@ -113,10 +142,12 @@ def read_records(path: Path, salvage: bool = False) -> Records:
 
     Strict (``salvage=False``): the first fault raises BagError, as does a file without
     footer.  ``salvage=True`` (recovery): a damaged chunk is dropped and counted in
-    ``damaged``, and the walk ends where the file does (``stopped`` says why).
+    ``damaged``, a record that cannot be read but lies inside the file is skipped by its
+    length (``skipped``), and the walk ends where the file does (``stopped`` says why).
     """
     found = Records(path)
-    footer = False
+    footer = None
+    size = path.stat().st_size
     with open(path, "rb") as stream:
         walk = top_level_records(path, stream)
         while True:
@@ -124,11 +155,16 @@ def read_records(path: Path, salvage: bool = False) -> Records:
                 offset, record = next(walk)
             except StopIteration:
                 break
-            except BagError as error:
+            except RecordFault as error:
                 if not salvage:
                     raise
-                found.stopped = error
-                break
+                end = record_end(stream, error.offset)
+                if error.offset == 0 or end >= size:
+                    found.stopped = error
+                    break
+                found.skipped.append(error)
+                walk = top_level_records(path, stream, start=end)
+                continue
             if isinstance(record, Chunk):
                 try:
                     inner = chunk_records(path, offset, record)
@@ -141,12 +177,31 @@ def read_records(path: Path, salvage: bool = False) -> Records:
                 for item in inner:
                     found.keep(item)
             elif isinstance(record, Footer):
-                footer = True
+                footer = (offset, record)
             else:
                 found.keep(record)
-    if not footer and not salvage:
+    if footer is None and not salvage:
         raise BagError(f"{path}: truncated: no footer record; {RECOVER_HINT}")
+    if footer is not None and not salvage:
+        check_summary_crc(path, *footer)
     return found
+
+
+def check_summary_crc(path: Path, offset: int, footer: Footer) -> None:
+    """The footer's CRC of the summary section (schemas and channels repeated there, indexes,
+    statistics) up to its own ``summary_offset_start`` field; 0 means none was written."""
+    if footer.summary_crc == 0:
+        return
+    start = footer.summary_start or offset
+    if not 0 < start <= offset:
+        raise BagError(f"{path}: corrupted: the footer's summary start {start} is not before "
+                       f"the footer at byte {offset}")
+    with open(path, "rb") as stream:
+        stream.seek(start)
+        data = stream.read(offset + FOOTER_CRC_FIELDS - start)
+    if zlib.crc32(data) != footer.summary_crc:
+        raise BagError(f"{path}: corrupted: summary section (bytes {start}..{offset}) fails "
+                       f"its CRC")
 
 
 @dataclass
@@ -160,6 +215,8 @@ class Bag:
     messages: list[Message]
     metadata_records: dict[str, dict[str, str]]
     metadata: dict | None = None  # metadata.yaml's rosbag2_bagfile_information
+    warnings: list[str] = field(default_factory=list)  # checksum mismatches, forced
+    notes: list[str] = field(default_factory=list)  # e.g. no checksum stored
     _factory: DecoderFactory = field(default_factory=DecoderFactory, repr=False)
 
     @property
@@ -252,8 +309,12 @@ def read_metadata_file(meta: Path) -> dict:
     return info
 
 
-def open_bag(path: str | os.PathLike) -> Bag:
-    """Read and check a whole bag; raises BagError naming the file on any damage."""
+def open_bag(path: str | os.PathLike, force: bool = False) -> Bag:
+    """Read and check a whole bag; raises BagError naming the file on any damage.
+
+    The run metadata is checked against its checksums (:mod:`amb_bench.bag.integrity`);
+    ``force`` turns a mismatch into an entry of ``Bag.warnings`` instead of an error.
+    """
     file, folder = mcap_path(path)
     if not file.is_file():
         raise BagError(f"{file}: no such file")
@@ -268,7 +329,34 @@ def open_bag(path: str | os.PathLike) -> Bag:
     if folder is not None:
         bag.metadata = read_metadata_file(folder / "metadata.yaml")
         check_counts(bag)
+    check_run_metadata(bag, found.metadata.get(AMB_METADATA), force)
     return bag
+
+
+def check_run_metadata(bag: Bag, record: dict[str, str] | None, force: bool) -> None:
+    """Checksums of the run metadata and the binding of metadata.yaml to the .mcap."""
+    custom = None
+    if bag.folder is not None:
+        custom = custom_data(bag)
+    verdict = integrity.check(record, custom, bag.path.name,
+                              None if bag.folder is None else "metadata.yaml")
+    bag.notes += verdict.notes
+    if verdict.mismatches and not force:
+        raise BagError(f"{bag.folder or bag.path}: " + "; ".join(verdict.mismatches)
+                       + " (--force uses the bag anyway)")
+    bag.warnings += verdict.mismatches
+
+
+def custom_data(bag: Bag) -> dict[str, str] | None:
+    """metadata.yaml's custom_data, a mapping of strings or absent."""
+    custom = bag.metadata.get("custom_data")
+    if custom is None:
+        return None
+    if not isinstance(custom, dict) or not all(isinstance(k, str) and isinstance(v, str)
+                                               for k, v in custom.items()):
+        raise BagError(f"{bag.folder / 'metadata.yaml'}: custom_data is not a mapping of "
+                       "strings")
+    return custom
 
 
 def check_counts(bag: Bag) -> None:

@@ -13,7 +13,9 @@ message info), both in ns of the system clock, as rosbag2 records them.
 
 Parameters: ``output`` (bag folder, must not exist or be empty), ``topics`` (names;
 types of the bench topics are known, others are discovered), ``config`` / ``overrides``
-(stored in the bag with the git revision), ``chunk_size`` [bytes], ``compression`` (of the
+(stored in the bag with the git revision), ``chunk_size`` [bytes], ``chunk_period`` [s, 0.5:
+a chunk is closed when its first message is this old, so a kill loses at most that much; 0:
+by size only], ``compression`` (of the
 MCAP chunks: ``""`` none, ``zstd`` or ``lz4``), ``gate_topic`` (default
 ``/amb/state``: subscribed last, once every other ``sample_topics`` topic has a publisher,
 so that a plant that waits for its /amb/state readers starts only when the recorder is
@@ -39,7 +41,7 @@ from rclpy.serialization import deserialize_message
 from amb_bench.bag import qos as bag_qos
 from amb_bench.bag.runinfo import run_info
 from amb_bench.bag.topics import TOPIC_TYPES
-from amb_bench.bag.writer import DEFAULT_CHUNK_SIZE, BagError, BagWriter
+from amb_bench.bag.writer import DEFAULT_CHUNK_PERIOD, DEFAULT_CHUNK_SIZE, BagError, BagWriter
 from amb_plant import ros_io
 
 DEFAULT_TOPICS = list(TOPIC_TYPES)
@@ -87,6 +89,8 @@ class RecorderNode(Node):
                              read_only=True))
         config = ros_io.declare_config(self)
         chunk_size = d(self, "chunk_size", DEFAULT_CHUNK_SIZE, "MCAP chunk size [bytes]")
+        chunk_period = d(self, "chunk_period", DEFAULT_CHUNK_PERIOD,
+                         "close a chunk when its first message is this old [s] (0: by size)")
         compression = d(self, "compression", "", "MCAP chunk compression: '' (none), zstd, lz4",
                         read_only=True)
         self.gate_topic = d(self, "gate_topic", ros_io.TOPIC_STATE,
@@ -107,7 +111,8 @@ class RecorderNode(Node):
             raise ValueError(f"drain_quiet: must be in (0, {DRAIN_MAX}] s, got "
                              f"{self.drain_quiet}")
         self.writer = BagWriter(self.output, run_info(config, recorder="recorder_node"),
-                                chunk_size=chunk_size, compression=compression)
+                                chunk_size=chunk_size, compression=compression,
+                                chunk_period=chunk_period)
         self.subscriptions_by_topic: dict[str, object] = {}
         self.types: dict[str, str] = {}
         self.requested: dict[str, tuple[str, str]] = {}
@@ -121,6 +126,9 @@ class RecorderNode(Node):
         self.create_timer(0.05, self.connect, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.create_timer(1.0, self.publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
+        if chunk_period > 0:  # closes a chunk while no message comes (log time: system clock)
+            self.create_timer(chunk_period / 5, lambda: self.writer.tick(time.time_ns()),
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.connect()
         self.get_logger().info(f"recording {', '.join(self.wanted)} into {self.output}")
 

@@ -4,9 +4,13 @@ The writer hands every finished chunk to the OS as one write, so a killed record
 file whose complete chunks are intact and whose end (the chunk being filled, summary,
 footer) is missing.  Recovery walks the records with the reader's own walk
 (:func:`amb_bench.bag.reader.read_records` with ``salvage``) until the file ends, keeps
-every chunk that is complete and passes its CRC, and writes them as a new bag (schemas, channels and
-QoS from the damaged file; config and revision from its leading ``amb_bench`` metadata
-record).  The damaged file is kept beside it as ``<name>.damaged``.
+every chunk that is complete and passes its CRC (a record that cannot be read but lies
+inside the file is skipped by its length), and writes them as a new bag (schemas, channels
+and QoS from the damaged file).  The run metadata (config, revision) is taken from the first
+copy that matches its checksums: the file's leading ``amb_bench`` metadata record, the
+``custom_data`` of a ``metadata.yaml`` beside it, the file's closing ``rosbag2`` record; a
+bag without checksums keeps the ``amb_bench`` record as it is.  If every copy fails its
+checksums nothing is written.  The damaged file is kept beside it as ``<name>.damaged``.
 """
 
 from __future__ import annotations
@@ -19,7 +23,8 @@ from pathlib import Path
 
 import yaml
 
-from amb_bench.bag.reader import read_records
+from amb_bench.bag import integrity
+from amb_bench.bag.reader import Records, read_metadata_file, read_records
 from amb_bench.bag.writer import AMB_METADATA, BagError, BagWriter, bag_file_name
 
 
@@ -31,12 +36,59 @@ class Recovery:
     damaged_chunks: int  # complete chunks that failed their CRC (dropped)
     truncated: bool  # the file ended inside a record
     topics: dict[str, int]
+    run_metadata: str = ""  # where the config and revision came from ("" none found)
+    skipped_records: int = 0  # unreadable records skipped by their length
 
     def report(self) -> str:
         end = "file ended inside a record" if self.truncated else "file complete"
+        skipped = f", {self.skipped_records} unreadable records skipped" \
+            if self.skipped_records else ""
+        source = f"run metadata from {self.run_metadata}" if self.run_metadata \
+            else "no run metadata found (the config is not stored)"
         return (f"{self.folder}: recovered {self.messages} messages from {self.chunks} "
-                f"complete chunks ({self.damaged_chunks} damaged chunks dropped; {end}); "
-                + ", ".join(f"{t}: {n}" for t, n in self.topics.items()))
+                f"complete chunks ({self.damaged_chunks} damaged chunks dropped{skipped}; "
+                f"{end}); {source}; " + ", ".join(f"{t}: {n}" for t, n in self.topics.items()))
+
+
+def run_metadata_copies(folder: Path, found: Records) -> dict[str, dict[str, str]]:
+    """Every copy of the run metadata the damaged bag holds, by where it is."""
+    copies = {}
+    if AMB_METADATA in found.metadata:
+        copies[f"the {AMB_METADATA} record"] = found.metadata[AMB_METADATA]
+    for name, info in found.metadata.items():  # a sealed record whose name was damaged
+        if name not in (AMB_METADATA, "rosbag2") and integrity.is_sealed(info):
+            copies[f"the metadata record {name!r}"] = info
+    if (folder / "metadata.yaml").is_file():
+        try:
+            custom = read_metadata_file(folder / "metadata.yaml").get("custom_data")
+        except BagError:
+            custom = None
+        if isinstance(custom, dict):
+            copies["metadata.yaml custom_data"] = {str(k): str(v) for k, v in custom.items()}
+    try:
+        closing = yaml.safe_load(found.metadata.get("rosbag2", {}).get("serialized_metadata",
+                                                                        "")) or {}
+        custom = closing.get("custom_data") if isinstance(closing, dict) else None
+    except yaml.YAMLError:
+        custom = None
+    if isinstance(custom, dict):
+        copies["the rosbag2 record"] = {str(k): str(v) for k, v in custom.items()}
+    return copies
+
+
+def choose_run_metadata(path: Path, copies: dict[str, dict[str, str]]
+                        ) -> tuple[str, dict[str, str]]:
+    """(where, run metadata): the first copy matching its checksums; a bag without
+    checksums keeps its first copy; BagError when every sealed copy fails."""
+    sealed = {where: info for where, info in copies.items() if integrity.is_sealed(info)}
+    for where, info in sealed.items():
+        if not integrity.faults(info, where):
+            return where, info
+    if sealed:
+        raise BagError(f"{path}: every copy of the run metadata fails its checksums ("
+                       + "; ".join(f for w, i in sealed.items() for f in
+                                   integrity.faults(i, w)) + "); nothing recovered")
+    return next(iter(copies.items()), ("", {}))
 
 
 def damaged_file(folder: Path) -> Path:
@@ -60,7 +112,7 @@ def recover(folder: str | os.PathLike) -> Recovery:
     if found.chunks == 0 and not found.messages and not found.channels:
         raise BagError(f"{path}: no complete chunk in the file (not an MCAP bag, or cut "
                        f"before the first chunk was written): {found.stopped}")
-    custom = found.metadata.get(AMB_METADATA, {})
+    source, custom = choose_run_metadata(path, run_metadata_copies(folder, found))
     schemas, channels = found.schemas, found.channels
     with tempfile.TemporaryDirectory(dir=folder.parent, prefix=".recover_") as tmp:
         out = Path(tmp) / folder.name
@@ -89,4 +141,4 @@ def recover(folder: str | os.PathLike) -> Recovery:
         shutil.move(str(out / "metadata.yaml"), folder / "metadata.yaml")
     topics = {t.name: t.count for t in writer.topics.values()}
     return Recovery(folder, saved, found.chunks, len(found.damaged), found.stopped is not None,
-                    topics)
+                    topics, source, len(found.skipped))

@@ -5,14 +5,17 @@ A bag is a folder with ``<name>_0.mcap`` and ``metadata.yaml`` (version 9,
 profile ``ros2``; one schema per message type, named ``pkg/msg/Type``, encoding
 ``ros2msg``, text from :func:`definitions.full_text`; one channel per topic, message
 encoding ``cdr``, metadata ``offered_qos_profiles`` (YAML) and ``topic_type_hash``;
-messages with log time (receive time) and publish time; chunks of ``chunk_size`` bytes
-with message indexes and CRCs, uncompressed by default or ``zstd`` / ``lz4`` (rosbag2's
-default through mcap's ``McapWriterOptions`` is zstd; uncompressed chunks cost no CPU in
-the recorder).  The file is opened unbuffered, so each finished chunk goes to the OS in
-the one write the Writer makes of it: a killed recorder leaves every finished chunk.  An
-``amb_bench`` metadata record with the config and git revision of the run comes first; at
-the end a ``rosbag2`` metadata record (``serialized_metadata``), the summary (schemas,
-channels, statistics, chunk and metadata indexes, summary offsets) and the footer.
+messages with log time (receive time) and publish time; chunks closed at ``chunk_size``
+bytes or when their first message is ``chunk_period`` seconds (of log time) old, whichever
+comes first (:meth:`BagWriter.tick` closes an idle one), with message indexes and CRCs,
+uncompressed by default or ``zstd`` / ``lz4`` (rosbag2's default through mcap's
+``McapWriterOptions`` is zstd; uncompressed chunks cost no CPU in the recorder).  The file
+is opened unbuffered, so each finished chunk goes to the OS in the one write the Writer
+makes of it: a killed recorder leaves every finished chunk.  An ``amb_bench`` metadata
+record with the config and git revision of the run, sealed with its checksums and the
+bag's id (:func:`amb_bench.bag.integrity.seal`), comes first; at the end a ``rosbag2``
+metadata record (``serialized_metadata``), the summary (schemas, channels, statistics,
+chunk and metadata indexes, summary offsets) and the footer.
 """
 
 from __future__ import annotations
@@ -26,12 +29,13 @@ import yaml
 from mcap.exceptions import UnsupportedCompressionError
 from mcap.writer import CompressionType, Writer
 
-from amb_bench.bag import definitions
+from amb_bench.bag import definitions, integrity
 from amb_bench.bag.qos import BENCH_PROFILE, dump_profiles
 
 METADATA_VERSION = 9
 ROS_DISTRO = "jazzy"
 DEFAULT_CHUNK_SIZE = 768 * 1024  # mcap::McapWriterOptions default, as rosbag2 uses it
+DEFAULT_CHUNK_PERIOD = 0.5  # [s] of log time: a killed recorder loses at most this much
 AMB_METADATA = "amb_bench"  # name of the MCAP metadata record with config and revision
 #: chunk compressions by the name the MCAP Chunk record stores ("" for none)
 COMPRESSIONS = {"": CompressionType.NONE, "none": CompressionType.NONE,
@@ -84,16 +88,24 @@ class BagWriter:
     """Writes one bag folder; ``add_topic`` before ``write``; ``close`` finalizes it."""
 
     def __init__(self, folder: str | os.PathLike, custom_data: Mapping[str, str] | None = None,
-                 chunk_size: int = DEFAULT_CHUNK_SIZE, compression: str = "") -> None:
+                 chunk_size: int = DEFAULT_CHUNK_SIZE, compression: str = "",
+                 chunk_period: float = DEFAULT_CHUNK_PERIOD) -> None:
+        """``chunk_period`` [s]: close a chunk when its first message is this old in log
+        time (0: by size only); ``custom_data``: the run metadata, sealed here."""
         self.folder = Path(folder)
         if compression not in COMPRESSIONS:
             raise BagError(f"{self.folder}: chunk compression {compression!r} is not one of "
                            f"{sorted(COMPRESSIONS)}")
+        if not chunk_period >= 0:
+            raise BagError(f"{self.folder}: chunk_period must be >= 0 s, got {chunk_period}")
         if self.folder.exists() and any(self.folder.iterdir()):
             raise BagError(f"{self.folder}: output folder exists and is not empty")
         self.folder.mkdir(parents=True, exist_ok=True)
         self.path = self.folder / bag_file_name(self.folder)
-        self.custom_data = {str(k): str(v) for k, v in (custom_data or {}).items()}
+        self.custom_data = integrity.seal({str(k): str(v)
+                                           for k, v in (custom_data or {}).items()})
+        self.chunk_period = round(chunk_period * 1e9)  # [ns]
+        self.chunk_start: int | None = None  # [ns] log time of the open chunk's first message
         self.file = WriteThrough(self.path)
         try:
             self.writer = Writer(self.file, chunk_size=chunk_size,
@@ -136,13 +148,27 @@ class BagWriter:
               publish_time: int | None = None) -> None:
         """One serialized (CDR) message; times in ns (log: received, publish: sent)."""
         entry = self.topics[topic]
+        self.tick(log_time)
+        written = self.file.tell()
         self.writer.add_message(entry.channel_id, log_time, data,
                                 log_time if publish_time is None else publish_time)
+        if self.file.tell() != written:  # the Writer closed the chunk by size, with this one
+            self.chunk_start = None
+        elif self.chunk_start is None:
+            self.chunk_start = log_time
         entry.count += 1
         if self.start_time is None or log_time < self.start_time:
             self.start_time = log_time
         if log_time > self.end_time:
             self.end_time = log_time
+
+    def tick(self, now: int) -> None:
+        """Close the open chunk if its first message is ``chunk_period`` older than ``now``
+        [ns, the log-time clock]; a recorder calls this while no message comes."""
+        if self.chunk_period and self.chunk_start is not None \
+                and now - self.chunk_start >= self.chunk_period and not self.closed:
+            self.writer.flush()
+            self.chunk_start = None
 
     @property
     def message_count(self) -> int:
