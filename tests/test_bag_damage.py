@@ -238,3 +238,73 @@ def test_recovery_after_sigkill_saves_every_complete_chunk(tmp_path):
 
     with Reader(folder) as reader:
         assert reader.message_count == messages
+
+
+@pytest.mark.graph
+def test_kill_of_a_small_recording_loses_at_most_the_chunk_period(tmp_path):
+    """Default chunk size (768 KiB) and chunk_period 0.5 s, a recording far below 768 KiB:
+    1.5 s of messages, 1 s without (the recorder's timer closes the chunk), 1.5 s more, then
+    SIGKILL mid-stream.  Recovery keeps every message sent more than 0.5 s + MARGIN before
+    the kill, all of them in order."""
+    import rclpy
+    from rclpy.context import Context
+
+    from amb_interfaces.msg import Displacement
+    from amb_plant import ros_io
+
+    margin = 0.3  # [s] delivery to the recorder and its timer's period (0.1 s)
+    domain = random.randint(101, 200)
+    folder = tmp_path / "small"
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    recorder = subprocess.Popen(
+        [executable("amb_bench", "recorder_node"), "--ros-args", "-p", f"output:={folder}",
+         "-p", "topics:=['/amb/displacement']"],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    context = Context()
+    rclpy.init(context=context, domain_id=domain)
+    sent: list[float] = []  # wall time of each sample's publish
+
+    def publish_for(pub, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            k = len(sent)
+            sent.append(time.monotonic())
+            pub.publish(ros_io.displacement_msg(k, ros_io.stamp(k, 100_000), AXES,
+                                                np.full(4, 1e-6 * k), None))
+            time.sleep(0.001)
+
+    try:
+        node = rclpy.create_node("small_publisher", context=context)
+        pub = node.create_publisher(Displacement, ros_io.TOPIC_DISPLACEMENT, ros_io.BENCH_QOS)
+        deadline = time.monotonic() + 30
+        while pub.get_subscription_count() == 0:
+            assert time.monotonic() < deadline, "recorder did not subscribe"
+            time.sleep(0.05)
+        time.sleep(0.5)
+        publish_for(pub, 1.5)
+        first_phase = len(sent)
+        time.sleep(1.0)
+        publish_for(pub, 1.5)
+        killed_at = time.monotonic()
+        recorder.send_signal(signal.SIGKILL)
+        recorder.wait(timeout=10)
+        node.destroy_node()
+    finally:
+        if recorder.poll() is None:
+            recorder.kill()
+        context.try_shutdown()
+    assert recorder.returncode == -signal.SIGKILL
+    path = folder / f"{folder.name}_0.mcap"
+    size = path.stat().st_size
+    chunks, messages = complete_chunk_messages(path)
+    assert size < 768 * 1024 and chunks >= 4
+    done = recover(folder)
+    samples = [m.sample for m in open_bag(folder).iter_topic("/amb/displacement")]
+    old = sum(1 for t in sent if t < killed_at - 0.5 - margin)
+    newest_lost = killed_at - sent[len(samples)] if len(samples) < len(sent) else 0.0
+    print(f"{done.report()}\nfile {size} bytes; sent {len(sent)}, recovered {len(samples)}; "
+          f"older than {0.5 + margin} s at the kill: {old}; newest message lost was sent "
+          f"{newest_lost:.3f} s before the kill")
+    assert samples == list(range(len(samples)))
+    assert len(samples) >= old > first_phase
+    assert done.run_metadata == "the amb_bench record"

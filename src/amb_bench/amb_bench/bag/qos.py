@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
-import yaml
+from amb_bench.bag.yamlio import dump_yaml
 
 INFINITE = {"sec": 9223372036, "nsec": 854775807}
 UNSPECIFIED = {"sec": 0, "nsec": 0}
@@ -48,5 +48,4 @@ BENCH_PROFILE = profile()
 
 def dump_profiles(profiles: Sequence[Mapping]) -> str:
     """The YAML text of the MCAP channel metadata ``offered_qos_profiles``."""
-    return yaml.safe_dump([dict(p) for p in profiles], sort_keys=False,
-                          default_flow_style=False).strip()
+    return dump_yaml([dict(p) for p in profiles]).strip()

@@ -33,6 +33,7 @@ from mcap_ros2.decoder import DecoderFactory
 
 from amb_bench.bag import integrity
 from amb_bench.bag.writer import AMB_METADATA, BagError
+from amb_bench.bag.yamlio import load_yaml
 
 #: what each chunk compression's decompressor raises on data that is not its format
 DECOMPRESSION_ERRORS = {"zstd": zstandard.ZstdError, "lz4": RuntimeError}
@@ -65,6 +66,18 @@ class Records:
             self.metadata[record.name] = dict(record.metadata)
 
 
+class BoundedReader:
+    """A file read no further than its size: a length field beyond the file gives a short
+    read (the stream reader's EndOfFile) instead of a buffer of that length."""
+
+    def __init__(self, stream: BinaryIO, size: int) -> None:
+        self.stream, self.size = stream, size
+
+    def read(self, length: int = -1) -> bytes:
+        left = max(0, self.size - self.stream.tell())
+        return self.stream.read(left if length < 0 else min(length, left))
+
+
 class RecordFault(BagError):
     """A top-level record that cannot be read; ``offset``: its first byte."""
 
@@ -88,8 +101,8 @@ def top_level_records(path: Path, stream: BinaryIO,
     ends inside a record, a record cannot be parsed or a record's fields overrun it."""
     size = path.stat().st_size
     stream.seek(start)
-    records = StreamReader(stream, skip_magic=start > 0, emit_chunks=True,
-                           record_size_limit=size).records
+    records = StreamReader(BoundedReader(stream, size), skip_magic=start > 0,
+                           emit_chunks=True, record_size_limit=size).records
     while True:
         offset = stream.tell()
         try:
@@ -102,8 +115,14 @@ def top_level_records(path: Path, stream: BinaryIO,
         except (EndOfFile, struct.error, RecordLengthLimitExceeded) as error:
             # a short read of a field (struct.error, EndOfFile) or a length beyond the file
             # (RecordLengthLimitExceeded): the record runs past the end of the file
-            where = f"the file ({size} bytes) ends before the footer" if offset >= size \
-                else f"the record at byte {offset} runs past the end of the file ({size} bytes)"
+            if offset >= size:
+                where = f"the file ({size} bytes) ends before the footer"
+            elif record_end(stream, offset) <= size:
+                raise RecordFault(f"{path}: corrupted: a field of the record at byte {offset} "
+                                  f"runs past the record ({type(error).__name__}: {error}); "
+                                  f"{RECOVER_HINT}", offset) from None
+            else:
+                where = f"the record at byte {offset} runs past the end of the file ({size} bytes)"
             raise RecordFault(f"{path}: truncated: {where} ({type(error).__name__}: "
                               f"{error}); {RECOVER_HINT}", offset) from None
         except (UnicodeDecodeError, McapError) as error:
@@ -270,37 +289,40 @@ class Bag:
                 yield self.decode(m)
 
 
-def mcap_path(path: str | os.PathLike) -> tuple[Path, Path | None]:
-    """(the .mcap file, the bag folder or None) of a folder or file argument."""
-    file, folder = _mcap_path(Path(path))
+def mcap_path(path: str | os.PathLike) -> tuple[Path, Path | None, dict | None]:
+    """(the .mcap file, the bag folder or None, its metadata.yaml tree or None) of a folder
+    or file argument."""
+    file, folder, info = _mcap_path(Path(path))
     if file.suffix in (".zstd", ".lz4"):  # rosbag2 --compression-mode file
         raise BagError(f"{file}: a whole-file compressed bag (rosbag2 --compression-mode file)"
                        f" is not read here; decompress it first (e.g. zstd -d)")
-    return file, folder
+    return file, folder, info
 
 
-def _mcap_path(path: Path) -> tuple[Path, Path | None]:
+def _mcap_path(path: Path) -> tuple[Path, Path | None, dict | None]:
     if path.is_dir():
         meta = path / "metadata.yaml"
         if meta.is_file():
             info = read_metadata_file(meta)
             files = info.get("relative_file_paths") or []
-            if len(files) != 1:
-                raise BagError(f"{meta}: expected one file in relative_file_paths, got {files}")
-            return path / files[0], path
+            if not isinstance(files, list) or len(files) != 1 or not isinstance(files[0], str) \
+                    or Path(files[0]).name != files[0]:
+                raise BagError(f"{meta}: expected one file name in relative_file_paths, got "
+                               f"{files!r:.200}")
+            return path / files[0], path, info
         found = sorted(path.glob("*.mcap")) or sorted(path.glob("*.mcap.zstd")) \
             or sorted(path.glob("*.mcap.lz4"))
         if len(found) != 1:
             raise BagError(f"{path}: no metadata.yaml and not exactly one .mcap file in it")
-        return found[0], None
+        return found[0], None, None
     if not path.exists():
         raise BagError(f"{path}: no such bag (folder or .mcap file)")
-    return path, None
+    return path, None, None
 
 
 def read_metadata_file(meta: Path) -> dict:
     try:
-        tree = yaml.safe_load(meta.read_text())
+        tree = load_yaml(meta.read_text())
         info = tree["rosbag2_bagfile_information"]
         if not isinstance(info, dict):
             raise TypeError("not a mapping")
@@ -315,7 +337,7 @@ def open_bag(path: str | os.PathLike, force: bool = False) -> Bag:
     The run metadata is checked against its checksums (:mod:`amb_bench.bag.integrity`);
     ``force`` turns a mismatch into an entry of ``Bag.warnings`` instead of an error.
     """
-    file, folder = mcap_path(path)
+    file, folder, info = mcap_path(path)
     if not file.is_file():
         raise BagError(f"{file}: no such file")
     size = file.stat().st_size
@@ -327,7 +349,7 @@ def open_bag(path: str | os.PathLike, force: bool = False) -> Bag:
         if m.channel_id not in bag.channels:
             raise BagError(f"{file}: message on unknown channel {m.channel_id}")
     if folder is not None:
-        bag.metadata = read_metadata_file(folder / "metadata.yaml")
+        bag.metadata = info
         check_counts(bag)
     check_run_metadata(bag, found.metadata.get(AMB_METADATA), force)
     return bag
@@ -364,10 +386,19 @@ def check_counts(bag: Bag) -> None:
     meta = bag.folder / "metadata.yaml"
     counts = bag.counts
     if bag.metadata.get("message_count") != len(bag.messages):
-        raise BagError(f"{meta}: message_count {bag.metadata.get('message_count')} but "
+        raise BagError(f"{meta}: message_count {bag.metadata.get('message_count')!r:.40} but "
                        f"{bag.path.name} holds {len(bag.messages)} messages")
-    for entry in bag.metadata.get("topics_with_message_count") or []:
-        name = entry["topic_metadata"]["name"]
-        if counts.get(name) != entry["message_count"]:
-            raise BagError(f"{meta}: {name} counted {entry['message_count']}, file holds "
+    entries = bag.metadata.get("topics_with_message_count") or []
+    if not isinstance(entries, list):
+        raise BagError(f"{meta}: topics_with_message_count is not a list")
+    for entry in entries:
+        try:
+            name, count = entry["topic_metadata"]["name"], entry["message_count"]
+        except (KeyError, TypeError, IndexError):
+            name = count = None
+        if not isinstance(name, str):
+            raise BagError(f"{meta}: topics_with_message_count entry {entry!r:.80} is not a "
+                           "topic name with its message_count")
+        if counts.get(name) != count:
+            raise BagError(f"{meta}: {name} counted {count!r:.40}, file holds "
                            f"{counts.get(name)}")

@@ -26,6 +26,7 @@ import yaml
 from amb_bench.bag import integrity
 from amb_bench.bag.reader import Records, read_metadata_file, read_records
 from amb_bench.bag.writer import AMB_METADATA, BagError, BagWriter, bag_file_name
+from amb_bench.bag.yamlio import load_yaml
 
 
 @dataclass
@@ -66,7 +67,7 @@ def run_metadata_copies(folder: Path, found: Records) -> dict[str, dict[str, str
         if isinstance(custom, dict):
             copies["metadata.yaml custom_data"] = {str(k): str(v) for k, v in custom.items()}
     try:
-        closing = yaml.safe_load(found.metadata.get("rosbag2", {}).get("serialized_metadata",
+        closing = load_yaml(found.metadata.get("rosbag2", {}).get("serialized_metadata",
                                                                         "")) or {}
         custom = closing.get("custom_data") if isinstance(closing, dict) else None
     except yaml.YAMLError:
@@ -122,7 +123,7 @@ def recover(folder: str | os.PathLike) -> Recovery:
             if schema is None:
                 raise BagError(f"{path}: channel {channel.topic} has no schema")
             try:
-                qos = yaml.safe_load(channel.metadata.get("offered_qos_profiles", "")) or []
+                qos = load_yaml(channel.metadata.get("offered_qos_profiles", "")) or []
             except yaml.YAMLError:
                 qos = []
             writer.add_topic(channel.topic, schema.name, qos, definition=schema.data.decode(),

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import yaml
 
+from amb_bench.bag.yamlio import load_yaml
 from amb_plant.config import BenchConfig, ConfigError, config_from_tree
 
 
@@ -47,7 +48,7 @@ def config_of(info: dict[str, str], where: str = "bag") -> BenchConfig:
         raise ConfigError(f"{where}: the bag stores no config (custom_data 'config'); "
                           "give one with --config NAME_OR_PATH")
     try:
-        tree = yaml.safe_load(text)
+        tree = load_yaml(text)
     except yaml.YAMLError as error:
         raise ConfigError(f"{where}: stored config is not valid YAML ({error})") from None
     return config_from_tree(_drop_none(tree), source=info.get("config_source", where))

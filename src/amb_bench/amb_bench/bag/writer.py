@@ -25,12 +25,12 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-import yaml
 from mcap.exceptions import UnsupportedCompressionError
 from mcap.writer import CompressionType, Writer
 
 from amb_bench.bag import definitions, integrity
 from amb_bench.bag.qos import BENCH_PROFILE, dump_profiles
+from amb_bench.bag.yamlio import dump_yaml
 
 METADATA_VERSION = 9
 ROS_DISTRO = "jazzy"
@@ -186,8 +186,8 @@ class BagWriter:
         self.closed = True
         self.writer.flush()  # the last chunk before the closing metadata record
         info = self.metadata()
-        self.writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(
-            info["rosbag2_bagfile_information"], sort_keys=False)})
+        self.writer.add_metadata("rosbag2", {"serialized_metadata": dump_yaml(
+            info["rosbag2_bagfile_information"])})
         self.writer.finish()
         self.file.close()
         write_metadata_file(self.folder, info)
@@ -228,5 +228,5 @@ def bag_metadata(file_name: str, topics: Sequence[Topic], start: int, end: int,
 
 def write_metadata_file(folder: Path, info: Mapping) -> None:
     tmp = folder / "metadata.yaml.tmp"
-    tmp.write_text(yaml.safe_dump(dict(info), sort_keys=False))
+    tmp.write_text(dump_yaml(dict(info)))
     tmp.replace(folder / "metadata.yaml")
