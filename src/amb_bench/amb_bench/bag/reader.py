@@ -56,14 +56,16 @@ class Records:
     stopped: BagError | None = None  # why the walk ended before the footer (salvage only)
 
     def keep(self, record: McapRecord) -> None:
+        """Messages in file order; of a schema, channel or metadata record the first copy
+        (the summary repeats them, and a salvaged summary is not CRC-checked)."""
         if isinstance(record, Message):
             self.messages.append(record)
         elif isinstance(record, Schema):
-            self.schemas[record.id] = record
+            self.schemas.setdefault(record.id, record)
         elif isinstance(record, Channel):
-            self.channels[record.id] = record
+            self.channels.setdefault(record.id, record)
         elif isinstance(record, Metadata):
-            self.metadata[record.name] = dict(record.metadata)
+            self.metadata.setdefault(record.name, dict(record.metadata))
 
 
 class BoundedReader:
@@ -338,9 +340,12 @@ def open_bag(path: str | os.PathLike, force: bool = False) -> Bag:
     ``force`` turns a mismatch into an entry of ``Bag.warnings`` instead of an error.
     """
     file, folder, info = mcap_path(path)
-    if not file.is_file():
+    try:
+        size = file.stat().st_size if file.is_file() else None
+    except OSError as error:  # e.g. a name in metadata.yaml longer than the system allows
+        raise BagError(f"{str(file):.200}: cannot be read ({error.strerror})") from None
+    if size is None:
         raise BagError(f"{file}: no such file")
-    size = file.stat().st_size
     if size == 0:
         raise BagError(f"{file}: empty file (0 bytes), not an MCAP bag")
     found = read_records(file)

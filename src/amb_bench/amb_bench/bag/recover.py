@@ -114,21 +114,13 @@ def recover(folder: str | os.PathLike) -> Recovery:
         raise BagError(f"{path}: no complete chunk in the file (not an MCAP bag, or cut "
                        f"before the first chunk was written): {found.stopped}")
     source, custom = choose_run_metadata(path, run_metadata_copies(folder, found))
-    schemas, channels = found.schemas, found.channels
+    topics = topics_of(path, found)
     with tempfile.TemporaryDirectory(dir=folder.parent, prefix=".recover_") as tmp:
         out = Path(tmp) / folder.name
         writer = BagWriter(out, custom)
-        for channel in channels.values():
-            schema = schemas.get(channel.schema_id)
-            if schema is None:
-                raise BagError(f"{path}: channel {channel.topic} has no schema")
-            try:
-                qos = load_yaml(channel.metadata.get("offered_qos_profiles", "")) or []
-            except yaml.YAMLError:
-                qos = []
-            writer.add_topic(channel.topic, schema.name, qos, definition=schema.data.decode(),
-                             type_hash=channel.metadata.get("topic_type_hash", ""))
-        by_id = {i: c.topic for i, c in channels.items()}
+        for topic in topics:
+            writer.add_topic(**topic)
+        by_id = {i: c.topic for i, c in found.channels.items()}
         saved = 0
         for m in found.messages:
             if m.channel_id in by_id:
@@ -140,6 +132,29 @@ def recover(folder: str | os.PathLike) -> Recovery:
         target = folder / bag_file_name(folder)
         shutil.move(str(out / bag_file_name(out)), target)
         shutil.move(str(out / "metadata.yaml"), folder / "metadata.yaml")
-    topics = {t.name: t.count for t in writer.topics.values()}
+    counts = {t.name: t.count for t in writer.topics.values()}
     return Recovery(folder, saved, found.chunks, len(found.damaged), found.stopped is not None,
-                    topics, source, len(found.skipped))
+                    counts, source, len(found.skipped))
+
+
+def topics_of(path: Path, found: Records) -> list[dict]:
+    """``BagWriter.add_topic`` arguments of each salvaged channel (its schema and QoS)."""
+    topics = []
+    for channel in found.channels.values():
+        schema = found.schemas.get(channel.schema_id)
+        if schema is None:
+            raise BagError(f"{path}: channel {channel.topic} has no schema")
+        try:
+            definition = schema.data.decode()
+        except UnicodeDecodeError:
+            raise BagError(f"{path}: the schema of {channel.topic} is not UTF-8 text") from None
+        try:
+            qos = load_yaml(channel.metadata.get("offered_qos_profiles", "")) or []
+        except yaml.YAMLError:
+            qos = []
+        if not (isinstance(qos, list) and all(isinstance(p, dict) for p in qos)):
+            qos = []
+        topics.append({"name": channel.topic, "type_name": schema.name,
+                       "offered_qos_profiles": qos, "definition": definition,
+                       "type_hash": channel.metadata.get("topic_type_hash", "")})
+    return topics
