@@ -193,3 +193,17 @@ def test_chunks_are_closed_by_log_time(tmp_path):
     idle.tick(int(0.5e9))
     assert len(read_records(path, salvage=True).messages) == 100
     idle.close()
+
+
+def test_a_reference_bag_without_checksums_refuses_one_flipped_copy(tmp_path):
+    """bags/ predate the checksums; the copy in the .mcap is still compared with
+    metadata.yaml's, so one flipped byte of k_s in either is an error."""
+    folder = tmp_path / "reference"
+    shutil.copytree(BAGS / "impulse_standstill", folder)
+    assert "no checksum stored" in open_bag(folder).notes[0]
+    flip_in_mcap(folder, K_S, len("k_s: 1"))
+    with pytest.raises(BagError, match="custom_data differs from the amb_bench record of "
+                                       r"impulse_standstill_0.mcap in config \(--force"):
+        open_bag(folder)
+    forced = open_bag(folder, force=True)
+    assert config_of(forced.run_info).bearings.k_s == 1702400.0 and forced.warnings
