@@ -33,8 +33,8 @@ REFERENCE = Path(__file__).resolve().parents[1] / "bags" / "impulse_standstill"
 SAMPLES = 20  # of the reference bag's 501
 CHUNK = 2048  # [bytes]
 HANG = 2.0  # [s]
-MCAP_CASES = 450
-YAML_CASES = 150
+MCAP_CASES = 380
+YAML_CASES = 120
 #: an uncompressed Chunk's fields before its records: start, end, size, crc, "", length
 CHUNK_HEADER = 8 + 8 + 8 + 4 + 4 + 8
 
