@@ -136,6 +136,11 @@ def test_swapped_mcap_files_of_bags_with_equal_counts_are_detected(impulse, tmp_
                      str(tmp_path / f"{folder.name}_out")]) == 2
         assert "different bags" in capsys.readouterr().err
         assert open_bag(folder, force=True).warnings
+    assert main(["replay", str(one), "--through", "controller=pd", "-o",
+                 str(tmp_path / "forced"), "--force"]) == 0
+    out, err = capsys.readouterr()
+    assert "amb replay: warning:" in err and "different bags" in err
+    assert len(list(open_bag(tmp_path / "forced").iter_topic("/amb/currents"))) == 501
 
 
 def test_custom_data_edited_in_metadata_yaml_is_named(impulse, tmp_path):
