@@ -30,6 +30,10 @@ BUILD_STAMP := $(ROOT)/install/.amb-build.stamp
 
 # DDS discovery stays on this machine (loopback only), for tests, demo and bench.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
+# One BLAS thread per process: the tests run several processes on few cores, where BLAS
+# threads of each fight the others (a 40-state eigen-solve: 0.03 s with one, 0.5 s without).
+export OPENBLAS_NUM_THREADS ?= 1
+export OMP_NUM_THREADS ?= 1
 
 # Environment for colcon: the venv is the only underlay (prefix of all ROS wheels).
 VENV_ENV := export VIRTUAL_ENV="$(VENV)" PATH="$(VENV)/bin:$$PATH" \
