@@ -16,6 +16,7 @@ import numpy as np
 
 from amb_bench.simulation import Trajectory, controller_input
 from amb_controller.interface import Controller
+from amb_controller.pd import FilteredDifference
 from amb_controller.registry import build_controller
 from amb_observer.recollocation import build_recollocation
 from amb_plant.batch_simulator import BatchPlantSimulator
@@ -24,7 +25,7 @@ from amb_plant.lti import BEARING_AXES
 from amb_plant.simulator import PlantDiverged
 
 
-class BatchPD:
+class BatchPD(FilteredDifference):
     """Decentralized PD per variant (eq. 17) on (variants, 4) arrays, gains from each
     variant's own ``DecentralizedPD``: i = clip(-(k_p x + k_d v)), v measured or the
     filtered difference of positions."""
@@ -51,14 +52,6 @@ class BatchPD:
         raw = -(self.k_p * x + self.k_d * v)
         currents = np.minimum(np.maximum(raw, -self.limit), self.limit)  # np.clip
         return currents, np.any(currents != raw, axis=1)
-
-    def _velocity_estimate(self, x: np.ndarray) -> np.ndarray:
-        if self._last_position is not None:
-            difference = (x - self._last_position) / self.sample_time
-            self._velocity = self.filter_factor * self._velocity + \
-                (1.0 - self.filter_factor) * difference
-        self._last_position = x
-        return self._velocity
 
 
 def batch_pd(configs: Sequence[BenchConfig], controllers: Sequence[Controller],

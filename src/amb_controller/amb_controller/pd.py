@@ -18,7 +18,28 @@ from amb_plant.config import BenchConfig
 from amb_plant.validation import check_vector
 
 
-class DecentralizedPD(Controller):
+class FilteredDifference:
+    """The velocity of eq. 17 from positions: v_k = f v_(k-1) + (1 - f) (x_k - x_(k-1)) / T.
+
+    Uses the attributes ``filter_factor`` f, ``sample_time`` T, ``_last_position`` and
+    ``_velocity`` of the class it is mixed into (scalars or arrays that broadcast).
+    """
+
+    filter_factor: float | np.ndarray
+    sample_time: float | np.ndarray
+    _last_position: np.ndarray | None
+    _velocity: np.ndarray
+
+    def _velocity_estimate(self, x: np.ndarray) -> np.ndarray:
+        if self._last_position is not None:
+            difference = (x - self._last_position) / self.sample_time
+            self._velocity = self.filter_factor * self._velocity + \
+                (1.0 - self.filter_factor) * difference
+        self._last_position = x
+        return self._velocity
+
+
+class DecentralizedPD(FilteredDifference, Controller):
     """One PD law per axis, identical gains (eq. 17 with R_a = R_b)."""
 
     name = "pd"
@@ -79,11 +100,3 @@ class DecentralizedPD(Controller):
         c = -self.k_d * np.hstack([-g * eye, f * eye])
         d = -(self.k_p + self.k_d * g) * eye
         return control.ss(a, b, c, d, self.sample_time)
-
-    def _velocity_estimate(self, x: np.ndarray) -> np.ndarray:
-        if self._last_position is not None:
-            difference = (x - self._last_position) / self.sample_time
-            self._velocity = self.filter_factor * self._velocity + \
-                (1.0 - self.filter_factor) * difference
-        self._last_position = x
-        return self._velocity
