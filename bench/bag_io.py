@@ -93,7 +93,7 @@ def needed_rates(loop_rate: float) -> tuple[list[str], float, float]:
     from amb_plant import ros_io
     from amb_plant.config import builtin_names, load_config
 
-    topics = [t for t in TOPIC_TYPES if t != ros_io.TOPIC_CONTROLLER_STATUS]
+    topics = [t for t in TOPIC_TYPES if t != ros_io.in_root(ros_io.TOPIC_CONTROLLER_STATUS)]
     sample_time = min(t for t in (load_config(n).sample_time for n in builtin_names())
                       if t is not None)  # a config without a bench loop has none
     return topics, len(topics) * loop_rate, len(topics) / sample_time

@@ -96,7 +96,7 @@ def test_readme_topic_table_and_qos_match_the_code():
     from amb_controller.excitation import TOPIC_EXCITATION
 
     readme = README.read_text()
-    rows = re.findall(r"^\| `(/[^`]+)`", readme, re.M)
+    rows = re.findall(r"^\| `(/?amb/[^`]+|/[^`]+)`", readme, re.M)
     code = [ros_io.TOPIC_DISPLACEMENT, ros_io.TOPIC_COLLOCATED, ros_io.TOPIC_CURRENTS,
             ros_io.TOPIC_STATE, TOPIC_EXCITATION, ros_io.TOPIC_CONTROLLER_STATUS, "/clock",
             ros_io.TOPIC_DIAGNOSTICS, ros_io.SERVICE_SELECT_CONTROLLER]

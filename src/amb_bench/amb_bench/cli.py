@@ -69,6 +69,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="spin the three nodes in this process (one executor)")
     run.add_argument("--domain-id", type=int, default=None,
                      help="ROS_DOMAIN_ID (default: a random isolated one)")
+    run.add_argument("--namespace", default="", metavar="NS",
+                     help="run the rig in namespace NS (every topic and service moves; the "
+                          "rig's sim clock is NS/clock, so rigs share a domain)")
     run.add_argument("--timeout", type=positive_float, default=300.0,
                      help="wall seconds before an incomplete run is abandoned")
     switch = sub.add_parser("switch", help="switch the controller of a running graph",
@@ -79,6 +82,8 @@ def build_parser() -> argparse.ArgumentParser:
     switch.add_argument("--domain-id", type=int, default=None,
                         help="ROS_DOMAIN_ID of the running graph (amb run prints it; "
                              "default: $ROS_DOMAIN_ID or 0)")
+    switch.add_argument("--namespace", default="", metavar="NS",
+                        help="namespace of the rig (amb run --namespace)")
     switch.add_argument("--timeout", type=positive_float, default=10.0,
                         help="wall seconds to wait for the service [10]")
     analyze = sub.choices["analyze"]
@@ -225,12 +230,13 @@ def cmd_run(args: argparse.Namespace, config) -> int:
     scenario = load_scenario(args.scenario, config) if args.scenario else None
     duration = args.duration or (scenario.duration if scenario else None) or 0.1
     domain_id = isolated_domain_id() if args.domain_id is None else args.domain_id
+    rig = f" --namespace {args.namespace}" if args.namespace.strip("/") else ""
     print(f"amb run: graph on ROS_DOMAIN_ID {domain_id} "
-          f"(amb switch CONTROLLER --domain-id {domain_id})", file=sys.stderr, flush=True)
+          f"(amb switch CONTROLLER --domain-id {domain_id}{rig})", file=sys.stderr, flush=True)
     try:
         run = run_graph(config, args.overrides, duration, dict(args.impulse),
                         mode=args.mode, processes=not args.in_process, timeout=args.timeout,
-                        domain_id=domain_id,
+                        domain_id=domain_id, namespace=args.namespace,
                         extra_parameters=scenario.node_parameters() if scenario else None,
                         record=args.record)
     except GraphError as error:
@@ -263,7 +269,7 @@ def cmd_switch(args: argparse.Namespace) -> int:
         int(os.environ.get("ROS_DOMAIN_ID") or 0)
     try:
         ok, message = select_controller(args.controller, parse_parameters(args.parameters),
-                                        domain_id, args.timeout)
+                                        domain_id, args.timeout, args.namespace)
     except (ValueError, TimeoutError) as error:
         print(f"amb switch: {error}", file=sys.stderr)
         return 2

@@ -51,6 +51,8 @@ class GraphRun:
     trajectory: Trajectory
     wall_time: float  # [s] from the first to the last sample
     domain_id: int
+    namespace: str = ""
+    diagnostics: dict[str, dict[str, str]] = field(default_factory=dict)  # node: last values
     logs: dict[str, str] = field(default_factory=dict)
     controller_status: list[tuple[int, str]] = field(default_factory=list)  # (sample, active)
     scheduled_refused: list[dict] = field(default_factory=list)  # controller_node diagnostics
@@ -63,8 +65,10 @@ RUN_RECORDER = "amb_run_recorder"  # the recorder of amb run --record (remapped 
 class RunCollector(Node):
     """Records every sample of the run, keyed by sample index."""
 
-    def __init__(self, **kwargs) -> None:
-        super().__init__(COLLECTOR, **kwargs)
+    def __init__(self, namespace: str = "", **kwargs) -> None:
+        super().__init__(COLLECTOR, namespace=rig_namespace(namespace) or "/", **kwargs)
+        self.rig = rig_namespace(namespace)
+        self.diagnostics: dict[str, tuple[float, dict[str, str]]] = {}  # node: (wall, values)
         self.states: dict[int, np.ndarray] = {}
         self.touchdown: dict[int, bool] = {}
         self.sensor: dict[int, np.ndarray] = {}
@@ -88,11 +92,16 @@ class RunCollector(Node):
 
     def on_diagnostics(self, msg) -> None:
         for status in msg.status:
-            if status.name.endswith("/controller_node"):
+            node = status.name.removeprefix(self.rig + "/")
+            if "/" in node:
+                continue  # another rig's node
+            self.diagnostics[node] = (time.monotonic(),
+                                      {kv.key: kv.value for kv in status.values})
+            if node == "controller_node":
                 for kv in status.values:
                     if kv.key == "scheduled_refused":
                         self.scheduled_refused = json.loads(kv.value)
-            elif status.name.endswith("/plant_node"):
+            elif node == "plant_node":
                 for kv in status.values:
                     if kv.key == "diverged" and kv.value:
                         self.plant_stopped = kv.value  # the run cannot complete
@@ -158,6 +167,24 @@ class RunCollector(Node):
         )
 
 
+def rig_namespace(namespace: str) -> str:
+    """``rig1``, ``/rig1/`` -> ``/rig1``; the root namespace -> ``""``."""
+    return "/" + namespace.strip("/") if namespace.strip("/") else ""
+
+
+def rig_arguments(namespace: str) -> list[str]:
+    """ROS arguments that make a node part of the rig in ``namespace``.
+
+    ``__ns`` moves every relative topic and service name (amb_plant.ros_io); /clock is
+    global, so each rig gets a sim clock of its own, ``NS/clock``: two sim-time rigs share a
+    domain, each node following its own plant.
+    """
+    rig = rig_namespace(namespace)
+    if not rig:
+        return []
+    return ["-r", f"__ns:={rig}", "-r", f"{ros_io.TOPIC_CLOCK}:={rig}/clock"]
+
+
 def isolated_domain_id() -> int:
     """A ROS_DOMAIN_ID unlikely to be shared with another run on this machine."""
     return random.Random(os.getpid() ^ time.time_ns()).randint(1, 100)
@@ -200,8 +227,13 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
               processes: bool = True, timeout: float = 120.0,
               domain_id: int | None = None,
               extra_parameters: Mapping[str, dict] | None = None,
-              record: str | None = None) -> GraphRun:
+              record: str | None = None, namespace: str = "",
+              final_diagnostics: bool = False) -> GraphRun:
     """Run the closed loop as a node graph and return what the collector recorded.
+
+    ``namespace``: the rig's namespace (``rig_arguments``); rigs in different namespaces
+    run side by side on one domain.  ``final_diagnostics``: wait (up to 5 s) for every
+    node's /diagnostics after the last sample (``GraphRun.diagnostics``).
 
     ``record``: bag folder; the recorder runs as a fourth process (amb_bench.bag).
 
@@ -217,6 +249,8 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
     if record is not None:
         if not processes:
             raise GraphError("--record needs the node processes (not --in-process)")
+        if rig_namespace(namespace):
+            raise GraphError("--record records the root namespace only (no --namespace)")
         params["recorder_node"] = recorder_parameters(config, overrides, record,
                                                       last_sample)
     # the plant starts on the runner's own /amb/state readers, named (not on a reader count: an
@@ -232,12 +266,12 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
     failure: GraphError | None = None
     with tempfile.TemporaryDirectory(prefix="amb_run_") as tmp:
         try:
-            collector = RunCollector(context=context)
+            collector = RunCollector(namespace, context=context)
             nodes.append(collector)
             if processes:
-                children = start_processes(params, Path(tmp), domain_id)
+                children = start_processes(params, Path(tmp), domain_id, namespace)
             else:
-                nodes.extend(in_process_nodes(params, context))
+                nodes.extend(in_process_nodes(params, context, namespace))
             for node in nodes:
                 executor.add_node(node)
             nodes_only = {k: v for k, v in children.items() if k != "recorder_node"}
@@ -248,6 +282,8 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
                 raise GraphError(problem)
             trajectory = collector.trajectory(config, last_sample,
                                               hold_missing_currents=mode == "realtime")
+            if final_diagnostics:
+                wait_for_diagnostics(executor, collector, time.monotonic())
             wall = collector.last_wall - (collector.first_wall or collector.last_wall)
         except GraphError as error:
             failure = error  # reported below, with the logs the processes leave
@@ -262,11 +298,23 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
         tails = "".join(f"\n--- {name} (last lines) ---\n" + "\n".join(text.splitlines()[-15:])
                         for name, text in logs.items())
         raise GraphError(f"{failure}{tails}")
-    return GraphRun(trajectory, wall, domain_id, logs, collector.controller_status,
-                    collector.scheduled_refused)
+    return GraphRun(trajectory, wall, domain_id, rig_namespace(namespace),
+                    {name: values for name, (_, values) in collector.diagnostics.items()},
+                    logs, collector.controller_status, collector.scheduled_refused)
 
 
-def in_process_nodes(params: Mapping[str, dict], context: Context) -> list[Node]:
+def wait_for_diagnostics(executor: EventsExecutor, collector: RunCollector, since: float,
+                         timeout: float = 5.0) -> None:
+    """Spin until each node of the rig has sent /diagnostics after wall time ``since``."""
+    deadline = time.monotonic() + timeout
+    names = [name for _, name in NODES]
+    while time.monotonic() < deadline and not all(
+            collector.diagnostics.get(name, (-1.0,))[0] > since for name in names):
+        executor.spin_once(timeout_sec=0.05)
+
+
+def in_process_nodes(params: Mapping[str, dict], context: Context,
+                     namespace: str = "") -> list[Node]:
     """The three nodes in this process, with the same parameters as the processes get."""
     from amb_controller.controller_node import ControllerNode
     from amb_observer.recollocation_node import RecollocationNode
@@ -282,7 +330,9 @@ def in_process_nodes(params: Mapping[str, dict], context: Context) -> list[Node]
                 result.append(Parameter(key, value=value))
         return result
 
-    return [cls(context=context, parameter_overrides=overrides(name)) for cls, name in (
+    rig = ["--ros-args", *rig_arguments(namespace)] if rig_namespace(namespace) else None
+    return [cls(context=context, parameter_overrides=overrides(name), cli_args=rig)
+            for cls, name in (
         (PlantNode, "plant_node"), (RecollocationNode, "recollocation_node"),
         (ControllerNode, "controller_node"))]
 
@@ -298,20 +348,21 @@ class _NoAliasDumper(yaml.SafeDumper):
         return True
 
 
-def start_processes(params: Mapping[str, dict], folder: Path,
-                    domain_id: int) -> dict[str, subprocess.Popen]:
+def start_processes(params: Mapping[str, dict], folder: Path, domain_id: int,
+                    namespace: str = "") -> dict[str, subprocess.Popen]:
     """Each node as its own process, parameters from a ROS 2 params file."""
     params_file = folder / "params.yaml"
     node_names = {"recorder_node": RUN_RECORDER}  # so an external recorder_node is not it
     params_file.write_text(yaml.dump(
-        {node_names.get(name, name): {"ros__parameters": values}
+        {f"{rig_namespace(namespace)}/{node_names.get(name, name)}": {"ros__parameters": values}
          for name, values in params.items()},
         Dumper=_NoAliasDumper))  # rcl's params parser rejects YAML aliases
     env = graph_environment(domain_id)
     children = {}
     for package, name in NODES + ((RECORDER,) if "recorder_node" in params else ()):
         log = open(folder / f"{name}.log", "w")  # closed in stop_processes
-        remap = ["-r", f"__node:={node_names[name]}"] if name in node_names else []
+        remap = ["-r", f"__node:={node_names[name]}"] if name in node_names \
+            else rig_arguments(namespace)
         children[name] = subprocess.Popen(
             [executable(package, name), "--ros-args", *remap, "--params-file", str(params_file)],
             env=env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,

@@ -29,15 +29,16 @@ def parse_parameters(items: list[str]) -> dict[str, str]:
 
 
 def select_controller(controller: str, parameters: Mapping[str, str], domain_id: int,
-                      timeout: float = 10.0) -> tuple[bool, str]:
-    """(ok, message) of ``/amb/select_controller`` on ROS_DOMAIN_ID ``domain_id``.
+                      timeout: float = 10.0, namespace: str = "") -> tuple[bool, str]:
+    """(ok, message) of ``NS/amb/select_controller`` on ROS_DOMAIN_ID ``domain_id``.
 
     Raises TimeoutError when no service answers within ``timeout`` wall seconds.
     """
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     context = Context()
     rclpy.init(context=context, domain_id=domain_id)
-    node = rclpy.create_node("amb_switch", context=context)
+    node = rclpy.create_node("amb_switch", context=context,
+                             namespace="/" + namespace.strip("/"))  # the rig's service
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     try:

@@ -79,7 +79,7 @@ class ControllerNode(Node):
         self._announce = False  # a scheduled switch: status after the sample it computed
         self._switching_by_service = False
         self.pub = self.create_publisher(CoilCurrents, ros_io.TOPIC_CURRENTS, ros_io.BENCH_QOS)
-        self._source = own_claim(self, ros_io.TOPIC_CURRENTS)  # name#gid (command_source)
+        self._source = own_claim(self, self.pub.topic_name)  # name#gid (command_source)
         # excitation d added to the control error, published on /amb/excitation
         self.excitation = build_excitation(config, self.axes)
         self.pub_excitation = self.create_publisher(
@@ -160,7 +160,7 @@ class ControllerNode(Node):
     def source(self) -> str:
         """The claim in header.frame_id; asked again while the graph did not list it."""
         if self._source is None:
-            self._source = own_claim(self, ros_io.TOPIC_CURRENTS)
+            self._source = own_claim(self, self.pub.topic_name)
         return self._source or ""  # anonymous until then (accepted while it is alone)
 
     def recover(self, sample: int) -> None:

@@ -13,8 +13,10 @@ apart.  What is refused and counted:
 * a claim whose gid is not a publisher endpoint of the topic, or whose endpoint belongs to
   another node than the one named (a copied, invented or stale name);
 * a named source other than the selected controller node (``command_source.node``,
-  default ``controller_node``: a bare name matches that node in any namespace, a name
-  with ``/`` the fully qualified one), also when it starts before the controller;
+  default ``controller_node``: the readers qualify a bare name with their own namespace
+  (``qualified``), so ``/rig2/plant_node`` accepts ``/rig2/controller_node`` only; here a
+  bare name matches that node in any namespace, a name with ``/`` the fully qualified one),
+  also when it starts before the controller;
 * an anonymous source while the graph shows more than one publisher (a lone anonymous
   publisher is a test or tool driving the plant and is accepted until another appears).
 
@@ -158,6 +160,14 @@ class PublisherNodes:
 def fully_qualified(info: Any) -> str:
     """``/namespace/name`` of a ``TopicEndpointInfo``."""
     return f"{info.node_namespace.rstrip('/')}/{info.node_name}"
+
+
+def qualified(node: str, namespace: str) -> str:
+    """A node name as the readers compare it: a bare name is that node in ``namespace``
+    (the reader's own, i.e. the rig's), ``/ns/name`` stays, ``""`` (any node) stays."""
+    if not node or node.startswith("/"):
+        return node
+    return f"{namespace.rstrip('/')}/{node}"
 
 
 def own_claim(node: Any, topic: str) -> str | None:

@@ -104,12 +104,13 @@ class PlantNode(Node):
         self.pub_displacement = self.create_publisher(
             ros_io.Displacement, ros_io.TOPIC_DISPLACEMENT, ros_io.BENCH_QOS)
         self.pub_state = self.create_publisher(PlantState, ros_io.TOPIC_STATE, ros_io.BENCH_QOS)
-        self.pub_clock = self.create_publisher(ClockMsg, "/clock", 10)
+        self.pub_clock = self.create_publisher(ClockMsg, ros_io.TOPIC_CLOCK, 10)
         self.pub_diag = self.create_publisher(
             ros_io.DiagnosticArray, ros_io.TOPIC_DIAGNOSTICS, 10)
         self.currents_input = ros_io.CurrentsInput(  # one publisher only (command_source)
             self, self.config, self.on_currents, self.rejections, "the controller node whose "
-            "currents are applied (bare name: any namespace; empty: any node)", log_ignored=True)
+            "currents are applied (bare name: in this node's namespace; empty: any node)",
+            log_ignored=True)
         self.command_source = self.currents_input.source
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         if self.mode == "lockstep":
@@ -134,7 +135,7 @@ class PlantNode(Node):
         if not self.state_readers:
             return True
         readers = {info.node_name for info in
-                   self.get_subscriptions_info_by_topic(ros_io.TOPIC_STATE)}
+                   self.get_subscriptions_info_by_topic(self.pub_state.topic_name)}
         return all(name in readers for name in self.state_readers)
 
     def graph_ready_for(self, delay: float) -> bool:
@@ -241,6 +242,7 @@ class PlantNode(Node):
                 f"run complete at sample {k} (t = {k * self.dt_ns / 1e9} s) after {wall:.3f} s "
                 f"wall ({k / wall if wall > 0 else float('inf'):.0f} samples/s), "
                 f"{self.late_samples} late samples, {self.lockstep_timeouts} lockstep timeouts")
+            self.publish_diagnostics()  # the closing counts at once
 
     def publish_state(self, stamp: Time) -> None:
         sim = self.sim

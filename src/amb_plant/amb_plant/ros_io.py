@@ -22,17 +22,29 @@ from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from amb_interfaces.msg import CoilCurrents, Displacement
-from amb_plant.command_source import DEFAULT_NODE, CommandSource, PublisherNodes
+from amb_plant.command_source import DEFAULT_NODE, CommandSource, PublisherNodes, qualified
 from amb_plant.config import BenchConfig, load_config
 from amb_plant.validation import InputRejected, check_axis_signal, check_vector
 
-TOPIC_DISPLACEMENT = "/amb/displacement"
-TOPIC_COLLOCATED = "/amb/displacement_collocated"
-TOPIC_CURRENTS = "/amb/currents"
-TOPIC_STATE = "/amb/state"
-TOPIC_CONTROLLER_STATUS = "/amb/controller_status"
+# Relative names: a node's namespace (``--ros-args -r __ns:=/rig2``) moves the whole rig.
+# /diagnostics and /clock stay global as in ROS (diagnostic_updater, rclpy's TimeSource): the
+# diagnostics name their node fully qualified; sim-time rigs sharing a domain remap /clock
+# (``amb_bench.graph.rig_arguments``).
+TOPIC_DISPLACEMENT = "amb/displacement"
+TOPIC_COLLOCATED = "amb/displacement_collocated"
+TOPIC_CURRENTS = "amb/currents"
+TOPIC_STATE = "amb/state"
+TOPIC_CONTROLLER_STATUS = "amb/controller_status"
 TOPIC_DIAGNOSTICS = "/diagnostics"
-SERVICE_SELECT_CONTROLLER = "/amb/select_controller"  # amb_interfaces/srv/SelectController
+TOPIC_CLOCK = "/clock"
+SERVICE_SELECT_CONTROLLER = "amb/select_controller"  # amb_interfaces/srv/SelectController
+
+
+
+def in_root(name: str) -> str:
+    """The fully qualified name of a relative topic in the root namespace (bags, tools)."""
+    return name if name.startswith("/") else f"/{name}"
+
 
 #: Reliable, keep-last: lockstep must not lose a sample between the nodes, and a recorder
 #: that falls behind for up to 1000 samples loses none either.
@@ -132,15 +144,15 @@ class CurrentsInput:
         self.node, self.rejections, self.log_ignored = node, rejections, log_ignored
         self.source = CommandSource(
             config.section("command_source")["release_after"],
-            declare(node, "command_source.node", DEFAULT_NODE, node_description,
-                    read_only=True))
+            qualified(declare(node, "command_source.node", DEFAULT_NODE, node_description,
+                              read_only=True), node.get_namespace()))
         if not subscribe:
             return
         self.subscription = node.create_subscription(
             CoilCurrents, TOPIC_CURRENTS, callback, BENCH_QOS)
         self.publishers = PublisherNodes(
             self.subscription.get_publisher_count,
-            lambda: node.get_publishers_info_by_topic(TOPIC_CURRENTS))
+            lambda: node.get_publishers_info_by_topic(self.subscription.topic_name))
 
     def read(self, msg: CoilCurrents, axes: Sequence[str]) -> np.ndarray | None:
         """The message's currents, or None (rejected, or not from the command source)."""

@@ -89,12 +89,13 @@ class RecorderNode(Node):
         chunk_size = d(self, "chunk_size", DEFAULT_CHUNK_SIZE, "MCAP chunk size [bytes]")
         compression = d(self, "compression", "", "MCAP chunk compression: '' (none), zstd, lz4",
                         read_only=True)
-        self.gate_topic = d(self, "gate_topic", ros_io.TOPIC_STATE,
+        self.gate_topic = d(self, "gate_topic", ros_io.in_root(ros_io.TOPIC_STATE),
                             "topic subscribed last, once the others have publishers")
         self.until_sample = d(self, "until_sample", -1,
                               "stop after this sample index on every sample topic (-1: never)")
         self.sample_topics = list(d(self, "sample_topics", [
-            ros_io.TOPIC_DISPLACEMENT, ros_io.TOPIC_CURRENTS, ros_io.TOPIC_STATE],
+            ros_io.in_root(t) for t in (
+                ros_io.TOPIC_DISPLACEMENT, ros_io.TOPIC_CURRENTS, ros_io.TOPIC_STATE)],
             "topics with every sample: the gate waits for their publishers, until_sample "
             "watches them"))
         self.discovery_timeout = d(self, "discovery_timeout", 10.0,
