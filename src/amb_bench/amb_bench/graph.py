@@ -17,7 +17,7 @@ import signal
 import subprocess
 import tempfile
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -228,12 +228,15 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
               domain_id: int | None = None,
               extra_parameters: Mapping[str, dict] | None = None,
               record: str | None = None, namespace: str = "",
-              final_diagnostics: bool = False) -> GraphRun:
+              final_diagnostics: bool = False,
+              on_complete: Callable[[EventsExecutor, Node], None] | None = None) -> GraphRun:
     """Run the closed loop as a node graph and return what the collector recorded.
 
     ``namespace``: the rig's namespace (``rig_arguments``); rigs in different namespaces
     run side by side on one domain.  ``final_diagnostics``: wait (up to 5 s) for every
-    node's /diagnostics after the last sample (``GraphRun.diagnostics``).
+    node's /diagnostics after the last sample (``GraphRun.diagnostics``).  ``on_complete``:
+    called with the executor and the collector node once the run is in, while the nodes
+    still run (e.g. to read their parameters).
 
     ``record``: bag folder; the recorder runs as a fourth process (amb_bench.bag).
 
@@ -284,6 +287,8 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
                                               hold_missing_currents=mode == "realtime")
             if final_diagnostics:
                 wait_for_diagnostics(executor, collector, time.monotonic())
+            if on_complete is not None:
+                on_complete(executor, collector)
             wall = collector.last_wall - (collector.first_wall or collector.last_wall)
         except GraphError as error:
             failure = error  # reported below, with the logs the processes leave

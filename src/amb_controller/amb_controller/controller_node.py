@@ -20,23 +20,35 @@ when no valid measurement arrives in time.  A controller that cannot be built at
 from __future__ import annotations
 
 import json
+import math
 import time
 
-from rcl_interfaces.msg import SetParametersResult
+from rcl_interfaces.msg import FloatingPointRange, SetParametersResult
+from rcl_interfaces.msg import Parameter as ParameterMsg
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from amb_controller.excitation import TOPIC_EXCITATION, build_excitation
-from amb_controller.switching import ControllerHost
+from amb_controller.switching import SWITCHABLE_SECTIONS, ControllerHost
 from amb_controller.watchdog import Watchdog
 from amb_interfaces.msg import CoilCurrents, ControllerStatus, Displacement
 from amb_interfaces.srv import SelectController
-from amb_plant import ros_io
+from amb_plant import ros_io, ros_parameters
 from amb_plant.command_source import own_claim
-from amb_plant.config import replace_keys
+from amb_plant.config import replace_keys, schema
 from amb_plant.lti import BEARING_AXES, SENSOR_AXES
 from amb_plant.validation import InputRejected, SampleSequencer
+
+#: config sections the controller does not read (the others' keys are parameters)
+SKIPPED = ros_io.ASSESSMENT_SECTIONS | {"command_source"}
+#: config keys with a node parameter of their own: ``controller`` and ``input``
+OWN_PARAMETER = ("controller.type", "controller.input")
+
+
+def switchable(key: str) -> bool:
+    """A config key set at runtime through the switch (interlock, bumpless transfer)."""
+    return key.split(".")[0] in SWITCHABLE_SECTIONS and key not in OWN_PARAMETER
 
 
 class ControllerNode(Node):
@@ -44,7 +56,8 @@ class ControllerNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__("controller_node", **kwargs)
-        self.config = ros_io.declare_config(self)
+        self.config = ros_io.declare_config(self, lambda section: section not in SKIPPED,
+                                            switchable, OWN_PARAMETER)
         self.input = ros_io.declare(self, "input", self.config.controller.input,
                                     "collocated | raw: which displacement topic to control on",
                                     read_only=True)
@@ -53,22 +66,27 @@ class ControllerNode(Node):
         self.topic = ros_io.TOPIC_COLLOCATED if self.input == "collocated" \
             else ros_io.TOPIC_DISPLACEMENT
         self.axes = BEARING_AXES if self.input == "collocated" else SENSOR_AXES
-        status_period = ros_io.declare(
-            self, "status_period", 1e-2,
-            "sim seconds between /amb/controller_status messages (also sent on saturation)")
-        self.status_every = max(1, round(status_period / self.config.sample_time))
+        self.status_period = ros_io.declare(
+            self, "status_period", 1e-2, "sim seconds [s] between /amb/controller_status "
+            "messages (also sent on saturation)", floating_point_range=[FloatingPointRange(
+                from_value=0.0, to_value=math.inf)])
         config = self.config
         if self.input != config.controller.input:  # the node parameter wins
             config = replace_keys(config, {"controller.input": self.input})
+        name = ros_io.declare(self, "controller", config.controller.type,
+                              "active controller type (config key controller.type); setting "
+                              "it switches (refused if unsafe)")
+        if name != config.controller.type:  # given at start: the controller that runs
+            config = replace_keys(config, {"controller.type": name})
         self.host = ControllerHost(config)
-        ros_io.declare(self, "controller", self.host.name,
-                       "active controller type; setting it switches (refused if unsafe)")
         self.schedule = parse_switch_schedule(ros_io.declare(
             self, "switch_schedule", [], "scripted switches (amb_bench.scenario): JSON "
             "{sample, controller, parameters} each, carried out before that sample",
             read_only=True))
         self.watchdog = Watchdog.from_config(config)
         self.sequencer = SampleSequencer()
+        self.fields = {key: field for key, field in schema().items()
+                       if self.has_parameter(key)}
         self.rejections = ros_io.RejectionLog(self)
         self.last_answer: CoilCurrents | None = None
         self.status = ControllerStatus(active_controller=self.host.name, input_topic=self.topic)
@@ -95,6 +113,10 @@ class ControllerNode(Node):
         self.create_timer(1.0, self.publish_diagnostics, clock=wall)
         self.create_timer(min(0.05, self.watchdog.timeout / 5), self.watch, clock=wall)
         self.get_logger().info(f"{self.host.name} on {self.topic}: {self.describe()}")
+
+    @property
+    def status_every(self) -> int:
+        return max(1, round(self.status_period / self.config.sample_time))
 
     def describe(self) -> str:
         return self.host.active.description or self.host.name
@@ -178,11 +200,7 @@ class ControllerNode(Node):
         started = time.monotonic()
         report = self.host.switch(controller, parameters)
         if report.ok:
-            self._switching_by_service = True
-            try:
-                self.set_parameters([Parameter("controller", value=self.host.name)])
-            finally:
-                self._switching_by_service = False
+            self.show_active_parameters()
             self.switched(f"sample {sample}: {report.message}", started, announce=False)
             self._announce = True
         else:
@@ -207,11 +225,7 @@ class ControllerNode(Node):
             return self.refuse(response, "error", f"refused: {error}")
         if not report.ok:
             return self.refuse(response, "refused", report.message)
-        self._switching_by_service = True
-        try:
-            self.set_parameters([Parameter("controller", value=self.host.name)])
-        finally:
-            self._switching_by_service = False
+        self.show_active_parameters()
         self.switched(report.message, started)
         response.ok, response.message = True, report.message
         return response
@@ -223,18 +237,48 @@ class ControllerNode(Node):
         response.ok, response.message = False, message
         return response
 
+    def show_active_parameters(self) -> None:
+        """After a service or scheduled switch: ``controller`` and the switchable keys show
+        the active controller's config (a dump reproduces what runs)."""
+        config = self.host.active_config
+        values = [Parameter("controller", value=self.host.name)] + [
+            Parameter.from_parameter_msg(ParameterMsg(
+                name=key, value=ros_parameters.to_parameter(field, value)))
+            for key, field in self.fields.items()
+            if switchable(key) and (value := ros_parameters.config_value(config, key)) is not None]
+        self._switching_by_service = True
+        try:
+            self.set_parameters(values)
+        finally:
+            self._switching_by_service = False
+
     def on_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
-        """``controller`` set: the same switch as the service, refused with the reason."""
+        """``controller`` and the switchable config keys: one strict switch (as the service,
+        refused with the reason; nothing changes then); ``status_period`` takes effect at
+        once; every other parameter is read-only."""
+        if self._switching_by_service:
+            return SetParametersResult(successful=True)
+        name, changes = self.host.name, {}
         for parameter in parameters:
-            if parameter.name != "controller" or self._switching_by_service \
-                    or parameter.value == self.host.name:
-                continue
+            if parameter.name == "controller":
+                name = str(parameter.value)
+            elif switchable(parameter.name):
+                try:
+                    value = ros_parameters.from_parameter(self.fields[parameter.name],
+                                                          parameter.value)
+                except ValueError as error:
+                    return SetParametersResult(successful=False, reason=str(error))
+                changes[parameter.name] = json.dumps(value)
+        if name != self.host.name or changes:
             started = time.monotonic()
-            report = self.host.switch(str(parameter.value))
+            report = self.host.switch(name, changes)
             if not report.ok:
                 self.requests_refused["parameter"] = self.requests_refused.get("parameter", 0) + 1
                 return SetParametersResult(successful=False, reason=report.message)
             self.switched(report.message, started)
+        for parameter in parameters:
+            if parameter.name == "status_period":
+                self.status_period = parameter.value
         return SetParametersResult(successful=True)
 
     def switched(self, message: str, started: float, announce: bool = True) -> None:
@@ -252,6 +296,7 @@ class ControllerNode(Node):
         host, dog = self.host, self.watchdog
         self.pub_diag.publish(ros_io.diagnostics_msg(self, level, host.name, {
             "active_controller": host.name, "input_topic": self.topic,
+            "status_period": self.status_period,
             "command_source": self.source,
             "processed": self.status.processed, "duplicates": self.duplicates,
             "saturated_samples": self.saturated_samples,

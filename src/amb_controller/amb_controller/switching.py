@@ -45,7 +45,7 @@ from amb_controller.interface import Controller, ControlOutput, DiscreteControll
 from amb_controller.lqr import bench_measurement, closed_loop_eigenvalues
 from amb_controller.registry import build_controller
 from amb_observer.recollocation import ObserverRecollocation, build_recollocation
-from amb_plant.config import SCHEMA, BenchConfig, ConfigError, replace_keys
+from amb_plant.config import BenchConfig, ConfigError, replace_keys, schema
 from amb_plant.disturbance import SpeedProfile
 from amb_plant.lti import discretize
 from amb_plant.models import plant_model
@@ -90,19 +90,24 @@ class Interlock:
         return -math.log(self.spectral_radius) / self.sample_time
 
 
+#: config sections a switch may change (the controllers' own keys)
+SWITCHABLE_SECTIONS = ("controller", "smc")
+
+
 def candidate_config(config: BenchConfig, controller: str,
                      parameters: Mapping[str, str]) -> BenchConfig:
     """``config`` with ``controller.type`` = controller and the request's parameters.
 
-    A parameter key is a ``controller.*`` key, with or without the ``controller.`` prefix;
-    its value is YAML text (``"2400"``, ``"true"``).  Other keys cannot be switched.
+    A parameter key is a ``controller.*`` key, with or without the ``controller.`` prefix,
+    or a key of another SWITCHABLE_SECTIONS section (``smc.lambda``); its value is YAML text
+    (``"2400"``, ``"true"``).  Other keys cannot be switched.
     """
     values: dict[str, object] = {"controller.type": controller}
     for key, text in parameters.items():
-        dotted = key if key.startswith("controller.") else f"controller.{key}"
-        if dotted not in SCHEMA or dotted == "controller.input":
+        dotted = key if key.split(".")[0] in SWITCHABLE_SECTIONS else f"controller.{key}"
+        if dotted not in schema() or dotted == "controller.input":
             raise ConfigError(f"{key}: not a switchable controller key (controller.* except "
-                              "controller.input)")
+                              "controller.input, smc.*)")
         try:
             values[dotted] = yaml.safe_load(text)
         except yaml.YAMLError:

@@ -11,8 +11,10 @@ parameter ``command_source.node``): currents of any other source are ignored and
 from __future__ import annotations
 
 import numpy as np
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
 from amb_interfaces.msg import CoilCurrents, Displacement
 from amb_observer.recollocation import build_recollocation
@@ -20,13 +22,16 @@ from amb_plant import ros_io
 from amb_plant.lti import BEARING_AXES
 from amb_plant.validation import InputRejected
 
+#: config sections the recollocation does not read (the others' keys: read-only parameters)
+SKIPPED = ros_io.CONTROLLER_SECTIONS | ros_io.ASSESSMENT_SECTIONS
+
 
 class RecollocationNode(Node):
     """Thin ROS wrapper of the recollocation of the config (static or observer)."""
 
     def __init__(self, **kwargs) -> None:
         super().__init__("recollocation_node", **kwargs)
-        self.config = ros_io.declare_config(self)
+        self.config = ros_io.declare_config(self, lambda section: section not in SKIPPED)
         self.recollocation = build_recollocation(self.config)
         self.currents = np.zeros(len(BEARING_AXES))  # observer input u, last heard
         self.currents_sample = -1
@@ -48,8 +53,16 @@ class RecollocationNode(Node):
         self.command_source = self.currents_input.source
         self.create_timer(1.0, self.publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.add_on_set_parameters_callback(self.on_parameters)
         self.get_logger().info(f"{self.recollocation.mode} recollocation, "
                                f"P = {self.recollocation.plane_matrix.tolist()}")
+
+    def on_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
+        """``wait_for_currents`` while running (every other parameter is read-only)."""
+        for parameter in parameters:
+            if parameter.name == "wait_for_currents":
+                self.wait_for_currents = parameter.value
+        return SetParametersResult(successful=True)
 
     def on_displacement(self, msg: Displacement) -> None:
         if (self.recollocation.dynamic and self.wait_for_currents
@@ -81,6 +94,7 @@ class RecollocationNode(Node):
             else ros_io.OK
         self.pub_diag.publish(ros_io.diagnostics_msg(self, level, self.recollocation.mode, {
             "processed": self.processed, "rejected": self.rejections.total,
+            "wait_for_currents": self.wait_for_currents,
             "command_source": self.command_source.active or "",
             "ignored_currents": self.command_source.ignored_total,
             "ignored_reasons": self.command_source.report(),

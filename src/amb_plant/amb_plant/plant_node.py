@@ -13,8 +13,10 @@ import math
 import time
 
 from builtin_interfaces.msg import Time
+from rcl_interfaces.msg import FloatingPointRange, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from amb_interfaces.msg import CoilCurrents, PlantState
@@ -22,6 +24,14 @@ from amb_plant import ros_io
 from amb_plant.lti import BEARING_AXES, SENSOR_AXES
 from amb_plant.simulator import PlantDiverged, PlantSimulator
 from amb_plant.validation import InputRejected
+
+
+def positive_range() -> FloatingPointRange:
+    return FloatingPointRange(from_value=1e-9, to_value=math.inf)
+
+
+def non_negative_range() -> FloatingPointRange:
+    return FloatingPointRange(from_value=0.0, to_value=math.inf)
 
 
 def parse_impulses(items: list[str]) -> dict[str, float]:
@@ -53,34 +63,48 @@ def parse_impulse_schedule(items: list[str]) -> dict[int, dict[str, float]]:
     return schedule
 
 
+#: config sections the plant does not read (every key of the others is a read-only parameter)
+SKIPPED = ros_io.CONTROLLER_SECTIONS | ros_io.ASSESSMENT_SECTIONS | {"recollocation"}
+#: parameters the plant can change while running (on_parameters); all others are read-only
+RUNTIME = ("duration", "lockstep_timeout", "clock_period")
+
+
 class PlantNode(Node):
     """Thin ROS wrapper of :class:`PlantSimulator`."""
 
     def __init__(self, **kwargs) -> None:
         super().__init__("plant_node", **kwargs)
-        self.config = ros_io.declare_config(self)
+        self.config = ros_io.declare_config(self, lambda section: section not in SKIPPED)
         d = ros_io.declare
         self.mode = d(self, "mode", "lockstep", "lockstep | realtime", read_only=True)
         if self.mode not in ("lockstep", "realtime"):
             raise ValueError(f"mode: must be lockstep or realtime, got {self.mode!r}")
         self.timeout = d(self, "lockstep_timeout", 1.0,
-                         "wall seconds to wait for the currents of a sample before re-sending it")
-        self.duration = d(self, "duration", 0.0, "sim seconds to run; 0 runs until stopped")
+                         "wall seconds [s] to wait for the currents of a sample before "
+                         "re-sending it", floating_point_range=[positive_range()])
+        self.duration = d(self, "duration", 0.0, "sim seconds [s] to run; 0 runs until stopped "
+                          "(set while running: the run ends there; refused once complete)",
+                          floating_point_range=[non_negative_range()])
         self.min_state_subscribers = d(self, "min_state_subscribers", 0,
-                                       "lockstep start waits for this many /amb/state readers")
+                                       "lockstep start waits for this many /amb/state readers",
+                                       read_only=True)
         self.state_readers = list(d(
             self, "state_readers", [],
             "node names the start waits for as /amb/state readers (amb run: its collector and "
-            "recorder; other readers, e.g. an external amb record, do not start the plant)"))
-        impulses = parse_impulses(d(self, "impulses", [], "force impulses AXIS=N_s at t = 0"))
+            "recorder; other readers, e.g. an external amb record, do not start the plant)",
+            read_only=True))
+        impulses = parse_impulses(d(self, "impulses", [],
+                                    "force impulses AXIS=N_s [N s] at t = 0", read_only=True))
         self.impulse_schedule = parse_impulse_schedule(d(
-            self, "impulse_schedule", [], "scripted impulses SAMPLE:AXIS=N_s at sample SAMPLE"))
+            self, "impulse_schedule", [], "scripted impulses SAMPLE:AXIS=N_s [N s] at sample "
+            "SAMPLE", read_only=True))
         self.start_delay = d(self, "start_delay", 0.0,
-                             "wall seconds between a connected graph and the first sample")
+                             "wall seconds [s] between a connected graph and the first sample",
+                             read_only=True)
         self.ready_since: float | None = None
-        clock_period = d(self, "clock_period", 1e-2,
-                         "sim seconds between /clock messages (at least one sample)")
-        self.clock_every = max(1, round(clock_period / self.config.sample_time))
+        self.clock_every = self.samples_per_clock(d(
+            self, "clock_period", 1e-2, "sim seconds [s] between /clock messages (at least one "
+            "sample)", floating_point_range=[non_negative_range()]))
 
         self.sim = PlantSimulator(self.config)
         self.coordinates = list(self.sim.model.coordinates)
@@ -88,8 +112,7 @@ class PlantNode(Node):
             self.sim.apply_impulse(axis, impulse)
         self.apply_scheduled()
         self.dt_ns = ros_io.sample_time_ns(self.config)
-        self.last_samples = round(self.duration / self.config.sample_time) \
-            if self.duration > 0 else None
+        self.last_samples = self.samples_in(self.duration)
         self.currents = [0.0] * len(BEARING_AXES)
         self.answered = -1  # last sample whose currents arrived
         self.started = False
@@ -118,9 +141,38 @@ class PlantNode(Node):
         else:
             self.create_timer(self.config.sample_time, self.realtime_tick, clock=wall)
         self.create_timer(1.0, self.publish_diagnostics, clock=wall)
+        self.add_on_set_parameters_callback(self.on_parameters)
         self.get_logger().info(
             f"plant {self.config.source}: {self.mode}, sample {self.config.sample_time} s, "
             f"{self.config.substeps} integration steps per sample")
+
+    # --- parameters -----------------------------------------------------------------------
+    def samples_in(self, duration: float) -> int | None:
+        return round(duration / self.config.sample_time) if duration > 0 else None
+
+    def samples_per_clock(self, period: float) -> int:
+        return max(1, round(period / self.config.sample_time))
+
+    def on_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
+        """``duration``, ``lockstep_timeout``, ``clock_period`` while running (the others are
+        read-only); a duration that ends before the present sample, or after a completed run,
+        is refused."""
+        changes = {p.name: p.value for p in parameters if p.name in RUNTIME}
+        if "duration" in changes:
+            end = self.samples_in(changes["duration"])
+            if self.finished:
+                return SetParametersResult(successful=False, reason=(
+                    f"the run is complete (sample {self.sim.sample}); duration is final"))
+            if end is not None and end < self.sim.sample:
+                return SetParametersResult(successful=False, reason=(
+                    f"duration {changes['duration']} s ends at sample {end}, before the "
+                    f"present sample {self.sim.sample}"))
+            self.duration, self.last_samples = changes["duration"], end
+        if "lockstep_timeout" in changes:
+            self.timeout = changes["lockstep_timeout"]
+        if "clock_period" in changes:
+            self.clock_every = self.samples_per_clock(changes["clock_period"])
+        return SetParametersResult(successful=True)
 
     # --- lockstep ---------------------------------------------------------------------------
     def graph_ready(self) -> bool:

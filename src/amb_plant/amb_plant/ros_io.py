@@ -8,7 +8,7 @@ from __future__ import annotations
 import gc
 import time
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import rclpy
@@ -22,6 +22,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from amb_interfaces.msg import CoilCurrents, Displacement
+from amb_plant import ros_parameters
 from amb_plant.command_source import DEFAULT_NODE, CommandSource, PublisherNodes, qualified
 from amb_plant.config import BenchConfig, load_config
 from amb_plant.validation import InputRejected, check_axis_signal, check_vector
@@ -52,22 +53,43 @@ BENCH_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
                        history=HistoryPolicy.KEEP_LAST, depth=1000)
 
 
+#: config sections of the controller (controller_node); no other node reads them
+CONTROLLER_SECTIONS = frozenset({"controller", "smc", "switching", "watchdog", "excitation"})
+#: config sections of the offline assessment (``amb assess``): no node reads them
+ASSESSMENT_SECTIONS = frozenset({"assessment"})
+
+
 def declare(node: Node, name: str, default, description: str, **constraints):
-    """Declare one parameter with a descriptor and return its value."""
+    """Declare one parameter with a descriptor and return its value (an integer given for a
+    float parameter is taken as the float; an empty list default is an empty string array)."""
     descriptor = ParameterDescriptor(description=description, **constraints)
+    if isinstance(default, float):
+        ros_parameters.given_as_double(node, name)
     if isinstance(default, list) and not default:  # an empty list has no type of its own
-        return node.declare_parameter(name, Parameter.Type.STRING_ARRAY, descriptor).value or []
+        return list(ros_parameters.declare_value(node, name, [], descriptor,
+                                                 Parameter.Type.STRING_ARRAY))
     return node.declare_parameter(name, default, descriptor).value
 
 
-def declare_config(node: Node) -> BenchConfig:
-    """Parameters ``config`` (built-in name or YAML path) and ``overrides`` -> validated config."""
+def declare_config(node: Node, sections: Callable[[str], bool] | None = None,
+                   runtime: Callable[[str], bool] = lambda key: False,
+                   skip: Sequence[str] = ()) -> BenchConfig:
+    """Parameters ``config`` (built-in name or YAML path) and ``overrides`` -> validated config.
+
+    ``sections``: the top-level config sections the node reads; their keys become parameters
+    (``amb_plant.ros_parameters.declare_config_keys``: ``runtime`` keys are not read-only,
+    ``skip`` keys are not declared) and values given for them replace the config's.
+    """
     name = declare(node, "config", "rigid_seed000",
                    "bench config: built-in name or path to a YAML file", read_only=True)
     overrides = declare(node, "overrides", [],
                         "config overrides KEY=VALUE with dotted keys and YAML values",
                         read_only=True)
-    return load_config(name, overrides)
+    ros_parameters.take_ints_as_doubles(node)
+    config = load_config(name, overrides)
+    if sections is None:
+        return config
+    return ros_parameters.declare_config_keys(node, config, sections, runtime, skip)
 
 
 def stamp(sample: int, sample_time_ns: int) -> Time:
