@@ -6,10 +6,10 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
+from test_graph import assert_same_trajectory
 
 from amb_bench.graph import rig_arguments, run_graph
 from amb_bench.simulation import simulate
-from test_graph import assert_same_trajectory
 
 DURATION = 0.02
 RIGS = {  # namespace: (overrides, impulses): two different configs
@@ -35,7 +35,7 @@ def test_two_rigs_share_one_domain(domain_id):
         return run, simulate(config, DURATION, impulses)
 
     with ThreadPoolExecutor(2) as pool:
-        runs = dict(zip(RIGS, pool.map(rig, RIGS)))
+        runs = dict(zip(RIGS, pool.map(rig, RIGS), strict=True))
     for namespace, (run, library) in runs.items():
         print(namespace, {n: {k: v for k, v in d.items() if k.startswith(("ignored", "rej"))}
                           for n, d in run.diagnostics.items()})

@@ -8,7 +8,6 @@ import time
 import numpy as np
 import pytest
 import yaml
-
 from test_graph import assert_same_trajectory
 
 pytestmark = pytest.mark.graph
@@ -40,7 +39,7 @@ def dump(executor, probe, node_name: str) -> dict:
     names = list(call(executor, client.list_parameters()).result.names)
     values = call(executor, client.get_parameters(names)).values
     assert len(values) == len(names)  # an unset parameter would empty the whole answer
-    return {name: python_value(v) for name, v in zip(names, values)}
+    return {name: python_value(v) for name, v in zip(names, values, strict=True)}
 
 
 def changed(value, name: str):
@@ -86,7 +85,7 @@ def _config_value(config, key):
 
 def same(a, b) -> bool:
     if isinstance(a, list) or isinstance(b, list):
-        return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b))
+        return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b, strict=True))
     if isinstance(a, float) or isinstance(b, float):
         return math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-12)
     return a == b
@@ -115,7 +114,7 @@ def test_every_parameter_get_describe_set(ros_graph):
         shown = effects(node)
         described = call(executor, client.describe_parameters(list(values))).descriptors
         accepted, refused = [], []
-        for (key, value), descriptor in zip(values.items(), described):
+        for (key, value), descriptor in zip(values.items(), described, strict=True):
             assert descriptor.description or key in RCLPY_OWN, f"{name} {key}: no description"
             if key in fields:
                 field = fields[key]

@@ -246,6 +246,8 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
     impulses = dict(impulses or {})
     domain_id = isolated_domain_id() if domain_id is None else domain_id
     params = node_parameters(config, overrides, duration, impulses, mode)
+    for name in params:
+        params[name]["autostart"] = False  # the runner drives the transitions (bring_up)
     for name, values in (extra_parameters or {}).items():
         params[name].update(values)
     last_sample = round(duration / config.sample_time)
@@ -277,6 +279,7 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
                 nodes.extend(in_process_nodes(params, context, namespace))
             for node in nodes:
                 executor.add_node(node)
+            bring_up(executor, collector, [name for _, name in NODES], children)
             nodes_only = {k: v for k, v in children.items() if k != "recorder_node"}
             spin_until_complete(executor, collector, last_sample, nodes_only, timeout,
                                 need_currents=mode == "lockstep")
@@ -306,6 +309,41 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
     return GraphRun(trajectory, wall, domain_id, rig_namespace(namespace),
                     {name: values for name, (_, values) in collector.diagnostics.items()},
                     logs, collector.controller_status, collector.scheduled_refused)
+
+
+def bring_up(executor: EventsExecutor, collector: Node, names: Sequence[str],
+             children: Mapping[str, subprocess.Popen], timeout: float = 60.0) -> None:
+    """Configure, then activate each managed node through its lifecycle services."""
+    from lifecycle_msgs.srv import ChangeState
+
+    clients = {name: collector.create_client(ChangeState, f"{collector.rig}/{name}/change_state")
+               for name in names}
+    deadline = time.monotonic() + timeout
+    try:
+        for label in ("configure", "activate"):
+            for name, client in clients.items():
+                while not client.service_is_ready():
+                    check_alive(children, deadline, f"{name}: no lifecycle service")
+                    executor.spin_once(timeout_sec=0.05)
+                request = ChangeState.Request()
+                request.transition.label = label
+                future = client.call_async(request)
+                while not future.done():
+                    check_alive(children, deadline, f"{name}: no answer to {label}")
+                    executor.spin_once(timeout_sec=0.05)
+                if not future.result().success:
+                    raise GraphError(f"{name}: {label} failed (its log says why)")
+    finally:
+        for client in clients.values():
+            collector.destroy_client(client)
+
+
+def check_alive(children: Mapping[str, subprocess.Popen], deadline: float, waiting: str) -> None:
+    for name, child in children.items():
+        if child.poll() is not None:
+            raise GraphError(f"{name} exited with code {child.returncode} at start")
+    if time.monotonic() > deadline:
+        raise GraphError(f"{waiting} within the start-up time")
 
 
 def wait_for_diagnostics(executor: EventsExecutor, collector: RunCollector, since: float,

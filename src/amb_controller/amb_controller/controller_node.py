@@ -23,10 +23,10 @@ import json
 import math
 import time
 
+import numpy as np
 from rcl_interfaces.msg import FloatingPointRange, SetParametersResult
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from amb_controller.excitation import TOPIC_EXCITATION, build_excitation
@@ -51,11 +51,16 @@ def switchable(key: str) -> bool:
     return key.split(".")[0] in SWITCHABLE_SECTIONS and key not in OWN_PARAMETER
 
 
-class ControllerNode(Node):
-    """Thin ROS wrapper of the controller library."""
+class ControllerNode(ros_io.ManagedNode):
+    """Thin ROS wrapper of the controller library (managed: ``ros_io.ManagedNode``;
+    deactivate lands the rotor, activate lifts it again)."""
 
     def __init__(self, **kwargs) -> None:
+        self.landing: tuple[int | None, np.ndarray] | None = None  # (first sample, from)
         super().__init__("controller_node", **kwargs)
+
+    def configure_node(self) -> None:
+        """Config, controller host, watchdog, topics, service."""
         self.config = ros_io.declare_config(self, lambda section: section not in SKIPPED,
                                             switchable, OWN_PARAMETER)
         self.input = ros_io.declare(self, "input", self.config.controller.input,
@@ -108,7 +113,9 @@ class ControllerNode(Node):
             ros_io.DiagnosticArray, ros_io.TOPIC_DIAGNOSTICS, 10)
         self.create_subscription(Displacement, self.topic, self.on_displacement, ros_io.BENCH_QOS)
         self.create_service(SelectController, ros_io.SERVICE_SELECT_CONTROLLER, self.on_select)
-        self.add_on_set_parameters_callback(self.on_parameters)
+        self.landing_time = ros_io.declare(
+            self, "landing_time", 0.02, "sim seconds [s] over which deactivate ramps the "
+            "currents to zero (the rotor lands on its touchdown bearings)", read_only=True)
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0, self.publish_diagnostics, clock=wall)
         self.create_timer(min(0.05, self.watchdog.timeout / 5), self.watch, clock=wall)
@@ -120,6 +127,36 @@ class ControllerNode(Node):
 
     def describe(self) -> str:
         return self.host.active.description or self.host.name
+
+    # --- lifecycle ----------------------------------------------------------------------
+    def deactivate_node(self) -> None:
+        """Land the rotor: from the next sample the currents ramp from the last ones to zero
+        over ``landing_time``, then stay zero; each sample is still answered (lockstep)."""
+        self.landing = (None, self.host.last_current.copy())
+        self.get_logger().warn(f"deactivated: landing the rotor over {self.landing_time:g} s")
+
+    def activate_node(self) -> None:
+        """Lift the rotor again: the controller continues from the last measurement and the
+        last (landing) current, bumpless."""
+        self.watchdog.feed(time.monotonic())  # the measurements never stopped
+        if self.landing is not None:
+            self.landing = None
+            self.host.hold(self.host.last_current)
+            self.get_logger().info(f"activated: {self.host.name} takes the rotor up")
+
+    def land(self, msg: Displacement, position: np.ndarray, velocity) -> None:
+        """One landing sample: the ramped current, no controller update."""
+        first, start = self.landing
+        if first is None:
+            first = msg.sample
+            self.landing = (first, start)
+        elapsed = (msg.sample - first + 1) * self.config.sample_time
+        fraction = max(0.0, 1.0 - elapsed / self.landing_time) if self.landing_time > 0 else 0.0
+        currents = start * fraction
+        self.host.observe(position, velocity, currents)
+        self.last_answer = ros_io.currents_msg(msg.sample, msg.header.stamp, BEARING_AXES,
+                                               currents, self.source)
+        self.pub.publish(self.last_answer)
 
     # --- samples ------------------------------------------------------------------------
     def on_displacement(self, msg: Displacement) -> None:
@@ -133,6 +170,10 @@ class ControllerNode(Node):
         if kind == "duplicate" and self.last_answer is not None:
             self.duplicates += 1
             self.pub.publish(self.last_answer)
+            return
+        if not self.running:
+            if self.landing is not None:
+                self.land(msg, position, velocity)
             return
         if self.watchdog.feed(time.monotonic()):
             self.recover(msg.sample)
@@ -165,6 +206,8 @@ class ControllerNode(Node):
     # --- watchdog -----------------------------------------------------------------------
     def watch(self) -> None:
         """Safe output while no valid measurement arrives within the watchdog time."""
+        if not self.running:
+            return
         if self.watchdog.check(time.monotonic()):
             self.get_logger().error(
                 f"watchdog: no valid measurement on {self.topic} for "

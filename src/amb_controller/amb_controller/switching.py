@@ -249,6 +249,15 @@ class ControllerHost:
             self.last_current = currents
             return ControlOutput(currents, output.saturated or bool(np.any(currents != raw)))
 
+    def observe(self, position: np.ndarray, velocity: np.ndarray | None,
+                current: np.ndarray) -> None:
+        """A sample someone else answered (a landing ramp): the last measurement and current
+        a later ``hold`` continues from."""
+        with self._lock:
+            self.last_position = np.array(position, dtype=float)
+            self.last_velocity = None if velocity is None else np.array(velocity, dtype=float)
+            self.last_current = np.array(current, dtype=float)
+
     def hold(self, current: np.ndarray) -> None:
         """A current applied by someone else (the watchdog's safe output): continue from it."""
         with self._lock:

@@ -13,7 +13,6 @@ from __future__ import annotations
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from amb_interfaces.msg import CoilCurrents, Displacement
@@ -26,11 +25,15 @@ from amb_plant.validation import InputRejected
 SKIPPED = ros_io.CONTROLLER_SECTIONS | ros_io.ASSESSMENT_SECTIONS
 
 
-class RecollocationNode(Node):
-    """Thin ROS wrapper of the recollocation of the config (static or observer)."""
+class RecollocationNode(ros_io.ManagedNode):
+    """Thin ROS wrapper of the recollocation of the config (static or observer; managed:
+    ``ros_io.ManagedNode``)."""
 
     def __init__(self, **kwargs) -> None:
         super().__init__("recollocation_node", **kwargs)
+
+    def configure_node(self) -> None:
+        """Config, recollocation, topics."""
         self.config = ros_io.declare_config(self, lambda section: section not in SKIPPED)
         self.recollocation = build_recollocation(self.config)
         self.currents = np.zeros(len(BEARING_AXES))  # observer input u, last heard
@@ -53,7 +56,6 @@ class RecollocationNode(Node):
         self.command_source = self.currents_input.source
         self.create_timer(1.0, self.publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.add_on_set_parameters_callback(self.on_parameters)
         self.get_logger().info(f"{self.recollocation.mode} recollocation, "
                                f"P = {self.recollocation.plane_matrix.tolist()}")
 
@@ -65,6 +67,8 @@ class RecollocationNode(Node):
         return SetParametersResult(successful=True)
 
     def on_displacement(self, msg: Displacement) -> None:
+        if not self.running:
+            return
         if (self.recollocation.dynamic and self.wait_for_currents
                 and msg.sample > 0 and self.currents_sample != msg.sample - 1):
             self.pending = msg  # its input u (currents of sample k-1) is still on its way
@@ -81,7 +85,7 @@ class RecollocationNode(Node):
 
     def on_currents(self, msg: CoilCurrents) -> None:
         currents = self.currents_input.read(msg, BEARING_AXES)
-        if currents is None:
+        if currents is None or not self.running:
             return  # rejected, or not the plant's command source (counted either way)
         self.currents = currents
         self.currents_sample = msg.sample

@@ -15,7 +15,6 @@ import time
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import FloatingPointRange, SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 
@@ -69,11 +68,14 @@ SKIPPED = ros_io.CONTROLLER_SECTIONS | ros_io.ASSESSMENT_SECTIONS | {"recollocat
 RUNTIME = ("duration", "lockstep_timeout", "clock_period")
 
 
-class PlantNode(Node):
-    """Thin ROS wrapper of :class:`PlantSimulator`."""
+class PlantNode(ros_io.ManagedNode):
+    """Thin ROS wrapper of :class:`PlantSimulator` (managed: ``ros_io.ManagedNode``)."""
 
     def __init__(self, **kwargs) -> None:
         super().__init__("plant_node", **kwargs)
+
+    def configure_node(self) -> None:
+        """Config, simulator, topics and timers."""
         self.config = ros_io.declare_config(self, lambda section: section not in SKIPPED)
         d = ros_io.declare
         self.mode = d(self, "mode", "lockstep", "lockstep | realtime", read_only=True)
@@ -141,7 +143,6 @@ class PlantNode(Node):
         else:
             self.create_timer(self.config.sample_time, self.realtime_tick, clock=wall)
         self.create_timer(1.0, self.publish_diagnostics, clock=wall)
-        self.add_on_set_parameters_callback(self.on_parameters)
         self.get_logger().info(
             f"plant {self.config.source}: {self.mode}, sample {self.config.sample_time} s, "
             f"{self.config.substeps} integration steps per sample")
@@ -198,9 +199,15 @@ class PlantNode(Node):
         self.ready_since = self.ready_since or time.monotonic()
         return time.monotonic() - self.ready_since >= delay
 
+    def activate_node(self) -> None:
+        """Resume: the present sample again (lockstep), so the loop goes on from it."""
+        self.waiting_since = time.monotonic()
+        if self.started and not self.finished and self.mode == "lockstep":
+            self.publish_sample()
+
     def lockstep_watch(self) -> None:
         """Start once the graph is connected; re-send a sample whose answer is overdue."""
-        if self.finished:
+        if self.finished or not self.running:
             return
         if not self.started:
             if self.graph_ready_for(self.start_delay):
@@ -221,7 +228,7 @@ class PlantNode(Node):
 
     def on_currents(self, msg: CoilCurrents) -> None:
         currents = self.currents_input.read(msg, BEARING_AXES)
-        if currents is None:
+        if currents is None or not self.running:
             return
         if self.mode == "realtime":
             self.currents, self.answered = currents, msg.sample
@@ -241,7 +248,7 @@ class PlantNode(Node):
     # --- realtime -------------------------------------------------------------------------
     def realtime_tick(self) -> None:
         """One sample period of wall time: hold the latest currents, step, publish."""
-        if self.finished:
+        if self.finished or not self.running:
             return
         if not self.started:
             self.started = self.graph_ready()

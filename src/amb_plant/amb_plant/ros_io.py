@@ -14,9 +14,10 @@ import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -62,6 +63,8 @@ ASSESSMENT_SECTIONS = frozenset({"assessment"})
 def declare(node: Node, name: str, default, description: str, **constraints):
     """Declare one parameter with a descriptor and return its value (an integer given for a
     float parameter is taken as the float; an empty list default is an empty string array)."""
+    if node.has_parameter(name):  # configured again after a cleanup
+        return node.get_parameter(name).value
     descriptor = ParameterDescriptor(description=description, **constraints)
     if isinstance(default, float):
         ros_parameters.given_as_double(node, name)
@@ -85,7 +88,9 @@ def declare_config(node: Node, sections: Callable[[str], bool] | None = None,
     overrides = declare(node, "overrides", [],
                         "config overrides KEY=VALUE with dotted keys and YAML values",
                         read_only=True)
-    ros_parameters.take_ints_as_doubles(node)
+    if not getattr(node, "_takes_ints_as_doubles", False):
+        ros_parameters.take_ints_as_doubles(node)
+        node._takes_ints_as_doubles = True
     config = load_config(name, overrides)
     if sections is None:
         return config
@@ -192,6 +197,91 @@ class CurrentsInput:
                 f"({self.source.reasons.get(msg.header.frame_id)}), applying "
                 f"{self.source.active or '(none)'}", throttle_duration_sec=1.0)
         return None
+
+
+ENTITIES = ("publishers", "subscriptions", "timers", "services", "clients")
+
+
+class ManagedNode(LifecycleNode):
+    """A bench node as a ROS 2 managed (lifecycle) node.
+
+    configure: ``configure_node()`` loads and validates the config, builds the model,
+    observer or controller and creates the node's topics; an error leaves the node
+    unconfigured with the reason (logged, ``configure_error``).  activate: ``running`` is
+    true and the loop runs (``activate_node``); deactivate: ``deactivate_node``; cleanup and
+    shutdown destroy what configure created.  Parameter ``autostart`` (default true):
+    configure and activate at start, so a plain ``ros2 run`` closes the loop (a configure
+    error then ends the node with the reason).
+    """
+
+    def __init__(self, name: str, **kwargs) -> None:
+        super().__init__(name, **kwargs)
+        self.running = False
+        self.configured = False
+        self.configure_error = ""
+        self._base = {kind: set(getattr(self, kind)) for kind in ENTITIES}
+        self.add_on_set_parameters_callback(self._on_parameters)
+        if declare(self, "autostart", True, "configure and activate at start (false: wait "
+                   "for the lifecycle transitions, ~/change_state)", read_only=True):
+            if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+                raise ValueError(self.configure_error)
+            self.trigger_activate()
+
+    def configure_node(self) -> None:
+        """Load, validate, build; create publishers, subscriptions, timers (raise on error)."""
+
+    def activate_node(self) -> None:
+        """The loop starts (or resumes)."""
+
+    def deactivate_node(self) -> None:
+        """The loop stops."""
+
+    def on_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
+        """A parameter set while configured: take effect or refuse with the reason."""
+        return SetParametersResult(successful=True)
+
+    def _on_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
+        if not self.configured:  # read at configure
+            return SetParametersResult(successful=True)
+        return self.on_parameters(parameters)
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        try:
+            self.configure_node()
+        except Exception as error:  # the reason is the answer; the node stays unconfigured
+            self.configure_error = f"{type(error).__name__}: {error}" \
+                if not isinstance(error, ValueError) else str(error)
+            self.get_logger().error(f"configure failed: {self.configure_error}")
+            self.release()
+            return TransitionCallbackReturn.FAILURE
+        self.configured, self.configure_error = True, ""
+        return super().on_configure(state)
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.running = True
+        self.activate_node()
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.running = False
+        self.deactivate_node()
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.release()
+        return super().on_cleanup(state)
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.running = False
+        self.release()
+        return super().on_shutdown(state)
+
+    def release(self) -> None:
+        """Destroy the publishers, subscriptions, timers, services configure created."""
+        self.configured = False
+        for kind, base in self._base.items():
+            for entity in set(getattr(self, kind)) - base:
+                getattr(self, f"destroy_{kind[:-1]}")(entity)
 
 
 def diagnostics_msg(node: Node, level: int, message: str, values: dict) -> DiagnosticArray:

@@ -167,6 +167,11 @@ def declare_config_keys(node: Node, config: BenchConfig, sections: Callable[[str
         if field.kind in ("float", "floats"):
             given_as_double(node, key)
         value = config_value(config, key)
+        if node.has_parameter(key):  # configured again after a cleanup: the present value
+            declared = from_parameter(field, node.get_parameter(key).value)
+            if declared != value:
+                given[key] = declared
+            continue
         if value is None and key not in overrides:
             continue  # optional, not set: declared once given
         if value is None:
