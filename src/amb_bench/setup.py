@@ -33,8 +33,8 @@ setup(
     entry_points={
         'console_scripts': [
             'amb = amb_bench.cli:main',
-            'recorder_node = amb_bench.bag.recorder_node:main',
-            'replay_node = amb_bench.bag.replay_node:main',
+            'recorder_node = amb_plant.node_start:recorder_node',
+            'replay_node = amb_plant.node_start:replay_node',
         ],
     },
 )

@@ -19,7 +19,7 @@ setup(
     extras_require={'test': ['pytest']},
     entry_points={
         'console_scripts': [
-            'controller_node = amb_controller.controller_node:main',
+            'controller_node = amb_plant.node_start:controller_node',
         ],
         # controller.type -> factory(config) -> controller (amb_controller.registry)
         'amb_controller.controllers': [

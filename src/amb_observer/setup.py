@@ -19,7 +19,7 @@ setup(
     extras_require={'test': ['pytest']},
     entry_points={
         'console_scripts': [
-            'recollocation_node = amb_observer.recollocation_node:main',
+            'recollocation_node = amb_plant.node_start:recollocation_node',
         ],
     },
 )

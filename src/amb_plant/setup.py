@@ -21,7 +21,7 @@ setup(
     extras_require={'test': ['pytest']},
     entry_points={
         'console_scripts': [
-            'plant_node = amb_plant.plant_node:main',
+            'plant_node = amb_plant.node_start:plant_node',
         ],
         # model: name -> model class (amb_plant.models)
         'amb_plant.models': [

@@ -1,0 +1,59 @@
+"""SIGINT at random moments of running node graphs: every node ends with exit code 0, quietly."""
+
+from __future__ import annotations
+
+import random
+import signal
+import tempfile
+import time
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.graph
+
+GRAPHS = 7  # three nodes each: 21 SIGINTs
+#: the moments [s after the start]: from the first node code on (the interpreter's own
+#: start-up and the console script's entry-point lookup come before it) to a running loop
+EARLIEST, LATEST = 1.0, 6.0
+
+
+def test_sigint_at_random_moments_ends_every_node_with_exit_0(domain_id):
+    from amb_bench.graph import node_parameters, start_processes
+    from amb_plant.config import load_config
+
+    config = load_config("rigid_seed000")
+    params = node_parameters(config, [], 0.0, {}, "lockstep")  # 0: until stopped
+    params["plant_node"].update(min_state_subscribers=0)  # no collector: run at once
+    seed = random.randrange(1 << 30)
+    chance = random.Random(seed)
+    print(f"seed {seed}")
+    started = time.monotonic()
+    results = []
+    for graph in range(GRAPHS):
+        folder = Path(tempfile.mkdtemp(prefix="amb_sigint_"))
+        children = start_processes(params, folder, domain_id + graph)
+        t0 = time.monotonic()
+        moments = sorted((t0 + chance.uniform(EARLIEST, LATEST), name) for name in children)
+        try:
+            for moment, name in moments:
+                time.sleep(max(0.0, moment - time.monotonic()))
+                children[name].send_signal(signal.SIGINT)
+                children[name].signalled_at = time.monotonic() - t0
+            for name, child in children.items():
+                code = child.wait(timeout=20)
+                log = (folder / f"{name}.log").read_text(errors="replace")
+                results.append((graph, name, round(child.signalled_at, 2), code, log))
+        finally:
+            for child in children.values():
+                if child.poll() is None:
+                    child.kill()
+                    child.wait()
+    elapsed = time.monotonic() - started
+    for graph, name, at, code, log in results:
+        print(f"graph {graph} {name}: SIGINT at {at} s -> exit {code}")
+        assert code == 0, f"{name} (SIGINT at {at} s) exit {code}:\n{log[-2000:]}"
+        assert "Traceback" not in log and "RCLError" not in log, log[-2000:]
+    assert len(results) >= 20
+    assert elapsed < GRAPHS * (LATEST + 20)  # each graph ends within 20 s of its last SIGINT
+    print(f"{len(results)} SIGINTs in {elapsed:.1f} s")
