@@ -116,6 +116,20 @@ def test_plant_applies_one_source_and_reports_the_other(domain_id):
         assert values["currents_publishers"] == "2" and values["ignored_sources"] == "/rogue#b"
         assert "not a publisher here" in values["ignored_reasons"]
         assert values["ignored_currents"] == "1"
+        probe.destroy_publisher(second)  # the other publisher leaves: the conflict clears
+
+        def cleared():
+            for array in reversed(diagnostics):
+                for status in array.status:
+                    values = {kv.key: kv.value for kv in status.values}
+                    if status.name == "/plant_node" and values["currents_publishers"] == "1":
+                        return values
+            return None
+
+        assert spin_until(executor, lambda: cleared() is not None, timeout=5)
+        values = cleared()
+        assert values["command_source_conflict"] == "False"
+        assert values["ignored_currents"] == "1"  # the count remains
 
 
 @pytest.mark.graph

@@ -57,3 +57,19 @@ def test_sigint_at_random_moments_ends_every_node_with_exit_0(domain_id):
     assert len(results) >= 20
     assert elapsed < GRAPHS * (LATEST + 20)  # each graph ends within 20 s of its last SIGINT
     print(f"{len(results)} SIGINTs in {elapsed:.1f} s")
+
+
+def test_after_duration_every_node_says_it_is_done_without_error(domain_id):
+    from amb_bench.graph import run_graph
+    from amb_plant.config import load_config
+
+    config = load_config("rigid_seed000")
+    run = run_graph(config, [], 0.02, {"x_a": 0.01}, domain_id=domain_id, timeout=150,
+                    final_diagnostics=True)  # waits for every node's diagnostics after the end
+    for name in ("plant_node", "recollocation_node", "controller_node"):
+        log = run.logs[name]
+        assert "run complete at sample 200" in log, log[-1500:]
+        assert "[ERROR]" not in log and "Traceback" not in log, log[-1500:]
+    controller = run.diagnostics["controller_node"]
+    assert controller["watchdog_tripped"] == "False" and controller["watchdog_trips"] == "0"
+    assert run.diagnostics["plant_node"]["lockstep_timeouts"] == "0"

@@ -199,7 +199,7 @@ def node_parameters(config: BenchConfig, overrides: Sequence[str], duration: flo
     plant = {**common, "mode": mode, "duration": float(duration), "min_state_subscribers": 1}
     if impulses:
         plant["impulses"] = [f"{axis}={value!r}" for axis, value in impulses.items()]
-    sim_time = {**common, "use_sim_time": True}
+    sim_time = {**common, "use_sim_time": True, "duration": float(duration)}
     return {"plant_node": plant, "recollocation_node": sim_time, "controller_node": sim_time}
 
 

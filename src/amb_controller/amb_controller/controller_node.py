@@ -113,6 +113,11 @@ class ControllerNode(ros_io.ManagedNode):
             ros_io.DiagnosticArray, ros_io.TOPIC_DIAGNOSTICS, 10)
         self.create_subscription(Displacement, self.topic, self.on_displacement, ros_io.BENCH_QOS)
         self.create_service(SelectController, ros_io.SERVICE_SELECT_CONTROLLER, self.on_select)
+        duration = ros_io.declare(
+            self, "duration", 0.0, "sim seconds [s] of the run (0: until stopped); after its "
+            "last sample the node says so and idles (watchdog off)", read_only=True)
+        self.last_sample = round(duration / config.sample_time) if duration > 0 else None
+        self.done = False
         self.landing_time = ros_io.declare(
             self, "landing_time", 0.02, "sim seconds [s] over which deactivate ramps the "
             "currents to zero (the rotor lands on its touchdown bearings)", read_only=True)
@@ -138,8 +143,8 @@ class ControllerNode(ros_io.ManagedNode):
     def activate_node(self) -> None:
         """Lift the rotor again: the controller continues from the last measurement and the
         last (landing) current, bumpless."""
-        self.watchdog.feed(time.monotonic())  # the measurements never stopped
         if self.landing is not None:
+            self.watchdog.feed(time.monotonic())  # the measurements went on while landing
             self.landing = None
             self.host.hold(self.host.last_current)
             self.get_logger().info(f"activated: {self.host.name} takes the rotor up")
@@ -194,6 +199,9 @@ class ControllerNode(ros_io.ManagedNode):
         self.last_answer = ros_io.currents_msg(msg.sample, msg.header.stamp, BEARING_AXES,
                                                output.currents, self.source)
         self.pub.publish(self.last_answer)
+        if self.last_sample is not None and msg.sample >= self.last_sample and not self.done:
+            self.done = True
+            self.get_logger().info(f"run complete at sample {msg.sample}: idle")
         self.saturated_samples += output.saturated
         self.status.header.stamp = msg.header.stamp
         self.status.sample = msg.sample
@@ -206,7 +214,7 @@ class ControllerNode(ros_io.ManagedNode):
     # --- watchdog -----------------------------------------------------------------------
     def watch(self) -> None:
         """Safe output while no valid measurement arrives within the watchdog time."""
-        if not self.running:
+        if not self.running or self.done:
             return
         if self.watchdog.check(time.monotonic()):
             self.get_logger().error(

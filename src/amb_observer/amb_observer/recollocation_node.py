@@ -42,6 +42,10 @@ class RecollocationNode(ros_io.ManagedNode):
         self.wait_for_currents = ros_io.declare(
             self, "wait_for_currents", True,
             "observer in lockstep: hold sample k until the currents of sample k-1 are heard")
+        duration = ros_io.declare(
+            self, "duration", 0.0, "sim seconds [s] of the run (0: until stopped); after its "
+            "last sample the node says so and idles", read_only=True)
+        self.last_sample = round(duration / self.config.sample_time) if duration > 0 else None
         self.rejections = ros_io.RejectionLog(self)
         self.processed = 0
         self.pub = self.create_publisher(Displacement, ros_io.TOPIC_COLLOCATED, ros_io.BENCH_QOS)
@@ -82,6 +86,8 @@ class RecollocationNode(ros_io.ManagedNode):
         self.pub.publish(ros_io.displacement_msg(
             msg.sample, msg.header.stamp, self.recollocation.output_axes, z, dz))
         self.processed += 1
+        if msg.sample == self.last_sample:
+            self.get_logger().info(f"run complete at sample {msg.sample}: idle")
 
     def on_currents(self, msg: CoilCurrents) -> None:
         currents = self.currents_input.read(msg, BEARING_AXES)

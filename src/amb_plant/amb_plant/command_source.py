@@ -113,8 +113,13 @@ class CommandSource:
 
     @property
     def conflict(self) -> bool:
-        """Another source has published currents."""
+        """Another source has published currents (ever: the history)."""
         return bool(self.ignored)
+
+    def conflict_among(self, publishers: Sequence[Endpoint]) -> bool:
+        """A conflict now: a source was ignored and the topic still has more than one
+        publisher; it clears once the other publisher has left (the counts remain)."""
+        return self.conflict and len(publishers) > 1
 
     @property
     def ignored_total(self) -> int:

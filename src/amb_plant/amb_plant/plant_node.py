@@ -313,21 +313,22 @@ class PlantNode(ros_io.ManagedNode):
 
     def publish_diagnostics(self) -> None:
         diverged = self.sim.diverged
-        level = ros_io.ERROR if self.lockstep_timeouts or self.command_source.conflict \
-            or diverged else ros_io.WARN if self.sim.touchdown else ros_io.OK
         source = self.command_source
+        endpoints = self.currents_input.publishers(time.monotonic())
+        conflict = source.conflict_among(endpoints)
+        level = ros_io.ERROR if self.lockstep_timeouts or conflict or diverged \
+            else ros_io.WARN if self.sim.touchdown else ros_io.OK
         message = f"{self.mode}: plant diverged, stopped" if diverged else self.mode
         self.pub_diag.publish(ros_io.diagnostics_msg(self, level, message, {
             "diverged": "" if diverged is None else str(diverged),
             "command_source": source.active or "",
             "currents_publishers": self.currents_input.subscription.get_publisher_count(),
-            "command_source_conflict": source.conflict,
+            "command_source_conflict": conflict,
             "ignored_currents": source.ignored_total,
             "ignored_sources": ",".join(name or "(anonymous)" for name in source.ignored),
             "ignored_reasons": source.report(),
             "unverified_currents": source.unverified,
-            "currents_publisher_endpoints": ",".join(
-                f"{node}#{gid}" for node, gid in self.currents_input.publishers(time.monotonic())),
+            "currents_publisher_endpoints": ",".join(f"{node}#{gid}" for node, gid in endpoints),
             "command_source_changes": source.changes,
             "sample": self.sim.sample,
             "lockstep_timeouts": self.lockstep_timeouts,
