@@ -30,14 +30,14 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from amb_bench.bag.graph_recording import RECORDER, recorder_parameters, wait_for_recorder
+from amb_bench.rig import RIG_NODES, clock_remapping, rig_namespace
 from amb_bench.simulation import Trajectory
 from amb_interfaces.msg import CoilCurrents, ControllerStatus, Displacement, PlantState
 from amb_plant import ros_io
 from amb_plant.config import BenchConfig
 from amb_plant.models import plant_model
 
-NODES = (("amb_plant", "plant_node"), ("amb_observer", "recollocation_node"),
-         ("amb_controller", "controller_node"))
+NODES = tuple((node.package, node.executable) for node in RIG_NODES)  # amb_bench.rig
 
 
 class GraphError(RuntimeError):
@@ -167,11 +167,6 @@ class RunCollector(Node):
         )
 
 
-def rig_namespace(namespace: str) -> str:
-    """``rig1``, ``/rig1/`` -> ``/rig1``; the root namespace -> ``""``."""
-    return "/" + namespace.strip("/") if namespace.strip("/") else ""
-
-
 def rig_arguments(namespace: str) -> list[str]:
     """ROS arguments that make a node part of the rig in ``namespace``.
 
@@ -182,7 +177,8 @@ def rig_arguments(namespace: str) -> list[str]:
     rig = rig_namespace(namespace)
     if not rig:
         return []
-    return ["-r", f"__ns:={rig}", "-r", f"{ros_io.TOPIC_CLOCK}:={rig}/clock"]
+    return ["-r", f"__ns:={rig}", *(item for source, target in clock_remapping(rig)
+                                    for item in ("-r", f"{source}:={target}"))]
 
 
 def isolated_domain_id() -> int:
@@ -200,7 +196,7 @@ def node_parameters(config: BenchConfig, overrides: Sequence[str], duration: flo
     if impulses:
         plant["impulses"] = [f"{axis}={value!r}" for axis, value in impulses.items()]
     sim_time = {**common, "use_sim_time": True, "duration": float(duration)}
-    return {"plant_node": plant, "recollocation_node": sim_time, "controller_node": sim_time}
+    return {node.executable: dict(sim_time) if node.sim_time else plant for node in RIG_NODES}
 
 
 def executable(package: str, name: str) -> str:

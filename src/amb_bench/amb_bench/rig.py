@@ -1,0 +1,70 @@
+"""The node table of one rig: what ``amb run`` starts and ``launch/bench.launch.py`` starts.
+
+No rclpy or launch imports at module level, so the launch file (``ros2 launch amb_bench
+bench.launch.py``) and the runner (``amb_bench.graph``) read the same table.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+
+@dataclass(frozen=True)
+class RigNode:
+    """One node of the rig: its package, executable (= node name) and clock."""
+
+    package: str
+    executable: str
+    sim_time: bool  # follows the plant's /clock (use_sim_time)
+
+
+RIG_NODES = (RigNode("amb_plant", "plant_node", sim_time=False),
+             RigNode("amb_observer", "recollocation_node", sim_time=True),
+             RigNode("amb_controller", "controller_node", sim_time=True))
+
+
+def rig_namespace(namespace: str) -> str:
+    """``rig1``, ``/rig1/`` -> ``/rig1``; the root namespace -> ``""``."""
+    return "/" + namespace.strip("/") if namespace.strip("/") else ""
+
+
+def clock_remapping(namespace: str) -> list[tuple[str, str]]:
+    """/clock is global: a rig in a namespace gets a sim clock of its own, ``NS/clock``."""
+    rig = rig_namespace(namespace)
+    return [("/clock", f"{rig}/clock")] if rig else []
+
+
+def launch_parameters(config: str, controller: str = "", mode: str = "lockstep"
+                      ) -> dict[str, dict[str, Any]]:
+    """Parameters per node of the launch file's arguments (node name -> parameters)."""
+    result = {}
+    for node in RIG_NODES:
+        values: dict[str, Any] = {"config": config}
+        if node.sim_time:
+            values["use_sim_time"] = True
+        result[node.executable] = values
+    result["plant_node"]["mode"] = mode
+    if controller:
+        result["controller_node"]["controller"] = controller
+    return result
+
+
+def config_params_file(name: str) -> dict[str, Any]:
+    """A ROS 2 params file of a built-in config: every key with a value, for every node
+    (``/**``; a node takes the keys it declares, ``amb_plant.ros_parameters``)."""
+    from amb_plant.config import load_config, schema
+    from amb_plant.ros_parameters import config_value, to_python
+
+    config = load_config(name)
+    values: dict[str, Any] = {"config": name}
+    for key, field in schema().items():
+        value = config_value(config, key)
+        if value is not None and value != []:  # rcl's parser has no empty sequence
+            values[key] = to_python(field, value)
+    return {"/**": {"ros__parameters": values}}
+
+
+def params_file_path(folder: Path, name: str) -> Path:
+    return folder / f"{name}.yaml"

@@ -1,0 +1,118 @@
+# Generated from the built-in config flexible_seed002 (amb_bench.rig.config_params_file).
+# ros2 run PKG NODE --ros-args --params-file THIS_FILE
+/**:
+  ros__parameters:
+    config: flexible_seed002
+    model: flexible_beam
+    rotor.speed: 602.1386
+    bearings.positions:
+    - 0.104
+    - 0.333
+    bearings.k_s: 160805.6
+    bearings.k_i: 77.04621
+    bearings.current_limit: 2.0
+    sensors.positions:
+    - 0.104
+    - 0.333
+    sensors.velocity: true
+    controller.type: pd
+    controller.input: collocated
+    controller.k_p: 3130.6977981136256
+    controller.k_d: 3.1306977981136255
+    controller.derivative_filter: 0.0002
+    controller.q_position: 100000000000.0
+    controller.q_velocity: 0.0
+    controller.r: 1.0
+    controller.integral: false
+    controller.q_integral: 1000000000000000.0
+    controller.estimator: kalman
+    controller.process_noise: 1.0
+    controller.position_noise: 1.0e-07
+    controller.velocity_noise: 0.0001
+    recollocation.mode: auto
+    sample_time: 0.0001
+    plant.integration_step: 0.0001
+    beam.length: 0.4572
+    beam.mass_per_length: 0.558
+    beam.EI: 83.64
+    beam.damping_cd: 3.0e-05
+    beam.galerkin_terms: 10
+    beam.reduction: none
+    beam.retained_modes: 3
+    disks.positions:
+    - 0.2286
+    - 0.104
+    - 0.3532
+    disks.masses:
+    - 0.618
+    - 0.1984412
+    - 0.1984412
+    disks.inertia_transverse:
+    - 0.00022059
+    - 4.2836e-05
+    - 4.2836e-05
+    disks.inertia_polar:
+    - 0.00044117
+    - 8.5671e-05
+    - 8.5671e-05
+    disks.unbalanced: 0
+    magnets.air_gap: 0.000508
+    magnets.pole_area: 0.000146
+    magnets.turns: 160.0
+    magnets.angle: 45.0
+    magnets.mu_0: 1.258e-06
+    magnets.bias_current: 1.0
+    magnets.supported_mass: 1.27
+    magnets.lever_arms:
+    - 0.102
+    - 0.102
+    magnets.gravity: 9.81
+    bearings.law: linear
+    sensors.gain: 1.0
+    sensors.noise: 0.0
+    sensors.velocity_noise: 0.0
+    sensors.quantization: 0.0
+    sensors.seed: 0
+    unbalance.mass: 0.00588
+    unbalance.eccentricity: 0.003045
+    unbalance.phase: 0.0
+    speed_ramp.rate: 0.0
+    touchdown.clearance: 0.000254
+    touchdown.stiffness: 100000000.0
+    touchdown.damping: 2000.0
+    touchdown.friction: 0.1
+    touchdown.journal_radius: 0.0
+    touchdown.slip_velocity: 0.001
+    switching.max_current_step: 0.5
+    switching.min_stability_margin: 5.0
+    switching.transfer_time: 0.002
+    watchdog.periods: 50
+    watchdog.min_timeout: 0.25
+    watchdog.safe_current:
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    command_source.release_after: 1.0
+    excitation.type: none
+    excitation.axis: all
+    excitation.amplitude: 2.0e-06
+    excitation.f_start: 20.0
+    excitation.f_stop: 2000.0
+    excitation.period: 0.05
+    excitation.repeats: 4
+    excitation.start: 0.0
+    excitation.seed: 0
+    assessment.zones:
+    - 0.3
+    - 0.4
+    - 0.5
+    assessment.sensitivity_zones:
+    - 3.0
+    - 4.0
+    - 5.0
+    assessment.settling_band: 0.02
+    smc.lambda: 1000.0
+    smc.eta: 0.5
+    smc.currents: linear
+    smc.design_model: reduced
