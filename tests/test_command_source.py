@@ -87,7 +87,7 @@ def test_plant_applies_one_source_and_reports_the_other(domain_id):
 
         def currents(sample, source, value):
             msg = CoilCurrents(sample=sample, axes=BEARING, current=[value, 0.0, 0.0, 0.0])
-            msg.header.frame_id = source
+            msg.source = source
             return msg
 
         first.publish(currents(0, ours, 0.1))
@@ -236,7 +236,7 @@ def test_rogue_started_before_the_controller_is_ignored(domain_id, claim_kind):
 
         def answer(msg: Displacement) -> None:
             reply = CoilCurrents(sample=msg.sample, axes=BEARING, current=[3.0] * 4)
-            reply.header.frame_id = frame_id
+            reply.source = frame_id
             rogue_pub.publish(reply)
             sent.append(msg.sample)
 
@@ -294,7 +294,7 @@ def test_observer_uses_the_command_source_only(domain_id):
 
         def currents(sample, frame_id, value):
             msg = CoilCurrents(sample=sample, axes=BEARING, current=[value, 0.0, 0.0, 0.0])
-            msg.header.frame_id = frame_id
+            msg.source = frame_id
             return msg
 
         pub.publish(currents(1, claim("/controller_node", gid), 0.1))

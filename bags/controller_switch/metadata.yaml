@@ -59,7 +59,7 @@ rosbag2_bagfile_information:
         liveliness: automatic
         liveliness_lease_duration: *id003
         avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_30fccf71373dc07ba4ede0b61b8117297ed1549d5efb49f997a2a621f9051241
+      type_description_hash: RIHS01_c8f7d62745988314d58431d5ccdf073cb8f6af4aaeb5a16acc7a21a37352f4be
     message_count: 501
   - topic_metadata:
       name: /amb/state
@@ -127,19 +127,19 @@ rosbag2_bagfile_information:
       \  bias_current: null\n  supported_mass: null\n  lever_arms: null\n  gravity:\
       \ 9.81\namplifier:\n  current_limit: null\n  bandwidth: null\nunbalance:\n \
       \ mass: 0.0\n  eccentricity: 0.0\n  phase: 0.0\nspeed_ramp:\n  rate: 0.0\n \
-      \ target: null\ntouchdown:\n  clearance: null\n  stiffness: 100000000.0\n  damping:\
-      \ 2000.0\n  friction: 0.1\n  journal_radius: 0.0\n  slip_velocity: 0.001\nswitching:\n\
-      \  max_current_step: 0.5\n  min_stability_margin: 0.001\n  transfer_time: 0.002\n\
-      watchdog:\n  periods: 50\n  min_timeout: 0.25\n  safe_current:\n  - 0.0\n  -\
-      \ 0.0\n  - 0.0\n  - 0.0\ncommand_source:\n  release_after: 1.0\nexcitation:\n\
-      \  type: none\n  axis: all\n  amplitude: 2.0e-06\n  f_start: 20.0\n  f_stop:\
-      \ 2000.0\n  period: 0.05\n  repeats: 4\n  start: 0.0\n  seed: 0\nassessment:\n\
-      \  clearance: null\n  zones:\n  - 0.3\n  - 0.4\n  - 0.5\n  sensitivity_zones:\n\
-      \  - 3.0\n  - 4.0\n  - 5.0\n  settling_band: 0.02\nsmc:\n  lambda: 1000.0\n\
-      \  eta: 0.5\n  unbalance_bound: null\n  initial_state_bound: []\n  currents:\
-      \ linear\n  design_model: reduced\n"
+      \ target: null\ntouchdown:\n  clearance: 0.00025\n  positions: null\n  stiffness:\
+      \ 100000000.0\n  damping: 2000.0\n  friction: 0.1\n  journal_radius: 0.0\n \
+      \ slip_velocity: 0.001\nswitching:\n  max_current_step: 0.5\n  min_stability_margin:\
+      \ 5.0\n  transfer_time: 0.002\nwatchdog:\n  periods: 50\n  min_timeout: 0.25\n\
+      \  safe_current:\n  - 0.0\n  - 0.0\n  - 0.0\n  - 0.0\ncommand_source:\n  release_after:\
+      \ 1.0\nexcitation:\n  type: none\n  axis: all\n  amplitude: 2.0e-06\n  f_start:\
+      \ 20.0\n  f_stop: 2000.0\n  period: 0.05\n  repeats: 4\n  start: 0.0\n  seed:\
+      \ 0\nassessment:\n  clearance: null\n  zones:\n  - 0.3\n  - 0.4\n  - 0.5\n \
+      \ sensitivity_zones:\n  - 3.0\n  - 4.0\n  - 5.0\n  settling_band: 0.02\nsmc:\n\
+      \  lambda: 1000.0\n  eta: 0.5\n  unbalance_bound: null\n  initial_state_bound:\
+      \ []\n  currents: linear\n  design_model: reduced\n"
     config_source: rigid_seed000
-    git_revision: d72d5aa8daf7948eb006f9ef2a308c25a992685c-dirty
+    git_revision: 864283551cef29fc4b7cb74d358ba34ea4a152d4-dirty
     scenario: controller_switch
-    command: amb bag scenario controller_switch -o bags/controller_switch
+    command: amb bag scenario controller_switch -o /tmp/newbags/controller_switch
   ros_distro: jazzy

@@ -59,7 +59,7 @@ rosbag2_bagfile_information:
         liveliness: automatic
         liveliness_lease_duration: *id003
         avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_30fccf71373dc07ba4ede0b61b8117297ed1549d5efb49f997a2a621f9051241
+      type_description_hash: RIHS01_c8f7d62745988314d58431d5ccdf073cb8f6af4aaeb5a16acc7a21a37352f4be
     message_count: 501
   - topic_metadata:
       name: /amb/state
@@ -142,7 +142,7 @@ rosbag2_bagfile_information:
       \  eta: 0.5\n  unbalance_bound: null\n  initial_state_bound: []\n  currents:\
       \ linear\n  design_model: reduced\n"
     config_source: flexible_seed002
-    git_revision: 5c25be3b0cf7c8b97777d22fce5397b3b84282b1-dirty
+    git_revision: 864283551cef29fc4b7cb74d358ba34ea4a152d4-dirty
     scenario: flexible_unbalance
-    command: amb bag scenario flexible_unbalance -o bags/flexible_unbalance
+    command: amb bag scenario flexible_unbalance -o /tmp/newbags/flexible_unbalance
   ros_distro: jazzy

@@ -75,7 +75,7 @@ rosbag2_bagfile_information:
         liveliness: automatic
         liveliness_lease_duration: *id003
         avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_30fccf71373dc07ba4ede0b61b8117297ed1549d5efb49f997a2a621f9051241
+      type_description_hash: RIHS01_c8f7d62745988314d58431d5ccdf073cb8f6af4aaeb5a16acc7a21a37352f4be
     message_count: 3001
   - topic_metadata:
       name: /amb/state
@@ -155,7 +155,7 @@ rosbag2_bagfile_information:
       \  lambda: 1000.0\n  eta: 0.5\n  unbalance_bound: null\n  initial_state_bound:\
       \ []\n  currents: linear\n  design_model: reduced\n"
     config_source: rigid_seed000
-    git_revision: 5cd772d7f69859e38bde15ef2dd5e530b15b28fa-dirty
+    git_revision: 864283551cef29fc4b7cb74d358ba34ea4a152d4-dirty
     scenario: sensitivity_x_a
-    command: amb bag scenario sensitivity_x_a -o bags/sensitivity_x_a
+    command: amb bag scenario sensitivity_x_a -o /tmp/newbags/sensitivity_x_a
   ros_distro: jazzy

@@ -2,7 +2,7 @@
 
 Subscribes ``/amb/displacement_collocated`` (parameter ``input: collocated``) or
 ``/amb/displacement`` (``input: raw``), publishes ``/amb/currents`` with the sample index of
-the measurement answered (``header.frame_id``: this node's command-source identity,
+the measurement answered (field ``source``: this node's command-source identity,
 ``amb_plant.command_source``), ``/amb/controller_status`` and ``/diagnostics``.
 A repeated sample (the plant re-sending it in lockstep) gets the same answer again; stale
 and out-of-order samples are dropped and counted.
@@ -231,7 +231,7 @@ class ControllerNode(ros_io.ManagedNode):
 
     @property
     def source(self) -> str:
-        """The claim in header.frame_id; asked again while the graph did not list it."""
+        """The claim in the field ``source``; asked again while the graph did not list it."""
         if self._source is None:
             self._source = own_claim(self, self.pub.topic_name)
         return self._source or ""  # anonymous until then (accepted while it is alone)

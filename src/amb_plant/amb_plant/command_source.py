@@ -1,13 +1,13 @@
 """Single command source for ``/amb/currents`` (no rclpy).
 
-Every controller node names itself in ``header.frame_id`` of the currents it publishes:
+Every controller node names itself in the field ``source`` of the currents it publishes:
 ``<fully qualified node name>#<endpoint gid>``, the gid (hex) of its own ``/amb/currents``
-publisher as the ROS graph lists it (``claim``); an empty frame_id is one anonymous source.
+publisher as the ROS graph lists it (``claim``); an empty source is one anonymous source.
 rclpy (Jazzy) gives a subscriber no publisher GID with the message, so the identity is this
 *claimed* name, checked against the graph: the readers of ``/amb/currents`` (plant,
 observer) pass the topic's publisher endpoints (``get_publishers_info_by_topic``: node name,
 endpoint gid) to ``accept``.  This is not a cryptographic identity: a process that copies the
-whole frame_id of the running controller (gid included; the graph is public) is not told
+whole source of the running controller (gid included; the graph is public) is not told
 apart.  What is refused and counted:
 
 * a claim whose gid is not a publisher endpoint of the topic, or whose endpoint belongs to
@@ -37,7 +37,7 @@ DEFAULT_NODE = "controller_node"
 
 
 def claim(node: str, gid: bytes | Sequence[int]) -> str:
-    """The frame_id of a publisher: its node's fully qualified name and endpoint gid."""
+    """The source of a publisher: its node's fully qualified name and endpoint gid."""
     return f"{node}#{bytes(gid).hex()}"
 
 
@@ -153,13 +153,13 @@ class PublisherNodes:
                                    for i in self.infos())
         return self.endpoints
 
-    def accept(self, source: CommandSource, frame_id: str, now: float) -> bool:
+    def accept(self, source: CommandSource, claimed: str, now: float) -> bool:
         """``source.accept`` with the graph; a claim not listed yet queries it once more."""
         endpoints = self(now)
-        gid = frame_id.partition("#")[2]
-        if frame_id and all(g != gid or n == UNKNOWN_NODE for n, g in endpoints):
+        gid = claimed.partition("#")[2]
+        if claimed and all(g != gid or n == UNKNOWN_NODE for n, g in endpoints):
             endpoints = self(now, force=True)  # not listed yet, or its node not known yet
-        return source.accept(frame_id, now, endpoints)
+        return source.accept(claimed, now, endpoints)
 
 
 def fully_qualified(info: Any) -> str:
@@ -176,7 +176,7 @@ def qualified(node: str, namespace: str) -> str:
 
 
 def own_claim(node: Any, topic: str) -> str | None:
-    """The frame_id for ``node``'s publisher on ``topic``: its endpoint gid from the graph
+    """The source for ``node``'s publisher on ``topic``: its endpoint gid from the graph
     (local endpoints are listed at once); None while the graph does not list it (ask
     again: a made-up gid would be refused by every reader)."""
     name = node.get_fully_qualified_name()

@@ -132,10 +132,10 @@ def read_displacement(msg: Displacement,
 
 def currents_msg(sample: int, time: Time, axes: Sequence[str],
                  currents: np.ndarray, source: str = "") -> CoilCurrents:
-    """``source``: the publisher's identity in header.frame_id (amb_plant.command_source)."""
+    """``source``: the publisher's command-source identity (amb_plant.command_source)."""
     msg = CoilCurrents()
     msg.header.stamp = time
-    msg.header.frame_id = source
+    msg.source = source
     msg.sample = sample
     msg.axes = list(axes)
     msg.current = currents.tolist()
@@ -191,13 +191,13 @@ class CurrentsInput:
         except InputRejected as error:
             self.rejections.reject(TOPIC_CURRENTS, error)
             return None
-        if self.publishers.accept(self.source, msg.header.frame_id, time.monotonic()):
+        if self.publishers.accept(self.source, msg.source, time.monotonic()):
             return currents
         if self.log_ignored:
             self.node.get_logger().error(
                 f"command source on {TOPIC_CURRENTS}: ignoring "
-                f"{msg.header.frame_id or '(anonymous)'} "
-                f"({self.source.reasons.get(msg.header.frame_id)}), applying "
+                f"{msg.source or '(anonymous)'} "
+                f"({self.source.reasons.get(msg.source)}), applying "
                 f"{self.source.active or '(none)'}", throttle_duration_sec=1.0)
         return None
 

@@ -103,7 +103,7 @@ def run_controller(bag: Bag, config, writer: BagWriter, encode: Encoder) -> None
         h = header(k * round(config.sample_time * 1e9))
         writer.write("/amb/currents", encode(TOPIC_TYPES["/amb/currents"], {
             "header": h, "sample": k, "axes": list(BEARING_AXES),
-            "current": output.currents.tolist()}), *times)
+            "current": output.currents.tolist(), "source": ""}), *times)
         if k % STATUS_EVERY == 0 or output.saturated:
             writer.write("/amb/controller_status", encode(
                 TOPIC_TYPES["/amb/controller_status"], {

@@ -152,7 +152,7 @@ def run_to_bag(config: BenchConfig, folder: str | os.PathLike, duration: float,
                                         "position": parts["excitation"].tolist(),
                                         "velocity": []}, ns)
         publish("/amb/currents", {"header": h, "sample": k, "axes": list(BEARING_AXES),
-                                  "current": parts["currents"].tolist()}, ns)
+                                  "current": parts["currents"].tolist(), "source": ""}, ns)
         publish("/amb/state", {"header": h, "sample": k, "coordinates": list(COORDINATES),
                                "q": parts["q"].tolist(), "dq": parts["dq"].tolist(),
                                "rotor_speed": float(config.rotor.speed), "touchdown": False,
