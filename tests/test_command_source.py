@@ -87,7 +87,7 @@ def test_plant_applies_one_source_and_reports_the_other(domain_id):
 
         def currents(sample, source, value):
             msg = CoilCurrents(sample=sample, axes=BEARING, current=[value, 0.0, 0.0, 0.0])
-            msg.header.frame_id = source
+            msg.source = source
             return msg
 
         first.publish(currents(0, ours, 0.1))
@@ -116,6 +116,20 @@ def test_plant_applies_one_source_and_reports_the_other(domain_id):
         assert values["currents_publishers"] == "2" and values["ignored_sources"] == "/rogue#b"
         assert "not a publisher here" in values["ignored_reasons"]
         assert values["ignored_currents"] == "1"
+        probe.destroy_publisher(second)  # the other publisher leaves: the conflict clears
+
+        def cleared():
+            for array in reversed(diagnostics):
+                for status in array.status:
+                    values = {kv.key: kv.value for kv in status.values}
+                    if status.name == "/plant_node" and values["currents_publishers"] == "1":
+                        return values
+            return None
+
+        assert spin_until(executor, lambda: cleared() is not None, timeout=5)
+        values = cleared()
+        assert values["command_source_conflict"] == "False"
+        assert values["ignored_currents"] == "1"  # the count remains
 
 
 @pytest.mark.graph
@@ -222,7 +236,7 @@ def test_rogue_started_before_the_controller_is_ignored(domain_id, claim_kind):
 
         def answer(msg: Displacement) -> None:
             reply = CoilCurrents(sample=msg.sample, axes=BEARING, current=[3.0] * 4)
-            reply.header.frame_id = frame_id
+            reply.source = frame_id
             rogue_pub.publish(reply)
             sent.append(msg.sample)
 
@@ -280,7 +294,7 @@ def test_observer_uses_the_command_source_only(domain_id):
 
         def currents(sample, frame_id, value):
             msg = CoilCurrents(sample=sample, axes=BEARING, current=[value, 0.0, 0.0, 0.0])
-            msg.header.frame_id = frame_id
+            msg.source = frame_id
             return msg
 
         pub.publish(currents(1, claim("/controller_node", gid), 0.1))

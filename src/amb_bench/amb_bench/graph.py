@@ -17,7 +17,7 @@ import signal
 import subprocess
 import tempfile
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -30,14 +30,14 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from amb_bench.bag.graph_recording import RECORDER, recorder_parameters, wait_for_recorder
+from amb_bench.rig import RIG_NODES, clock_remapping, rig_namespace
 from amb_bench.simulation import Trajectory
 from amb_interfaces.msg import CoilCurrents, ControllerStatus, Displacement, PlantState
 from amb_plant import ros_io
 from amb_plant.config import BenchConfig
 from amb_plant.models import plant_model
 
-NODES = (("amb_plant", "plant_node"), ("amb_observer", "recollocation_node"),
-         ("amb_controller", "controller_node"))
+NODES = tuple((node.package, node.executable) for node in RIG_NODES)  # amb_bench.rig
 
 
 class GraphError(RuntimeError):
@@ -51,6 +51,8 @@ class GraphRun:
     trajectory: Trajectory
     wall_time: float  # [s] from the first to the last sample
     domain_id: int
+    namespace: str = ""
+    diagnostics: dict[str, dict[str, str]] = field(default_factory=dict)  # node: last values
     logs: dict[str, str] = field(default_factory=dict)
     controller_status: list[tuple[int, str]] = field(default_factory=list)  # (sample, active)
     scheduled_refused: list[dict] = field(default_factory=list)  # controller_node diagnostics
@@ -63,8 +65,10 @@ RUN_RECORDER = "amb_run_recorder"  # the recorder of amb run --record (remapped 
 class RunCollector(Node):
     """Records every sample of the run, keyed by sample index."""
 
-    def __init__(self, **kwargs) -> None:
-        super().__init__(COLLECTOR, **kwargs)
+    def __init__(self, namespace: str = "", **kwargs) -> None:
+        super().__init__(COLLECTOR, namespace=rig_namespace(namespace) or "/", **kwargs)
+        self.rig = rig_namespace(namespace)
+        self.diagnostics: dict[str, tuple[float, dict[str, str]]] = {}  # node: (wall, values)
         self.states: dict[int, np.ndarray] = {}
         self.touchdown: dict[int, bool] = {}
         self.sensor: dict[int, np.ndarray] = {}
@@ -88,11 +92,16 @@ class RunCollector(Node):
 
     def on_diagnostics(self, msg) -> None:
         for status in msg.status:
-            if status.name.endswith("/controller_node"):
+            node = status.name.removeprefix(self.rig + "/")
+            if "/" in node:
+                continue  # another rig's node
+            self.diagnostics[node] = (time.monotonic(),
+                                      {kv.key: kv.value for kv in status.values})
+            if node == "controller_node":
                 for kv in status.values:
                     if kv.key == "scheduled_refused":
                         self.scheduled_refused = json.loads(kv.value)
-            elif status.name.endswith("/plant_node"):
+            elif node == "plant_node":
                 for kv in status.values:
                     if kv.key == "diverged" and kv.value:
                         self.plant_stopped = kv.value  # the run cannot complete
@@ -158,6 +167,20 @@ class RunCollector(Node):
         )
 
 
+def rig_arguments(namespace: str) -> list[str]:
+    """ROS arguments that make a node part of the rig in ``namespace``.
+
+    ``__ns`` moves every relative topic and service name (amb_plant.ros_io); /clock is
+    global, so each rig gets a sim clock of its own, ``NS/clock``: two sim-time rigs share a
+    domain, each node following its own plant.
+    """
+    rig = rig_namespace(namespace)
+    if not rig:
+        return []
+    return ["-r", f"__ns:={rig}", *(item for source, target in clock_remapping(rig)
+                                    for item in ("-r", f"{source}:={target}"))]
+
+
 def isolated_domain_id() -> int:
     """A ROS_DOMAIN_ID unlikely to be shared with another run on this machine."""
     return random.Random(os.getpid() ^ time.time_ns()).randint(1, 100)
@@ -172,8 +195,8 @@ def node_parameters(config: BenchConfig, overrides: Sequence[str], duration: flo
     plant = {**common, "mode": mode, "duration": float(duration), "min_state_subscribers": 1}
     if impulses:
         plant["impulses"] = [f"{axis}={value!r}" for axis, value in impulses.items()]
-    sim_time = {**common, "use_sim_time": True}
-    return {"plant_node": plant, "recollocation_node": sim_time, "controller_node": sim_time}
+    sim_time = {**common, "use_sim_time": True, "duration": float(duration)}
+    return {node.executable: dict(sim_time) if node.sim_time else plant for node in RIG_NODES}
 
 
 def executable(package: str, name: str) -> str:
@@ -200,8 +223,16 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
               processes: bool = True, timeout: float = 120.0,
               domain_id: int | None = None,
               extra_parameters: Mapping[str, dict] | None = None,
-              record: str | None = None) -> GraphRun:
+              record: str | None = None, namespace: str = "",
+              final_diagnostics: bool = False,
+              on_complete: Callable[[EventsExecutor, Node], None] | None = None) -> GraphRun:
     """Run the closed loop as a node graph and return what the collector recorded.
+
+    ``namespace``: the rig's namespace (``rig_arguments``); rigs in different namespaces
+    run side by side on one domain.  ``final_diagnostics``: wait (up to 5 s) for every
+    node's /diagnostics after the last sample (``GraphRun.diagnostics``).  ``on_complete``:
+    called with the executor and the collector node once the run is in, while the nodes
+    still run (e.g. to read their parameters).
 
     ``record``: bag folder; the recorder runs as a fourth process (amb_bench.bag).
 
@@ -211,12 +242,16 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
     impulses = dict(impulses or {})
     domain_id = isolated_domain_id() if domain_id is None else domain_id
     params = node_parameters(config, overrides, duration, impulses, mode)
+    for name in params:
+        params[name]["autostart"] = False  # the runner drives the transitions (bring_up)
     for name, values in (extra_parameters or {}).items():
         params[name].update(values)
     last_sample = round(duration / config.sample_time)
     if record is not None:
         if not processes:
             raise GraphError("--record needs the node processes (not --in-process)")
+        if rig_namespace(namespace):
+            raise GraphError("--record records the root namespace only (no --namespace)")
         params["recorder_node"] = recorder_parameters(config, overrides, record,
                                                       last_sample)
     # the plant starts on the runner's own /amb/state readers, named (not on a reader count: an
@@ -232,14 +267,15 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
     failure: GraphError | None = None
     with tempfile.TemporaryDirectory(prefix="amb_run_") as tmp:
         try:
-            collector = RunCollector(context=context)
+            collector = RunCollector(namespace, context=context)
             nodes.append(collector)
             if processes:
-                children = start_processes(params, Path(tmp), domain_id)
+                children = start_processes(params, Path(tmp), domain_id, namespace)
             else:
-                nodes.extend(in_process_nodes(params, context))
+                nodes.extend(in_process_nodes(params, context, namespace))
             for node in nodes:
                 executor.add_node(node)
+            bring_up(executor, collector, [name for _, name in NODES], children)
             nodes_only = {k: v for k, v in children.items() if k != "recorder_node"}
             spin_until_complete(executor, collector, last_sample, nodes_only, timeout,
                                 need_currents=mode == "lockstep")
@@ -248,6 +284,10 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
                 raise GraphError(problem)
             trajectory = collector.trajectory(config, last_sample,
                                               hold_missing_currents=mode == "realtime")
+            if final_diagnostics:
+                wait_for_diagnostics(executor, collector, time.monotonic())
+            if on_complete is not None:
+                on_complete(executor, collector)
             wall = collector.last_wall - (collector.first_wall or collector.last_wall)
         except GraphError as error:
             failure = error  # reported below, with the logs the processes leave
@@ -262,11 +302,58 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
         tails = "".join(f"\n--- {name} (last lines) ---\n" + "\n".join(text.splitlines()[-15:])
                         for name, text in logs.items())
         raise GraphError(f"{failure}{tails}")
-    return GraphRun(trajectory, wall, domain_id, logs, collector.controller_status,
-                    collector.scheduled_refused)
+    return GraphRun(trajectory, wall, domain_id, rig_namespace(namespace),
+                    {name: values for name, (_, values) in collector.diagnostics.items()},
+                    logs, collector.controller_status, collector.scheduled_refused)
 
 
-def in_process_nodes(params: Mapping[str, dict], context: Context) -> list[Node]:
+def bring_up(executor: EventsExecutor, collector: Node, names: Sequence[str],
+             children: Mapping[str, subprocess.Popen], timeout: float = 60.0) -> None:
+    """Configure, then activate each managed node through its lifecycle services."""
+    from lifecycle_msgs.srv import ChangeState
+
+    clients = {name: collector.create_client(ChangeState, f"{collector.rig}/{name}/change_state")
+               for name in names}
+    deadline = time.monotonic() + timeout
+    try:
+        for label in ("configure", "activate"):
+            for name, client in clients.items():
+                while not client.service_is_ready():
+                    check_alive(children, deadline, f"{name}: no lifecycle service")
+                    executor.spin_once(timeout_sec=0.05)
+                request = ChangeState.Request()
+                request.transition.label = label
+                future = client.call_async(request)
+                while not future.done():
+                    check_alive(children, deadline, f"{name}: no answer to {label}")
+                    executor.spin_once(timeout_sec=0.05)
+                if not future.result().success:
+                    raise GraphError(f"{name}: {label} failed (its log says why)")
+    finally:
+        for client in clients.values():
+            collector.destroy_client(client)
+
+
+def check_alive(children: Mapping[str, subprocess.Popen], deadline: float, waiting: str) -> None:
+    for name, child in children.items():
+        if child.poll() is not None:
+            raise GraphError(f"{name} exited with code {child.returncode} at start")
+    if time.monotonic() > deadline:
+        raise GraphError(f"{waiting} within the start-up time")
+
+
+def wait_for_diagnostics(executor: EventsExecutor, collector: RunCollector, since: float,
+                         timeout: float = 5.0) -> None:
+    """Spin until each node of the rig has sent /diagnostics after wall time ``since``."""
+    deadline = time.monotonic() + timeout
+    names = [name for _, name in NODES]
+    while time.monotonic() < deadline and not all(
+            collector.diagnostics.get(name, (-1.0,))[0] > since for name in names):
+        executor.spin_once(timeout_sec=0.05)
+
+
+def in_process_nodes(params: Mapping[str, dict], context: Context,
+                     namespace: str = "") -> list[Node]:
     """The three nodes in this process, with the same parameters as the processes get."""
     from amb_controller.controller_node import ControllerNode
     from amb_observer.recollocation_node import RecollocationNode
@@ -282,7 +369,9 @@ def in_process_nodes(params: Mapping[str, dict], context: Context) -> list[Node]
                 result.append(Parameter(key, value=value))
         return result
 
-    return [cls(context=context, parameter_overrides=overrides(name)) for cls, name in (
+    rig = ["--ros-args", *rig_arguments(namespace)] if rig_namespace(namespace) else None
+    return [cls(context=context, parameter_overrides=overrides(name), cli_args=rig)
+            for cls, name in (
         (PlantNode, "plant_node"), (RecollocationNode, "recollocation_node"),
         (ControllerNode, "controller_node"))]
 
@@ -298,20 +387,21 @@ class _NoAliasDumper(yaml.SafeDumper):
         return True
 
 
-def start_processes(params: Mapping[str, dict], folder: Path,
-                    domain_id: int) -> dict[str, subprocess.Popen]:
+def start_processes(params: Mapping[str, dict], folder: Path, domain_id: int,
+                    namespace: str = "") -> dict[str, subprocess.Popen]:
     """Each node as its own process, parameters from a ROS 2 params file."""
     params_file = folder / "params.yaml"
     node_names = {"recorder_node": RUN_RECORDER}  # so an external recorder_node is not it
     params_file.write_text(yaml.dump(
-        {node_names.get(name, name): {"ros__parameters": values}
+        {f"{rig_namespace(namespace)}/{node_names.get(name, name)}": {"ros__parameters": values}
          for name, values in params.items()},
         Dumper=_NoAliasDumper))  # rcl's params parser rejects YAML aliases
     env = graph_environment(domain_id)
     children = {}
     for package, name in NODES + ((RECORDER,) if "recorder_node" in params else ()):
         log = open(folder / f"{name}.log", "w")  # closed in stop_processes
-        remap = ["-r", f"__node:={node_names[name]}"] if name in node_names else []
+        remap = ["-r", f"__node:={node_names[name]}"] if name in node_names \
+            else rig_arguments(namespace)
         children[name] = subprocess.Popen(
             [executable(package, name), "--ros-args", *remap, "--params-file", str(params_file)],
             env=env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,

@@ -89,19 +89,24 @@ class Interlock:
         return -math.log(self.spectral_radius) / self.sample_time
 
 
+#: config sections a switch may change (the controllers' own keys)
+SWITCHABLE_SECTIONS = ("controller", "smc")
+
+
 def candidate_config(config: BenchConfig, controller: str,
                      parameters: Mapping[str, str]) -> BenchConfig:
     """``config`` with ``controller.type`` = controller and the request's parameters.
 
-    A parameter key is a ``controller.*`` key, with or without the ``controller.`` prefix;
-    its value is YAML text (``"2400"``, ``"true"``).  Other keys cannot be switched.
+    A parameter key is a ``controller.*`` key, with or without the ``controller.`` prefix,
+    or a key of another SWITCHABLE_SECTIONS section (``smc.lambda``); its value is YAML text
+    (``"2400"``, ``"true"``).  Other keys cannot be switched.
     """
     values: dict[str, object] = {"controller.type": controller}
     for key, text in parameters.items():
-        dotted = key if key.startswith("controller.") else f"controller.{key}"
+        dotted = key if key.split(".")[0] in SWITCHABLE_SECTIONS else f"controller.{key}"
         if dotted not in schema() or dotted == "controller.input":
             raise ConfigError(f"{key}: not a switchable controller key (controller.* except "
-                              "controller.input)")
+                              "controller.input, smc.*)")
         values[dotted] = parse_value(dotted, text)  # bounded: size, depth, no aliases
     return replace_keys(config, values)
 
@@ -239,6 +244,15 @@ class ControllerHost:
             self._transferring = bool(np.max(np.abs(self.offset)) > 1e-12)
             self.last_current = currents
             return ControlOutput(currents, output.saturated or bool(np.any(currents != raw)))
+
+    def observe(self, position: np.ndarray, velocity: np.ndarray | None,
+                current: np.ndarray) -> None:
+        """A sample someone else answered (a landing ramp): the last measurement and current
+        a later ``hold`` continues from."""
+        with self._lock:
+            self.last_position = np.array(position, dtype=float)
+            self.last_velocity = None if velocity is None else np.array(velocity, dtype=float)
+            self.last_current = np.array(current, dtype=float)
 
     def hold(self, current: np.ndarray) -> None:
         """A current applied by someone else (the watchdog's safe output): continue from it."""

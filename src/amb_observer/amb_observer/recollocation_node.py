@@ -11,8 +11,9 @@ parameter ``command_source.node``): currents of any other source are ignored and
 from __future__ import annotations
 
 import numpy as np
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
+from rclpy.parameter import Parameter
 
 from amb_interfaces.msg import CoilCurrents, Displacement
 from amb_observer.recollocation import build_recollocation
@@ -20,13 +21,20 @@ from amb_plant import ros_io
 from amb_plant.lti import BEARING_AXES
 from amb_plant.validation import InputRejected
 
+#: config sections the recollocation does not read (the others' keys: read-only parameters)
+SKIPPED = ros_io.CONTROLLER_SECTIONS | ros_io.ASSESSMENT_SECTIONS
 
-class RecollocationNode(Node):
-    """Thin ROS wrapper of the recollocation of the config (static or observer)."""
+
+class RecollocationNode(ros_io.ManagedNode):
+    """Thin ROS wrapper of the recollocation of the config (static or observer; managed:
+    ``ros_io.ManagedNode``)."""
 
     def __init__(self, **kwargs) -> None:
         super().__init__("recollocation_node", **kwargs)
-        self.config = ros_io.declare_config(self)
+
+    def configure_node(self) -> None:
+        """Config, recollocation, topics."""
+        self.config = ros_io.declare_config(self, lambda section: section not in SKIPPED)
         self.recollocation = build_recollocation(self.config)
         self.currents = np.zeros(len(BEARING_AXES))  # observer input u, last heard
         self.currents_sample = -1
@@ -34,6 +42,10 @@ class RecollocationNode(Node):
         self.wait_for_currents = ros_io.declare(
             self, "wait_for_currents", True,
             "observer in lockstep: hold sample k until the currents of sample k-1 are heard")
+        duration = ros_io.declare(
+            self, "duration", 0.0, "sim seconds [s] of the run (0: until stopped); after its "
+            "last sample the node says so and idles", read_only=True)
+        self.last_sample = round(duration / self.config.sample_time) if duration > 0 else None
         self.rejections = ros_io.RejectionLog(self)
         self.processed = 0
         self.pub = self.create_publisher(Displacement, ros_io.TOPIC_COLLOCATED, ros_io.BENCH_QOS)
@@ -51,7 +63,16 @@ class RecollocationNode(Node):
         self.get_logger().info(f"{self.recollocation.mode} recollocation, "
                                f"P = {self.recollocation.plane_matrix.tolist()}")
 
+    def on_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
+        """``wait_for_currents`` while running (every other parameter is read-only)."""
+        for parameter in parameters:
+            if parameter.name == "wait_for_currents":
+                self.wait_for_currents = parameter.value
+        return SetParametersResult(successful=True)
+
     def on_displacement(self, msg: Displacement) -> None:
+        if not self.running:
+            return
         if (self.recollocation.dynamic and self.wait_for_currents
                 and msg.sample > 0 and self.currents_sample != msg.sample - 1):
             self.pending = msg  # its input u (currents of sample k-1) is still on its way
@@ -65,10 +86,12 @@ class RecollocationNode(Node):
         self.pub.publish(ros_io.displacement_msg(
             msg.sample, msg.header.stamp, self.recollocation.output_axes, z, dz))
         self.processed += 1
+        if msg.sample == self.last_sample:
+            self.get_logger().info(f"run complete at sample {msg.sample}: idle")
 
     def on_currents(self, msg: CoilCurrents) -> None:
         currents = self.currents_input.read(msg, BEARING_AXES)
-        if currents is None:
+        if currents is None or not self.running:
             return  # rejected, or not the plant's command source (counted either way)
         self.currents = currents
         self.currents_sample = msg.sample
@@ -81,6 +104,7 @@ class RecollocationNode(Node):
             else ros_io.OK
         self.pub_diag.publish(ros_io.diagnostics_msg(self, level, self.recollocation.mode, {
             "processed": self.processed, "rejected": self.rejections.total,
+            "wait_for_currents": self.wait_for_currents,
             "command_source": self.command_source.active or "",
             "ignored_currents": self.command_source.ignored_total,
             "ignored_reasons": self.command_source.report(),

@@ -1,20 +1,22 @@
 """Single command source for ``/amb/currents`` (no rclpy).
 
-Every controller node names itself in ``header.frame_id`` of the currents it publishes:
+Every controller node names itself in the field ``source`` of the currents it publishes:
 ``<fully qualified node name>#<endpoint gid>``, the gid (hex) of its own ``/amb/currents``
-publisher as the ROS graph lists it (``claim``); an empty frame_id is one anonymous source.
+publisher as the ROS graph lists it (``claim``); an empty source is one anonymous source.
 rclpy (Jazzy) gives a subscriber no publisher GID with the message, so the identity is this
 *claimed* name, checked against the graph: the readers of ``/amb/currents`` (plant,
 observer) pass the topic's publisher endpoints (``get_publishers_info_by_topic``: node name,
 endpoint gid) to ``accept``.  This is not a cryptographic identity: a process that copies the
-whole frame_id of the running controller (gid included; the graph is public) is not told
+whole source of the running controller (gid included; the graph is public) is not told
 apart.  What is refused and counted:
 
 * a claim whose gid is not a publisher endpoint of the topic, or whose endpoint belongs to
   another node than the one named (a copied, invented or stale name);
 * a named source other than the selected controller node (``command_source.node``,
-  default ``controller_node``: a bare name matches that node in any namespace, a name
-  with ``/`` the fully qualified one), also when it starts before the controller;
+  default ``controller_node``: the readers qualify a bare name with their own namespace
+  (``qualified``), so ``/rig2/plant_node`` accepts ``/rig2/controller_node`` only; here a
+  bare name matches that node in any namespace, a name with ``/`` the fully qualified one),
+  also when it starts before the controller;
 * an anonymous source while the graph shows more than one publisher (a lone anonymous
   publisher is a test or tool driving the plant and is accepted until another appears).
 
@@ -35,7 +37,7 @@ DEFAULT_NODE = "controller_node"
 
 
 def claim(node: str, gid: bytes | Sequence[int]) -> str:
-    """The frame_id of a publisher: its node's fully qualified name and endpoint gid."""
+    """The source of a publisher: its node's fully qualified name and endpoint gid."""
     return f"{node}#{bytes(gid).hex()}"
 
 
@@ -111,8 +113,13 @@ class CommandSource:
 
     @property
     def conflict(self) -> bool:
-        """Another source has published currents."""
+        """Another source has published currents (ever: the history)."""
         return bool(self.ignored)
+
+    def conflict_among(self, publishers: Sequence[Endpoint]) -> bool:
+        """A conflict now: a source was ignored and the topic still has more than one
+        publisher; it clears once the other publisher has left (the counts remain)."""
+        return self.conflict and len(publishers) > 1
 
     @property
     def ignored_total(self) -> int:
@@ -146,13 +153,13 @@ class PublisherNodes:
                                    for i in self.infos())
         return self.endpoints
 
-    def accept(self, source: CommandSource, frame_id: str, now: float) -> bool:
+    def accept(self, source: CommandSource, claimed: str, now: float) -> bool:
         """``source.accept`` with the graph; a claim not listed yet queries it once more."""
         endpoints = self(now)
-        gid = frame_id.partition("#")[2]
-        if frame_id and all(g != gid or n == UNKNOWN_NODE for n, g in endpoints):
+        gid = claimed.partition("#")[2]
+        if claimed and all(g != gid or n == UNKNOWN_NODE for n, g in endpoints):
             endpoints = self(now, force=True)  # not listed yet, or its node not known yet
-        return source.accept(frame_id, now, endpoints)
+        return source.accept(claimed, now, endpoints)
 
 
 def fully_qualified(info: Any) -> str:
@@ -160,8 +167,16 @@ def fully_qualified(info: Any) -> str:
     return f"{info.node_namespace.rstrip('/')}/{info.node_name}"
 
 
+def qualified(node: str, namespace: str) -> str:
+    """A node name as the readers compare it: a bare name is that node in ``namespace``
+    (the reader's own, i.e. the rig's), ``/ns/name`` stays, ``""`` (any node) stays."""
+    if not node or node.startswith("/"):
+        return node
+    return f"{namespace.rstrip('/')}/{node}"
+
+
 def own_claim(node: Any, topic: str) -> str | None:
-    """The frame_id for ``node``'s publisher on ``topic``: its endpoint gid from the graph
+    """The source for ``node``'s publisher on ``topic``: its endpoint gid from the graph
     (local endpoints are listed at once); None while the graph does not list it (ask
     again: a made-up gid would be refused by every reader)."""
     name = node.get_fully_qualified_name()

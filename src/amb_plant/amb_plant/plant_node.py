@@ -13,8 +13,9 @@ import math
 import time
 
 from builtin_interfaces.msg import Time
+from rcl_interfaces.msg import FloatingPointRange, SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from amb_interfaces.msg import CoilCurrents, PlantState
@@ -22,6 +23,14 @@ from amb_plant import ros_io
 from amb_plant.lti import BEARING_AXES, SENSOR_AXES
 from amb_plant.simulator import PlantDiverged, PlantSimulator
 from amb_plant.validation import InputRejected
+
+
+def positive_range() -> FloatingPointRange:
+    return FloatingPointRange(from_value=1e-9, to_value=math.inf)
+
+
+def non_negative_range() -> FloatingPointRange:
+    return FloatingPointRange(from_value=0.0, to_value=math.inf)
 
 
 def parse_impulses(items: list[str]) -> dict[str, float]:
@@ -53,34 +62,51 @@ def parse_impulse_schedule(items: list[str]) -> dict[int, dict[str, float]]:
     return schedule
 
 
-class PlantNode(Node):
-    """Thin ROS wrapper of :class:`PlantSimulator`."""
+#: config sections the plant does not read (every key of the others is a read-only parameter)
+SKIPPED = ros_io.CONTROLLER_SECTIONS | ros_io.ASSESSMENT_SECTIONS | {"recollocation"}
+#: parameters the plant can change while running (on_parameters); all others are read-only
+RUNTIME = ("duration", "lockstep_timeout", "clock_period")
+
+
+class PlantNode(ros_io.ManagedNode):
+    """Thin ROS wrapper of :class:`PlantSimulator` (managed: ``ros_io.ManagedNode``)."""
 
     def __init__(self, **kwargs) -> None:
         super().__init__("plant_node", **kwargs)
-        self.config = ros_io.declare_config(self)
+
+    def configure_node(self) -> None:
+        """Config, simulator, topics and timers."""
+        self.config = ros_io.declare_config(self, lambda section: section not in SKIPPED)
         d = ros_io.declare
         self.mode = d(self, "mode", "lockstep", "lockstep | realtime", read_only=True)
         if self.mode not in ("lockstep", "realtime"):
             raise ValueError(f"mode: must be lockstep or realtime, got {self.mode!r}")
         self.timeout = d(self, "lockstep_timeout", 1.0,
-                         "wall seconds to wait for the currents of a sample before re-sending it")
-        self.duration = d(self, "duration", 0.0, "sim seconds to run; 0 runs until stopped")
+                         "wall seconds [s] to wait for the currents of a sample before "
+                         "re-sending it", floating_point_range=[positive_range()])
+        self.duration = d(self, "duration", 0.0, "sim seconds [s] to run; 0 runs until stopped "
+                          "(set while running: the run ends there; refused once complete)",
+                          floating_point_range=[non_negative_range()])
         self.min_state_subscribers = d(self, "min_state_subscribers", 0,
-                                       "lockstep start waits for this many /amb/state readers")
+                                       "lockstep start waits for this many /amb/state readers",
+                                       read_only=True)
         self.state_readers = list(d(
             self, "state_readers", [],
             "node names the start waits for as /amb/state readers (amb run: its collector and "
-            "recorder; other readers, e.g. an external amb record, do not start the plant)"))
-        impulses = parse_impulses(d(self, "impulses", [], "force impulses AXIS=N_s at t = 0"))
+            "recorder; other readers, e.g. an external amb record, do not start the plant)",
+            read_only=True))
+        impulses = parse_impulses(d(self, "impulses", [],
+                                    "force impulses AXIS=N_s [N s] at t = 0", read_only=True))
         self.impulse_schedule = parse_impulse_schedule(d(
-            self, "impulse_schedule", [], "scripted impulses SAMPLE:AXIS=N_s at sample SAMPLE"))
+            self, "impulse_schedule", [], "scripted impulses SAMPLE:AXIS=N_s [N s] at sample "
+            "SAMPLE", read_only=True))
         self.start_delay = d(self, "start_delay", 0.0,
-                             "wall seconds between a connected graph and the first sample")
+                             "wall seconds [s] between a connected graph and the first sample",
+                             read_only=True)
         self.ready_since: float | None = None
-        clock_period = d(self, "clock_period", 1e-2,
-                         "sim seconds between /clock messages (at least one sample)")
-        self.clock_every = max(1, round(clock_period / self.config.sample_time))
+        self.clock_every = self.samples_per_clock(d(
+            self, "clock_period", 1e-2, "sim seconds [s] between /clock messages (at least one "
+            "sample)", floating_point_range=[non_negative_range()]))
 
         self.sim = PlantSimulator(self.config)
         self.coordinates = list(self.sim.model.coordinates)
@@ -88,8 +114,7 @@ class PlantNode(Node):
             self.sim.apply_impulse(axis, impulse)
         self.apply_scheduled()
         self.dt_ns = ros_io.sample_time_ns(self.config)
-        self.last_samples = round(self.duration / self.config.sample_time) \
-            if self.duration > 0 else None
+        self.last_samples = self.samples_in(self.duration)
         self.currents = [0.0] * len(BEARING_AXES)
         self.answered = -1  # last sample whose currents arrived
         self.started = False
@@ -104,12 +129,13 @@ class PlantNode(Node):
         self.pub_displacement = self.create_publisher(
             ros_io.Displacement, ros_io.TOPIC_DISPLACEMENT, ros_io.BENCH_QOS)
         self.pub_state = self.create_publisher(PlantState, ros_io.TOPIC_STATE, ros_io.BENCH_QOS)
-        self.pub_clock = self.create_publisher(ClockMsg, "/clock", 10)
+        self.pub_clock = self.create_publisher(ClockMsg, ros_io.TOPIC_CLOCK, 10)
         self.pub_diag = self.create_publisher(
             ros_io.DiagnosticArray, ros_io.TOPIC_DIAGNOSTICS, 10)
         self.currents_input = ros_io.CurrentsInput(  # one publisher only (command_source)
             self, self.config, self.on_currents, self.rejections, "the controller node whose "
-            "currents are applied (bare name: any namespace; empty: any node)", log_ignored=True)
+            "currents are applied (bare name: in this node's namespace; empty: any node)",
+            log_ignored=True)
         self.command_source = self.currents_input.source
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         if self.mode == "lockstep":
@@ -120,6 +146,34 @@ class PlantNode(Node):
         self.get_logger().info(
             f"plant {self.config.source}: {self.mode}, sample {self.config.sample_time} s, "
             f"{self.config.substeps} integration steps per sample")
+
+    # --- parameters -----------------------------------------------------------------------
+    def samples_in(self, duration: float) -> int | None:
+        return round(duration / self.config.sample_time) if duration > 0 else None
+
+    def samples_per_clock(self, period: float) -> int:
+        return max(1, round(period / self.config.sample_time))
+
+    def on_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
+        """``duration``, ``lockstep_timeout``, ``clock_period`` while running (the others are
+        read-only); a duration that ends before the present sample, or after a completed run,
+        is refused."""
+        changes = {p.name: p.value for p in parameters if p.name in RUNTIME}
+        if "duration" in changes:
+            end = self.samples_in(changes["duration"])
+            if self.finished:
+                return SetParametersResult(successful=False, reason=(
+                    f"the run is complete (sample {self.sim.sample}); duration is final"))
+            if end is not None and end < self.sim.sample:
+                return SetParametersResult(successful=False, reason=(
+                    f"duration {changes['duration']} s ends at sample {end}, before the "
+                    f"present sample {self.sim.sample}"))
+            self.duration, self.last_samples = changes["duration"], end
+        if "lockstep_timeout" in changes:
+            self.timeout = changes["lockstep_timeout"]
+        if "clock_period" in changes:
+            self.clock_every = self.samples_per_clock(changes["clock_period"])
+        return SetParametersResult(successful=True)
 
     # --- lockstep ---------------------------------------------------------------------------
     def graph_ready(self) -> bool:
@@ -134,7 +188,7 @@ class PlantNode(Node):
         if not self.state_readers:
             return True
         readers = {info.node_name for info in
-                   self.get_subscriptions_info_by_topic(ros_io.TOPIC_STATE)}
+                   self.get_subscriptions_info_by_topic(self.pub_state.topic_name)}
         return all(name in readers for name in self.state_readers)
 
     def graph_ready_for(self, delay: float) -> bool:
@@ -145,9 +199,15 @@ class PlantNode(Node):
         self.ready_since = self.ready_since or time.monotonic()
         return time.monotonic() - self.ready_since >= delay
 
+    def activate_node(self) -> None:
+        """Resume: the present sample again (lockstep), so the loop goes on from it."""
+        self.waiting_since = time.monotonic()
+        if self.started and not self.finished and self.mode == "lockstep":
+            self.publish_sample()
+
     def lockstep_watch(self) -> None:
         """Start once the graph is connected; re-send a sample whose answer is overdue."""
-        if self.finished:
+        if self.finished or not self.running:
             return
         if not self.started:
             if self.graph_ready_for(self.start_delay):
@@ -168,7 +228,7 @@ class PlantNode(Node):
 
     def on_currents(self, msg: CoilCurrents) -> None:
         currents = self.currents_input.read(msg, BEARING_AXES)
-        if currents is None:
+        if currents is None or not self.running:
             return
         if self.mode == "realtime":
             self.currents, self.answered = currents, msg.sample
@@ -188,7 +248,7 @@ class PlantNode(Node):
     # --- realtime -------------------------------------------------------------------------
     def realtime_tick(self) -> None:
         """One sample period of wall time: hold the latest currents, step, publish."""
-        if self.finished:
+        if self.finished or not self.running:
             return
         if not self.started:
             self.started = self.graph_ready()
@@ -241,6 +301,7 @@ class PlantNode(Node):
                 f"run complete at sample {k} (t = {k * self.dt_ns / 1e9} s) after {wall:.3f} s "
                 f"wall ({k / wall if wall > 0 else float('inf'):.0f} samples/s), "
                 f"{self.late_samples} late samples, {self.lockstep_timeouts} lockstep timeouts")
+            self.publish_diagnostics()  # the closing counts at once
 
     def publish_state(self, stamp: Time) -> None:
         sim = self.sim
@@ -252,21 +313,22 @@ class PlantNode(Node):
 
     def publish_diagnostics(self) -> None:
         diverged = self.sim.diverged
-        level = ros_io.ERROR if self.lockstep_timeouts or self.command_source.conflict \
-            or diverged else ros_io.WARN if self.sim.touchdown else ros_io.OK
         source = self.command_source
+        endpoints = self.currents_input.publishers(time.monotonic())
+        conflict = source.conflict_among(endpoints)
+        level = ros_io.ERROR if self.lockstep_timeouts or conflict or diverged \
+            else ros_io.WARN if self.sim.touchdown else ros_io.OK
         message = f"{self.mode}: plant diverged, stopped" if diverged else self.mode
         self.pub_diag.publish(ros_io.diagnostics_msg(self, level, message, {
             "diverged": "" if diverged is None else str(diverged),
             "command_source": source.active or "",
             "currents_publishers": self.currents_input.subscription.get_publisher_count(),
-            "command_source_conflict": source.conflict,
+            "command_source_conflict": conflict,
             "ignored_currents": source.ignored_total,
             "ignored_sources": ",".join(name or "(anonymous)" for name in source.ignored),
             "ignored_reasons": source.report(),
             "unverified_currents": source.unverified,
-            "currents_publisher_endpoints": ",".join(
-                f"{node}#{gid}" for node, gid in self.currents_input.publishers(time.monotonic())),
+            "currents_publisher_endpoints": ",".join(f"{node}#{gid}" for node, gid in endpoints),
             "command_source_changes": source.changes,
             "sample": self.sim.sample,
             "lockstep_timeouts": self.lockstep_timeouts,
