@@ -52,6 +52,7 @@ def test_replay_through_bad_spec_is_a_clear_error(pd_bag, tmp_path, capsys):
 def test_lockstep_replay_over_dds_delivers_every_message(pd_bag, tmp_path):
     import rclpy
     from rclpy.context import Context
+    from rclpy.duration import Duration
     from rclpy.executors import SingleThreadedExecutor
 
     from amb_bench.bag.replay_node import BagPlayer
@@ -84,7 +85,9 @@ def test_lockstep_replay_over_dds_delivers_every_message(pd_bag, tmp_path):
         start = time.monotonic()
         player.play(rate=0.5, lockstep=False)  # recorded timing slowed to half speed
         paced_wall = time.monotonic() - start
-        time.sleep(0.5)
+        for publisher in player.publishers_by_channel.values():  # reliable: the recorder has
+            assert publisher.wait_for_all_acked(Duration(seconds=30))  # every message
+        time.sleep(0.5)  # and has taken them from its reader
         player.destroy_node()
     finally:
         recorder.send_signal(2)  # SIGINT: the recorder finalizes the bag

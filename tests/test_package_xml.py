@@ -15,7 +15,10 @@ ROSDEP_KEYS = {"numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "pyth
                "control": "python3-control", "matplotlib": "python3-matplotlib",
                "mcap": "python3-mcap", "mcap_ros2": "python3-mcap-ros2-support",
                "rosbags": "python3-rosbags", "zstandard": "python3-zstandard",
-               "lz4": "python3-lz4"}
+               "lz4": "python3-lz4", "dask": "python3-dask", "distributed": "python3-dask",
+               "pyarrow": "python3-pyarrow"}
+#: optional extras, imported only by the one command that needs them (docs/models.md)
+OPTIONAL = {"ross"}
 DEPEND_TAGS = ("depend", "exec_depend", "build_export_depend")
 PYTHON_PACKAGES = sorted(p.parent.name for p in SRC.glob("*/setup.py"))
 
@@ -41,8 +44,9 @@ def declared(package: str) -> set[str]:
 
 @pytest.mark.parametrize("package", PYTHON_PACKAGES)
 def test_package_xml_declares_every_import(package):
-    wanted = {ROSDEP_KEYS.get(name, name) for name in imported(package)}
-    unknown = {n for n in imported(package) if n not in ROSDEP_KEYS and "_" not in n
+    needed = imported(package) - OPTIONAL
+    wanted = {ROSDEP_KEYS.get(name, name) for name in needed}
+    unknown = {n for n in needed if n not in ROSDEP_KEYS and "_" not in n
                and n not in {"rclpy", "launch"}}
     assert not unknown, f"{package}: add a rosdep key for {unknown} to ROSDEP_KEYS"
     missing = wanted - declared(package)

@@ -18,21 +18,6 @@
     - -0.6314
     - 0.2706
     sensors.velocity: true
-    controller.type: pd
-    controller.input: collocated
-    controller.k_p: 24000.40739583198
-    controller.k_d: 24.000407395831978
-    controller.derivative_filter: 0.0002
-    controller.q_position: 100000000000.0
-    controller.q_velocity: 0.0
-    controller.r: 1.0
-    controller.integral: false
-    controller.q_integral: 1000000000000000.0
-    controller.estimator: kalman
-    controller.process_noise: 1.0
-    controller.position_noise: 1.0e-07
-    controller.velocity_noise: 0.0001
-    recollocation.mode: auto
     sample_time: 0.0001
     plant.integration_step: 0.0001
     magnets.angle: 45.0
@@ -54,6 +39,30 @@
     touchdown.friction: 0.1
     touchdown.journal_radius: 0.0
     touchdown.slip_velocity: 0.001
+    command_source.release_after: 1.0
+    assessment.zones:
+    - 0.3
+    - 0.4
+    - 0.5
+    assessment.sensitivity_zones:
+    - 3.0
+    - 4.0
+    - 5.0
+    assessment.settling_band: 0.02
+    controller.type: pd
+    controller.input: collocated
+    controller.k_p: 24000.40739583198
+    controller.k_d: 24.000407395831978
+    controller.derivative_filter: 0.0002
+    controller.q_position: 100000000000.0
+    controller.q_velocity: 0.0
+    controller.r: 1.0
+    controller.integral: false
+    controller.q_integral: 1000000000000000.0
+    controller.estimator: kalman
+    controller.process_noise: 1.0
+    controller.position_noise: 1.0e-07
+    controller.velocity_noise: 0.0001
     switching.max_current_step: 0.5
     switching.min_stability_margin: 5.0
     switching.transfer_time: 0.002
@@ -64,7 +73,6 @@
     - 0.0
     - 0.0
     - 0.0
-    command_source.release_after: 1.0
     excitation.type: none
     excitation.axis: all
     excitation.amplitude: 2.0e-06
@@ -74,16 +82,8 @@
     excitation.repeats: 4
     excitation.start: 0.0
     excitation.seed: 0
-    assessment.zones:
-    - 0.3
-    - 0.4
-    - 0.5
-    assessment.sensitivity_zones:
-    - 3.0
-    - 4.0
-    - 5.0
-    assessment.settling_band: 0.02
     smc.lambda: 1000.0
     smc.eta: 0.5
     smc.currents: linear
     smc.design_model: reduced
+    recollocation.mode: auto

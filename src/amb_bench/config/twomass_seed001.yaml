@@ -42,6 +42,16 @@
     touchdown.friction: 0.1
     touchdown.journal_radius: 0.0
     touchdown.slip_velocity: 0.001
+    command_source.release_after: 1.0
+    assessment.zones:
+    - 0.3
+    - 0.4
+    - 0.5
+    assessment.sensitivity_zones:
+    - 3.0
+    - 4.0
+    - 5.0
+    assessment.settling_band: 0.02
     switching.max_current_step: 0.5
     switching.min_stability_margin: 5.0
     switching.transfer_time: 0.002
@@ -52,7 +62,6 @@
     - 0.0
     - 0.0
     - 0.0
-    command_source.release_after: 1.0
     excitation.type: none
     excitation.axis: all
     excitation.amplitude: 2.0e-06
@@ -62,15 +71,6 @@
     excitation.repeats: 4
     excitation.start: 0.0
     excitation.seed: 0
-    assessment.zones:
-    - 0.3
-    - 0.4
-    - 0.5
-    assessment.sensitivity_zones:
-    - 3.0
-    - 4.0
-    - 5.0
-    assessment.settling_band: 0.02
     smc.lambda: 1000.0
     smc.eta: 0.5
     smc.currents: linear
