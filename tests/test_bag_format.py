@@ -109,6 +109,7 @@ def test_reference_bags_open_in_rosbags(folder):
     assert next(folder.glob("*.mcap")).stat().st_size < 5e6
 
 
+@pytest.mark.slow
 def test_scenario_bags_open_in_rosbags(scenario_bags):
     for folder in scenario_bags:
         counts = check_with_rosbags(folder)

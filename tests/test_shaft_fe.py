@@ -316,6 +316,7 @@ def test_ross_rotor_levitated_in_the_node_graph_equals_the_library(domain_id):
         assert np.max(np.abs(got - want)) <= 1e-9 * np.max(np.abs(want))
 
 
+@pytest.mark.slow
 def test_amb_analyze_the_stepped_shaft_config(capsys):
     """The built-in stepped_shaft config: amb analyze --support pd reports its rigid modes on
     the PD springs, and the loop is stable."""
