@@ -76,9 +76,7 @@ def copy_with_damage(source: Path, target: Path, drop=(), repeat=(), late=(),
     """Copy a bag, dropping/repeating currents of some samples, delaying some answers."""
     bag = open_bag(source)
     writer = BagWriter(target, bag.run_info)
-    for channel in bag.channels.values():
-        schema = bag.schemas[channel.schema_id]
-        writer.add_topic(channel.topic, schema.name, definition=schema.data.decode())
+    writer.copy_from(bag, messages=())  # the topics; the messages below
     encode = Encoder()
     for m in bag.messages:
         topic = bag.channels[m.channel_id].topic

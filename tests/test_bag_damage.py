@@ -84,12 +84,7 @@ def killed_copy(good: Path, folder: Path, keep_metadata_yaml: bool = False) -> P
     bag = open_bag(good)
     writer = BagWriter(folder.parent / f"{folder.name}_writing", bag.run_info,
                        chunk_size=CHUNK)
-    for channel in bag.channels.values():
-        schema = bag.schemas[channel.schema_id]
-        writer.add_topic(channel.topic, schema.name, definition=schema.data.decode())
-    for m in bag.messages:
-        writer.write(bag.channels[m.channel_id].topic, bytes(m.data), m.log_time,
-                     m.publish_time)
+    writer.copy_from(bag)
     folder.mkdir()
     shutil.copy(writer.path, folder / f"{folder.name}_0.mcap")
     writer.close()

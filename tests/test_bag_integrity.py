@@ -30,12 +30,7 @@ def copy_bag(source: Path, target: Path) -> Path:
     """A copy of a bag written by BagWriter (a new bag: new bag_id, same run metadata)."""
     bag = open_bag(source)
     writer = BagWriter(target, bag.run_info)
-    for channel in bag.channels.values():
-        schema = bag.schemas[channel.schema_id]
-        writer.add_topic(channel.topic, schema.name, definition=schema.data.decode())
-    for m in bag.messages:
-        writer.write(bag.channels[m.channel_id].topic, bytes(m.data), m.log_time,
-                     m.publish_time)
+    writer.copy_from(bag)
     writer.close()
     return target
 

@@ -123,9 +123,7 @@ def copy_bag(source, target, keep_info: bool = True, receive_lag: int = 0) -> No
 
     bag = open_bag(source)
     writer = BagWriter(target, bag.run_info if keep_info else {})
-    for channel in bag.channels.values():
-        schema = bag.schemas[channel.schema_id]
-        writer.add_topic(channel.topic, schema.name, definition=schema.data.decode())
+    writer.copy_from(bag, messages=())  # the topics; the messages below
     for m in bag.messages:
         writer.write(bag.channels[m.channel_id].topic, bytes(m.data),
                      m.publish_time + receive_lag, m.publish_time)

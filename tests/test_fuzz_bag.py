@@ -63,13 +63,7 @@ def small_bag(tmp_path_factory) -> Path:
     bag = open_bag(REFERENCE)
     folder = tmp_path_factory.mktemp("fuzz") / "small"
     writer = BagWriter(folder, bag.run_info, chunk_size=CHUNK)
-    for channel in bag.channels.values():
-        schema = bag.schemas[channel.schema_id]
-        writer.add_topic(channel.topic, schema.name, definition=schema.data.decode())
-    for m in bag.messages:
-        if bag.decode(m).sample < SAMPLES:
-            writer.write(bag.channels[m.channel_id].topic, bytes(m.data), m.log_time,
-                         m.publish_time)
+    writer.copy_from(bag, (m for m in bag.messages if bag.decode(m).sample < SAMPLES))
     writer.close()
     return folder
 

@@ -21,9 +21,10 @@ chunk and metadata indexes, summary offsets) and the footer.
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from mcap.exceptions import UnsupportedCompressionError
 from mcap.writer import CompressionType, Writer
@@ -31,6 +32,9 @@ from mcap.writer import CompressionType, Writer
 from amb_bench.bag import definitions, integrity
 from amb_bench.bag.qos import BENCH_PROFILE, dump_profiles
 from amb_bench.bag.yamlio import dump_yaml
+
+if TYPE_CHECKING:  # the reader imports this module
+    from amb_bench.bag.reader import Bag, Message
 
 METADATA_VERSION = 9
 ROS_DISTRO = "jazzy"
@@ -143,6 +147,16 @@ class BagWriter:
             {"offered_qos_profiles": dump_profiles(profiles), "topic_type_hash": digest})
         self.topics[name] = Topic(name, type_name, profiles, digest, channel)
         return self.topics[name]
+
+    def copy_from(self, bag: Bag, messages: Iterable[Message] | None = None) -> None:
+        """The topics of ``bag`` with the type definitions it was recorded with, and its
+        ``messages`` (default: all) with their log and publish times."""
+        for channel in bag.channels.values():
+            schema = bag.schemas[channel.schema_id]
+            self.add_topic(channel.topic, schema.name, definition=schema.data.decode())
+        for m in bag.messages if messages is None else messages:
+            self.write(bag.channels[m.channel_id].topic, bytes(m.data), m.log_time,
+                       m.publish_time)
 
     def write(self, topic: str, data: bytes, log_time: int,
               publish_time: int | None = None) -> None:
