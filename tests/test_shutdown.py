@@ -73,3 +73,38 @@ def test_after_duration_every_node_says_it_is_done_without_error(domain_id):
     controller = run.diagnostics["controller_node"]
     assert controller["watchdog_tripped"] == "False" and controller["watchdog_trips"] == "0"
     assert run.diagnostics["plant_node"]["lockstep_timeouts"] == "0"
+
+
+def test_sigint_during_the_imports_of_a_node_ends_it_with_exit_0(tmp_path):
+    """A signal while a node module is still importing: exit 0, no traceback, even where the
+    exception a handler raises would surface wrapped (inside a class's ``__set_name__``, as
+    in scipy.spatial's dataclasses, a SystemExit becomes a RuntimeError)."""
+    import os
+    import subprocess
+    import sys
+
+    (tmp_path / "slow_node.py").write_text(
+        "import sys, time\n"
+        "class Slow:\n"
+        "    def __set_name__(self, owner, name):\n"
+        "        print('importing', flush=True)\n"
+        "        time.sleep(20)\n"
+        "class Holder:\n"
+        "    field = Slow()\n"
+        "def main():\n"
+        "    print('main ran', flush=True)\n")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        [str(tmp_path), *filter(None, [os.environ.get("PYTHONPATH")])]))
+    child = subprocess.Popen(
+        [sys.executable, "-c", "from amb_plant.node_start import start; start('slow_node')"],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert child.stdout.readline().strip() == "importing"
+        child.send_signal(signal.SIGINT)
+        out, err = child.communicate(timeout=15)
+    finally:
+        if child.poll() is None:
+            child.kill()
+            child.wait()
+    assert child.returncode == 0, err
+    assert "Traceback" not in err and "main ran" not in out
