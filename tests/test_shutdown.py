@@ -64,8 +64,12 @@ def test_after_duration_every_node_says_it_is_done_without_error(domain_id):
     from amb_plant.config import load_config
 
     config = load_config("rigid_seed000")
+    # a loaded machine may start the controller more than the default 1 s after the plant's
+    # first sample: a long lockstep timeout keeps that start-up resend (an ERROR line and a
+    # counted timeout) out of what this test is about, the end of the run
     run = run_graph(config, [], 0.02, {"x_a": 0.01}, domain_id=domain_id, timeout=150,
-                    final_diagnostics=True)  # waits for every node's diagnostics after the end
+                    final_diagnostics=True,  # waits for every node's diagnostics after the end
+                    extra_parameters={"plant_node": {"lockstep_timeout": 30.0}})
     for name in ("plant_node", "recollocation_node", "controller_node"):
         log = run.logs[name]
         assert "run complete at sample 200" in log, log[-1500:]
