@@ -92,7 +92,7 @@ def copy_with_damage(source: Path, target: Path, drop=(), repeat=(), late=(),
                 "header": header(m.log_time), "sample": msg.sample,
                 "coordinates": list(msg.coordinates), "q": list(msg.q), "dq": list(msg.dq),
                 "rotor_speed": 0.0, "touchdown": msg.sample < 110,
-                "touchdown_events": touchdown_events}), m.log_time, publish)
+                "touchdown_events": touchdown_events, "source": ""}), m.log_time, publish)
             continue
         writer.write(topic, bytes(m.data), m.log_time, publish)
         if topic == "/amb/currents" and msg.sample in repeat:

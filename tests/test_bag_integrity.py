@@ -23,6 +23,7 @@ from amb_bench.bag.writer import BagError, BagWriter
 from amb_bench.cli import main
 
 BAGS = Path(__file__).resolve().parents[1] / "bags"
+UNSEALED = Path(__file__).resolve().parent / "data" / "unsealed_bag"
 K_S = b"k_s: 1602400.0"  # rigid_seed000's k_s as the stored config writes it
 
 
@@ -196,10 +197,11 @@ def test_chunks_are_closed_by_log_time(tmp_path):
 
 
 def test_a_reference_bag_without_checksums_refuses_one_flipped_copy(tmp_path):
-    """bags/ predate the checksums; the copy in the .mcap is still compared with
-    metadata.yaml's, so one flipped byte of k_s in either is an error."""
+    """A bag written without checksums (tests/data/unsealed_bag: impulse_standstill as made
+    before bags were sealed); the copy in the .mcap is still compared with metadata.yaml's,
+    so one flipped byte of k_s in either is an error."""
     folder = tmp_path / "reference"
-    shutil.copytree(BAGS / "impulse_standstill", folder)
+    shutil.copytree(UNSEALED, folder)
     assert "no checksum stored" in open_bag(folder).notes[0]
     flip_in_mcap(folder, K_S, len("k_s: 1"))
     with pytest.raises(BagError, match="custom_data differs from the amb_bench record of "

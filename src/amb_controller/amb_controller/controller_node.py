@@ -107,6 +107,8 @@ class ControllerNode(ros_io.ManagedNode):
         self.excitation = build_excitation(config, self.axes)
         self.pub_excitation = self.create_publisher(
             Displacement, TOPIC_EXCITATION, ros_io.BENCH_QOS) if self.excitation else None
+        self.excitation_source = ros_io.OwnClaim(self, self.pub_excitation) \
+            if self.excitation else None
         self.pub_status = self.create_publisher(
             ControllerStatus, ros_io.TOPIC_CONTROLLER_STATUS, 10)
         self.pub_diag = self.create_publisher(
@@ -189,7 +191,7 @@ class ControllerNode(ros_io.ManagedNode):
             d = self.excitation.value(msg.sample)
             position = position - d
             self.pub_excitation.publish(ros_io.displacement_msg(
-                msg.sample, msg.header.stamp, self.axes, d, None))
+                msg.sample, msg.header.stamp, self.axes, d, None, str(self.excitation_source)))
         try:
             output = self.host.update(position, velocity)
         except InputRejected as error:  # e.g. no velocities for an estimator that needs them

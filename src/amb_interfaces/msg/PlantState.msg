@@ -7,3 +7,4 @@ float64[] dq             # their time derivatives [m/s] or [rad/s]
 float64 rotor_speed      # [rad/s] spin speed Omega
 bool touchdown           # true while the rotor touches a touchdown bearing
 uint32 touchdown_events  # number of contact events since start
+string source            # publisher identity, as in Displacement.source

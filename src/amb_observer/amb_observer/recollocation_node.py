@@ -49,6 +49,7 @@ class RecollocationNode(ros_io.ManagedNode):
         self.rejections = ros_io.RejectionLog(self)
         self.processed = 0
         self.pub = self.create_publisher(Displacement, ros_io.TOPIC_COLLOCATED, ros_io.BENCH_QOS)
+        self.source = ros_io.OwnClaim(self, self.pub)
         self.pub_diag = self.create_publisher(
             ros_io.DiagnosticArray, ros_io.TOPIC_DIAGNOSTICS, 10)
         self.create_subscription(Displacement, ros_io.TOPIC_DISPLACEMENT, self.on_displacement,
@@ -84,7 +85,8 @@ class RecollocationNode(ros_io.ManagedNode):
             return
         z, dz = self.recollocation.apply(position, velocity, self.currents)
         self.pub.publish(ros_io.displacement_msg(
-            msg.sample, msg.header.stamp, self.recollocation.output_axes, z, dz))
+            msg.sample, msg.header.stamp, self.recollocation.output_axes, z, dz,
+            str(self.source)))
         self.processed += 1
         if msg.sample == self.last_sample:
             self.get_logger().info(f"run complete at sample {msg.sample}: idle")

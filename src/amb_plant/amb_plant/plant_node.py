@@ -129,6 +129,8 @@ class PlantNode(ros_io.ManagedNode):
         self.pub_displacement = self.create_publisher(
             ros_io.Displacement, ros_io.TOPIC_DISPLACEMENT, ros_io.BENCH_QOS)
         self.pub_state = self.create_publisher(PlantState, ros_io.TOPIC_STATE, ros_io.BENCH_QOS)
+        self.displacement_source = ros_io.OwnClaim(self, self.pub_displacement)
+        self.state_source = ros_io.OwnClaim(self, self.pub_state)
         self.pub_clock = self.create_publisher(ClockMsg, ros_io.TOPIC_CLOCK, 10)
         self.pub_diag = self.create_publisher(
             ros_io.DiagnosticArray, ros_io.TOPIC_DIAGNOSTICS, 10)
@@ -286,7 +288,8 @@ class PlantNode(ros_io.ManagedNode):
         stamp = ros_io.stamp(k, self.dt_ns)
         velocity = self.sim.sensor_velocities() if self.config.sensors.velocity else None
         self.pub_displacement.publish(ros_io.displacement_msg(
-            k, stamp, SENSOR_AXES, self.sim.sensor_positions(), velocity))
+            k, stamp, SENSOR_AXES, self.sim.sensor_positions(), velocity,
+            str(self.displacement_source)))
         self.sent_at = time.monotonic()
         if self.pub_state.get_subscription_count() > 0:  # nobody to tell: skip building it
             self.publish_state(stamp)
@@ -307,7 +310,8 @@ class PlantNode(ros_io.ManagedNode):
         sim = self.sim
         state = PlantState(sample=sim.sample, coordinates=self.coordinates, q=sim.q.tolist(),
                            dq=sim.dq.tolist(), rotor_speed=sim.speed, touchdown=sim.touchdown,
-                           touchdown_events=sim.touchdown_events)
+                           touchdown_events=sim.touchdown_events,
+                           source=str(self.state_source))
         state.header.stamp = stamp
         self.pub_state.publish(state)
 

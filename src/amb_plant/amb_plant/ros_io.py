@@ -27,7 +27,13 @@ from rclpy.signals import SignalHandlerOptions
 
 from amb_interfaces.msg import CoilCurrents, Displacement
 from amb_plant import ros_parameters
-from amb_plant.command_source import DEFAULT_NODE, CommandSource, PublisherNodes, qualified
+from amb_plant.command_source import (
+    DEFAULT_NODE,
+    CommandSource,
+    PublisherNodes,
+    own_claim,
+    qualified,
+)
 from amb_plant.config import BenchConfig, load_config
 from amb_plant.validation import InputRejected, check_axis_signal, check_vector
 
@@ -111,8 +117,10 @@ def sample_time_ns(config: BenchConfig) -> int:
 
 
 def displacement_msg(sample: int, time: Time, axes: Sequence[str], position: np.ndarray,
-                     velocity: np.ndarray | None) -> Displacement:
+                     velocity: np.ndarray | None, source: str = "") -> Displacement:
+    """``source``: the publisher's identity (amb_plant.command_source)."""
     msg = Displacement()
+    msg.source = source
     msg.header.stamp = time
     msg.sample = sample
     msg.axes = list(axes)
@@ -140,6 +148,20 @@ def currents_msg(sample: int, time: Time, axes: Sequence[str],
     msg.axes = list(axes)
     msg.current = currents.tolist()
     return msg
+
+
+class OwnClaim:
+    """A node's identity on one of its publishers (``source`` of its messages), looked up in
+    the graph until it is listed (amb_plant.command_source.own_claim); "" until then."""
+
+    def __init__(self, node: Node, publisher) -> None:
+        self.node, self.topic = node, publisher.topic_name
+        self._claim = own_claim(node, self.topic)
+
+    def __str__(self) -> str:
+        if self._claim is None:
+            self._claim = own_claim(self.node, self.topic)
+        return self._claim or ""
 
 
 class RejectionLog:

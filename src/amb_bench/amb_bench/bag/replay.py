@@ -126,5 +126,6 @@ def run_observer(bag: Bag, config, writer: BagWriter, encode: Encoder) -> None:
             "/amb/displacement_collocated"], {
                 "header": header(k * round(config.sample_time * 1e9)), "sample": k,
                 "axes": list(BEARING_AXES), "position": np.asarray(position).tolist(),
-                "velocity": [] if out_velocity is None else np.asarray(out_velocity).tolist()}),
+                "velocity": [] if out_velocity is None else np.asarray(out_velocity).tolist(),
+                "source": ""}),
             *times)

@@ -142,21 +142,22 @@ def run_to_bag(config: BenchConfig, folder: str | os.PathLike, duration: float,
         h = header(ns)
         publish("/amb/displacement", {"header": h, "sample": k, "axes": list(SENSOR_AXES),
                                       "position": parts["position"].tolist(),
-                                      "velocity": parts["velocity"]}, ns)
+                                      "velocity": parts["velocity"], "source": ""}, ns)
         if collocated:
             publish("/amb/displacement_collocated", {
                 "header": h, "sample": k, "axes": list(BEARING_AXES),
-                "position": parts["input"].tolist(), "velocity": parts["input_velocity"]}, ns)
+                "position": parts["input"].tolist(), "velocity": parts["input_velocity"],
+                "source": ""}, ns)
         if excitation is not None:
             publish("/amb/excitation", {"header": h, "sample": k, "axes": list(axes),
                                         "position": parts["excitation"].tolist(),
-                                        "velocity": []}, ns)
+                                        "velocity": [], "source": ""}, ns)
         publish("/amb/currents", {"header": h, "sample": k, "axes": list(BEARING_AXES),
                                   "current": parts["currents"].tolist(), "source": ""}, ns)
         publish("/amb/state", {"header": h, "sample": k, "coordinates": list(COORDINATES),
                                "q": parts["q"].tolist(), "dq": parts["dq"].tolist(),
                                "rotor_speed": float(config.rotor.speed), "touchdown": False,
-                               "touchdown_events": 0}, ns)
+                               "touchdown_events": 0, "source": ""}, ns)
         if k % STATUS_EVERY == 0 or parts["saturated"]:
             publish("/amb/controller_status", {
                 "header": h, "sample": k, "active_controller": parts["controller"],
