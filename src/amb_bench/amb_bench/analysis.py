@@ -14,6 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.optimize import brentq
 
+from amb_controller.pd import pd_feedback
 from amb_controller.registry import build_controller
 from amb_observer.static_recollocation import recollocation_matrix, warn_neglected_mode
 from amb_plant.config import BenchConfig, replace_keys
@@ -33,12 +34,12 @@ def measurement_map(config: BenchConfig, model) -> tuple[np.ndarray, np.ndarray]
 
 
 def continuous_closed_loop(config: BenchConfig, speed: float) -> np.ndarray:
-    """A - B (k_p C + k_d C') of the loop with ideal PD (eq. 17) at rotor speed [rad/s]."""
+    """A - B (K_p C + K_d C') of the loop with ideal PD (eq. 17) at rotor speed [rad/s], the
+    gains per bearing axis (K = diag(k_x_a, k_x_b, k_y_a, k_y_b))."""
     model = plant_model(config, speed)
     ss = model.state_space()
     c_pos, c_vel = measurement_map(config, model)
-    gain = config.controller.k_p * c_pos + config.controller.k_d * c_vel
-    return ss.A - ss.B @ gain
+    return ss.A - ss.B @ pd_feedback(config, c_pos, c_vel)
 
 
 def sampled_closed_loop(config: BenchConfig, speed: float) -> np.ndarray:

@@ -34,6 +34,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from amb_bench.analysis import continuous_form, measurement_map
+from amb_controller.pd import pd_feedback
 from amb_controller.registry import build_controller
 from amb_plant.config import BenchConfig, replace_keys
 from amb_plant.models import plant_model
@@ -71,8 +72,7 @@ def loop_parts(config: BenchConfig) -> LoopParts:
     c_pos, c_vel = measurement_map(config, model)
     measured = np.vstack([c_pos, c_vel]) if config.sensors.velocity else c_pos
     continuous = continuous_form(config)
-    gain = (config.controller.k_p * c_pos + config.controller.k_d * c_vel) if continuous \
-        else np.zeros((0, ss.A.shape[0]))
+    gain = pd_feedback(config, c_pos, c_vel) if continuous else np.zeros((0, ss.A.shape[0]))
     law = build_controller(config).discrete_system(config.sensors.velocity)
     return LoopParts(ss.A, ss.B, measured, gain, np.asarray(law.A, float),
                      np.asarray(law.B, float), np.asarray(law.C, float),

@@ -21,7 +21,7 @@ from amb_controller.registry import build_controller
 from amb_observer.recollocation import build_recollocation
 from amb_plant.batch_simulator import BatchPlantSimulator
 from amb_plant.config import BenchConfig, ConfigError
-from amb_plant.lti import BEARING_AXES
+from amb_plant.lti import BEARING_AXES, per_axis
 from amb_plant.simulator import PlantDiverged
 
 
@@ -31,8 +31,8 @@ class BatchPD(FilteredDifference):
     filtered difference of positions."""
 
     def __init__(self, controllers: Sequence[Controller], matrices: np.ndarray | None) -> None:
-        self.k_p = np.array([c.k_p for c in controllers])[:, None]
-        self.k_d = np.array([c.k_d for c in controllers])[:, None]
+        self.k_p = np.array([per_axis(c.k_p) for c in controllers])  # (variants, 4)
+        self.k_d = np.array([per_axis(c.k_d) for c in controllers])
         self.limit = np.array([c.current_limit for c in controllers])[:, None]
         self.filter_factor = np.array([c.filter_factor for c in controllers])[:, None]
         self.sample_time = np.array([c.sample_time for c in controllers])[:, None]

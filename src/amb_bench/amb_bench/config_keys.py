@@ -12,7 +12,7 @@ from __future__ import annotations
 import inspect
 from typing import Any
 
-from amb_plant.config import Field, key_models, key_package, range_text, schema
+from amb_plant.config import BEARING_AXES, Field, key_models, key_package, range_text, schema
 
 COLUMNS = ("key", "type", "default", "required", "models", "check", "range", "package",
            "description")
@@ -34,7 +34,10 @@ def _default_text(value: Any) -> str:
 
 
 def _type_text(field: Field) -> str:
-    """``float``; a list with its length: ``floats[2]`` exactly, ``floats[<=1000]`` at most."""
+    """``float``; a list with its length: ``floats[2]`` exactly, ``floats[<=1000]`` at most;
+    an "axes" key: ``float or floats[4]`` (one per bearing axis)."""
+    if field.kind == "axes":
+        return f"float or floats[{len(BEARING_AXES)}]"
     if field.kind not in ("floats", "ints", "matrix"):
         return field.kind
     return f"{field.kind}[{field.length}]" if field.length is not None \

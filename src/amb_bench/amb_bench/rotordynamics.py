@@ -57,17 +57,18 @@ def _pd_loop(config: BenchConfig, model) -> tuple[np.ndarray, np.ndarray]:
     """(K, D) at rest of the bench loop with the ideal PD, in second-order form.
 
     The PD acts on what the controller sees (``analysis.measurement_map``: the sensor planes,
-    recollocated with ``controller.input: collocated``): A - B (k_p C_y + k_d C_y') of the
+    recollocated with ``controller.input: collocated``): A - B (K_p C_y + K_d C_y') of the
     model's bench state space, with its bearing stiffness k_s and current gain k_i per axis,
     read back as M q'' + D q' + K q = 0 (K not symmetric unless the sensors are collocated).
     """
     from amb_bench.analysis import measurement_map
+    from amb_controller.pd import pd_feedback
 
     ss = model.state_space()
     mass = model.second_order()[0]
     n = mass.shape[0]
     c_pos, c_vel = measurement_map(config, model)
-    loop = ss.A[n:] - ss.B[n:] @ (config.controller.k_p * c_pos + config.controller.k_d * c_vel)
+    loop = ss.A[n:] - ss.B[n:] @ pd_feedback(config, c_pos, c_vel)
     return -mass @ loop[:, :n], -mass @ loop[:, n:]
 
 

@@ -56,11 +56,13 @@ KEYS: dict[str, Field] = {
     "controller.input": _bench("str", default="collocated", check=one_of(*CONTROLLER_INPUTS),
                                description=("collocated (after recollocation) or raw (sensor "
                                             "planes)")),
-    "controller.k_p": _bench("float", check=positive, low=1e-6, high=1e9,
-                             description=("PD proportional gain [A/m] (default 1.5 k_s / k_i, "
-                                          "seed 000 §3.1)")),
-    "controller.k_d": _bench("float", check=non_negative, low=0.0, high=1e7,
-                             description="PD derivative gain [A s/m] (default 0.001 k_p)"),
+    "controller.k_p": _bench("axes", check=positive, low=1e-6, high=1e9,
+                             description=("PD proportional gain, one for all or one per bearing "
+                                          "axis [x_a, x_b, y_a, y_b] (default 1.5 k_s / k_i, "
+                                          "seed 000 §3.1) [A/m]")),
+    "controller.k_d": _bench("axes", check=non_negative, low=0.0, high=1e7,
+                             description=("PD derivative gain, one for all or one per bearing "
+                                          "axis (default 0.001 k_p) [A s/m]")),
     "controller.derivative_filter": _bench("float", default=2.0e-4, check=non_negative,
                                            low=0.0, high=1.0,
                                            description=("time constant of the filtered "

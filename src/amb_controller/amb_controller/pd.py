@@ -1,9 +1,10 @@
 """Decentralized PD control per bearing axis (seed 000, eq. 17).
 
 i = -(k_p x + k_d dx/dt) on each axis, with default gains k_p = 1.5 k_s / k_i and
-k_d = 0.001 k_p (seed 000 §3.1).  The velocity comes from the measurement when
-present, otherwise from a difference of positions filtered by a first-order lag
-of time constant ``derivative_filter``.
+k_d = 0.001 k_p (seed 000 §3.1); ``controller.k_p`` and ``controller.k_d`` are one gain for
+all four axes or one per bearing axis x_a, x_b, y_a, y_b.  The velocity comes from the
+measurement when present, otherwise from a difference of positions filtered by a first-order
+lag of time constant ``derivative_filter``.
 """
 
 from __future__ import annotations
@@ -15,7 +16,31 @@ import numpy as np
 
 from amb_controller.interface import Controller, ControlOutput, DiscreteController
 from amb_plant.config import BenchConfig
+from amb_plant.lti import per_axis
 from amb_plant.validation import check_vector
+
+
+def pd_gains(config: BenchConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(k_p, k_d) of eq. 17, one per bearing axis x_a, x_b, y_a, y_b [A/m, A s/m]."""
+    return per_axis(config.controller.k_p), per_axis(config.controller.k_d)
+
+
+def pd_feedback(config: BenchConfig, c_pos: np.ndarray, c_vel: np.ndarray) -> np.ndarray:
+    """K_p C + K_d C' of the ideal PD on the outputs (positions ``c_pos``, velocities
+    ``c_vel``, one row per bearing axis), K = diag of the per-axis gains: i = -(that) x."""
+    k_p, k_d = pd_gains(config)
+    return k_p[:, None] * c_pos + k_d[:, None] * c_vel
+
+
+def _gain(value: float | list[float]) -> float | np.ndarray:
+    """A configured gain: one number for every axis, or an array of one per bearing axis."""
+    return float(value) if np.ndim(value) == 0 else np.asarray(value, dtype=float)
+
+
+def _gain_text(value: float | np.ndarray) -> str:
+    """One number when every axis has it, else the per-axis list."""
+    values = per_axis(value)
+    return f"{values[0]}" if np.all(values == values[0]) else f"{values.tolist()}"
 
 
 class FilteredDifference:
@@ -40,14 +65,14 @@ class FilteredDifference:
 
 
 class DecentralizedPD(FilteredDifference, Controller):
-    """One PD law per axis, identical gains (eq. 17 with R_a = R_b)."""
+    """One PD law per axis (eq. 17); ``k_p``, ``k_d`` one gain for all axes or an array of
+    one per bearing axis, as configured."""
 
     name = "pd"
 
     def __init__(self, config: BenchConfig, n_axes: int = 4) -> None:
         c = config.controller
-        self.k_p = c.k_p
-        self.k_d = c.k_d
+        self.k_p, self.k_d = _gain(c.k_p), _gain(c.k_d)
         self.sample_time = config.sample_time
         self.current_limit = config.bearings.current_limit
         self.n_axes = n_axes
@@ -58,7 +83,7 @@ class DecentralizedPD(FilteredDifference, Controller):
 
     @property
     def description(self) -> str:
-        return f"k_p = {self.k_p}, k_d = {self.k_d}"
+        return f"k_p = {_gain_text(self.k_p)}, k_d = {_gain_text(self.k_d)}"
 
     def reset(self) -> None:
         self._last_position: np.ndarray | None = None
@@ -90,13 +115,14 @@ class DecentralizedPD(FilteredDifference, Controller):
         currents.  With a filtered difference the states are [x_{k-1}, v_{k-1}].
         """
         n, eye = self.n_axes, np.eye(self.n_axes)
+        k_p, k_d = per_axis(self.k_p), per_axis(self.k_d)
         if measured_velocity:
             return control.ss(np.zeros((0, 0)), np.zeros((0, 2 * n)), np.zeros((n, 0)),
-                              -np.hstack([self.k_p * eye, self.k_d * eye]), self.sample_time)
+                              -np.hstack([np.diag(k_p), np.diag(k_d)]), self.sample_time)
         f, g = self.filter_factor, (1.0 - self.filter_factor) / self.sample_time
         # v_k = f v_{k-1} + g (x_k - x_{k-1});  u_k = -k_p x_k - k_d v_k
         a = np.block([[np.zeros((n, n)), np.zeros((n, n))], [-g * eye, f * eye]])
         b = np.vstack([eye, g * eye])
-        c = -self.k_d * np.hstack([-g * eye, f * eye])
-        d = -(self.k_p + self.k_d * g) * eye
+        c = -k_d[:, None] * np.hstack([-g * eye, f * eye])
+        d = -np.diag(k_p + k_d * g)
         return control.ss(a, b, c, d, self.sample_time)

@@ -51,12 +51,13 @@ KEYS_GROUP = "amb_plant.config_keys"
 class Field:
     """One leaf of the config schema."""
 
-    kind: str  # "float", "int", "bool", "str", "floats", "ints", "matrix" (list of rows)
+    kind: str  # "float", "int", "bool", "str", "floats", "ints", "matrix" (list of rows),
+    # "axes" (a number for every bearing axis, or one per axis x_a, x_b, y_a, y_b)
     required: bool = True
     default: Any = None
     check: Callable[[Any], str | None] | None = None  # returns a complaint or None;
     # its docstring states the rule in a few words (the "check" column of `amb config --keys`)
-    length: int | None = None  # for "floats", "ints"
+    length: int | None = None  # for "floats", "ints" ("axes": the four bearing axes)
     group: str | None = None  # key group (None: every model; SECTION_GROUPS for a section);
     # models that do not read the group reject the key and have None in the validated tree
     description: str = ""  # meaning, symbol and unit [in brackets], citing the seed equation
@@ -163,6 +164,9 @@ def _registered_model(value: str) -> str | None:
 SPEED = 1.0e5  # |Ω| bound [rad/s] (about 955,000 rpm)
 LENGTH = 100.0  # bound on axial positions and lengths [m]
 INDEX = MAX_ENTRIES - 1  # largest element index of a list key
+#: the bearing axes (current and force inputs of every bench model), the entries of an
+#: "axes" key; amb_plant.lti shares them
+BEARING_AXES = ("x_a", "x_b", "y_a", "y_b")
 
 SCHEMA: dict[str, Field] = {
     "model": Field("str", check=_registered_model,
@@ -805,25 +809,39 @@ def _leaf(key: str, field: Field, flat: Mapping[str, Any]) -> Any:
             raise ConfigError(f"{key}: missing")
         return copy.copy(field.default)
     value = _coerce(key, field, flat[key])
-    if field.check is not None and (complaint := field.check(value)):
-        raise ConfigError(f"{key}: {complaint}")
+    for axis, entry in _entries(field, value):
+        if field.check is not None and (complaint := field.check(entry)):
+            raise ConfigError(f"{key}: {complaint}{axis}")
     _check_range(key, field, value)
     return value
+
+
+def _entries(field: Field, value: Any) -> list[tuple[str, Any]]:
+    """(`` at AXIS`` or empty, value) per entry a key's check judges: each bearing axis of
+    an "axes" list, else the whole value."""
+    if field.kind == "axes" and isinstance(value, list):
+        return [(f" at {axis}", entry)
+                for axis, entry in zip(BEARING_AXES, value, strict=True)]
+    return [("", value)]
 
 
 def _check_range(key: str, field: Field, value: Any) -> None:
     """Each number of ``value`` (a number, a list, a matrix) lies in [low, high]."""
     if (field.low is None and field.high is None) or field.kind in ("bool", "str"):
         return
-    numbers = [value] if field.kind in ("float", "int") else \
-        [v for row in value for v in row] if field.kind == "matrix" else value
+    if field.kind == "axes":
+        numbers = _entries(field, value)
+    else:
+        numbers = [("", v) for v in ([value] if field.kind in ("float", "int") else
+                                     [v for row in value for v in row]
+                                     if field.kind == "matrix" else value)]
     low = -math.inf if field.low is None else field.low
     high = math.inf if field.high is None else field.high
-    for number in numbers:
+    for axis, number in numbers:
         if not low <= number <= high:
             unit = key_unit(field)
             raise ConfigError(f"{key}: must be in {range_text(field)}{' ' + unit if unit else ''}"
-                              f", got {_shown(number)}")
+                              f", got {_shown(number)}{axis}")
 
 
 def _coerce(key: str, field: Field, value: Any) -> Any:
@@ -841,6 +859,8 @@ def _coerce(key: str, field: Field, value: Any) -> Any:
         return value
     if field.kind == "matrix":
         return _matrix(key, field, value)
+    if field.kind == "axes":
+        return _axes(key, value)
     if not isinstance(value, list | tuple):
         raise ConfigError(f"{key}: must be a list of numbers, got {_shown(value)}")
     _check_length(key, field, len(value))
@@ -880,6 +900,16 @@ def _matrix(key: str, field: Field, value: Any) -> list[list[float]]:
     return [[_finite_float(key, v) for v in row] for row in value]
 
 
+def _axes(key: str, value: Any) -> float | list[float]:
+    """A number (every bearing axis) or one number per bearing axis x_a, x_b, y_a, y_b."""
+    if not isinstance(value, list | tuple):
+        return _finite_float(key, value)
+    if len(value) != len(BEARING_AXES):
+        raise ConfigError(f"{key}: must be a number or {len(BEARING_AXES)} numbers, one per "
+                          f"bearing axis {', '.join(BEARING_AXES)}, got {_shown(value)}")
+    return [_finite_float(key, v) for v in value]
+
+
 def _finite_float(key: str, value: Any) -> float:
     if isinstance(value, str):  # PyYAML reads 1e-4 (no dot) as a string
         try:
@@ -904,7 +934,9 @@ def _fill_derived(values: dict[str, Any]) -> None:
     if values.get("controller.k_p", 0.0) is None:
         values["controller.k_p"] = 1.5 * values["bearings.k_s"] / values["bearings.k_i"]
     if values.get("controller.k_d", 0.0) is None:
-        values["controller.k_d"] = 0.001 * values["controller.k_p"]
+        k_p = values["controller.k_p"]
+        values["controller.k_d"] = [0.001 * k for k in k_p] if isinstance(k_p, list) \
+            else 0.001 * k_p
     if values["plant.integration_step"] is None:
         values["plant.integration_step"] = values["sample_time"]
 

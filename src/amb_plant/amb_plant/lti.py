@@ -12,7 +12,8 @@ from functools import cached_property
 import numpy as np
 from scipy.linalg import expm
 
-BEARING_AXES = ("x_a", "x_b", "y_a", "y_b")
+from amb_plant.config import BEARING_AXES  # declared with the config's "axes" keys
+
 SENSOR_AXES = ("x_c", "x_d", "y_c", "y_d")
 
 
@@ -32,6 +33,12 @@ class StateSpace:
         """(4, n) velocities at the sensor planes."""
         n = self.A.shape[0] // 2
         return np.hstack([np.zeros((self.C_sensor.shape[0], n)), self.C_sensor[:, :n]])
+
+
+def per_axis(value: float | list[float] | tuple[float, ...]) -> np.ndarray:
+    """A config value of kind "axes" (one number for all, or one per bearing axis) as one
+    number per bearing axis x_a, x_b, y_a, y_b."""
+    return np.broadcast_to(np.asarray(value, dtype=float), (len(BEARING_AXES),)).copy()
 
 
 def discretize(a: np.ndarray, b: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray]:

@@ -9,7 +9,8 @@ the node can change the key while running.  The value is the loaded config's
 it and the config is validated again, so a ``ros2 param dump`` of a node reproduces its run.
 
 Kinds and ROS types: float DOUBLE, int INTEGER, bool BOOL, str STRING, floats DOUBLE_ARRAY,
-ints INTEGER_ARRAY, matrix STRING (JSON rows, ``[[1.0, 0.0], [0.0, 1.0]]``).  An optional
+ints INTEGER_ARRAY, matrix STRING (JSON rows, ``[[1.0, 0.0], [0.0, 1.0]]``), axes DOUBLE
+for one value or DOUBLE_ARRAY for one per bearing axis (dynamically typed).  An optional
 key without a value in the config is declared only when a value is given for it (an unset
 parameter would empty the answer of a get_parameters request for all parameters).  An
 integer given for a DOUBLE (or DOUBLE_ARRAY) parameter is taken as the double, at start
@@ -40,7 +41,8 @@ ROS_TYPES = {"float": ParameterType.PARAMETER_DOUBLE, "int": ParameterType.PARAM
              "bool": ParameterType.PARAMETER_BOOL, "str": ParameterType.PARAMETER_STRING,
              "floats": ParameterType.PARAMETER_DOUBLE_ARRAY,
              "ints": ParameterType.PARAMETER_INTEGER_ARRAY,
-             "matrix": ParameterType.PARAMETER_STRING}
+             "matrix": ParameterType.PARAMETER_STRING,
+             "axes": ParameterType.PARAMETER_DOUBLE}  # or DOUBLE_ARRAY: ros_type
 INT64 = 2**63 - 1
 
 
@@ -54,9 +56,16 @@ def config_value(config: BenchConfig, key: str) -> Any:
     return node
 
 
+def ros_kind(field: Field, value: Any) -> str:
+    """The kind whose ROS type carries ``value``: an "axes" value is a float or floats."""
+    if field.kind == "axes":
+        return "floats" if isinstance(value, list | tuple) else "float"
+    return field.kind
+
+
 def to_parameter(field: Field, value: Any) -> ParameterValue:
     """A config value as the ParameterValue of its field's ROS type (empty lists included)."""
-    kind = field.kind
+    kind = ros_kind(field, value)
     if kind == "matrix":
         return ParameterValue(type=ROS_TYPES[kind], string_value=json.dumps(
             [[float(v) for v in row] for row in value]))
@@ -98,6 +107,8 @@ def from_parameter(field: Field, value: Any) -> Any:
             raise ConfigError(f"not JSON rows: {value!r}") from None
     if field.kind in ("floats", "ints"):
         return [float(v) if field.kind == "floats" else int(v) for v in value]
+    if field.kind == "axes":
+        return [float(v) for v in value] if isinstance(value, list | tuple) else float(value)
     return value
 
 
@@ -108,6 +119,8 @@ def descriptor(key: str, field: Field, read_only: bool) -> ParameterDescriptor:
         text += " (read-only while running: give it at start)"
     result = ParameterDescriptor(name=key, type=ROS_TYPES[field.kind], description=text,
                                  read_only=read_only)
+    if field.kind == "axes":  # one value (DOUBLE) or one per bearing axis (DOUBLE_ARRAY)
+        result.type, result.dynamic_typing = ParameterType.PARAMETER_NOT_SET, True
     low, high = getattr(field, "low", None), getattr(field, "high", None)
     if (low is not None or high is not None) and field.kind == "float":
         result.floating_point_range = [FloatingPointRange(
@@ -164,7 +177,7 @@ def declare_config_keys(node: Node, config: BenchConfig, sections: Callable[[str
     for key, field in schema().items():
         if key in skip or not sections(key.split(".")[0]):
             continue
-        if field.kind in ("float", "floats"):
+        if field.kind in ("float", "floats", "axes"):
             given_as_double(node, key)
         value = config_value(config, key)
         if node.has_parameter(key):  # configured again after a cleanup: the present value

@@ -29,7 +29,7 @@ from amb_bench.sweep.metrics import Metric, metric
 from amb_plant.config import BenchConfig, ConfigError, load_config, replace_keys, schema
 
 STUDY_KEYS = ("base", "parameters", "samples", "seed", "controllers", "metrics", "chunk_size")
-NUMERIC = ("float", "int")
+NUMERIC = ("float", "int", "axes")  # "axes": a grid value sets every bearing axis
 ARRAYS = ("floats", "ints")
 ELEMENT = re.compile(r"^(?P<key>[\w.]+)\[(?P<index>\d+)\]$")
 DISTRIBUTIONS = {"uniform": ("low", "high"), "normal": ("mean", "std"),
