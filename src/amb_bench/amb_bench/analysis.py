@@ -18,7 +18,7 @@ from amb_controller.pd import pd_feedback
 from amb_controller.registry import build_controller
 from amb_observer.static_recollocation import recollocation_matrix, warn_neglected_mode
 from amb_plant.config import BenchConfig, replace_keys
-from amb_plant.lti import BEARING_AXES, SENSOR_AXES, discretize
+from amb_plant.lti import BEARING_AXES, discretize
 from amb_plant.models import plant_model
 from amb_plant.rigid_rotor import COORDINATES, both_planes
 
@@ -88,8 +88,10 @@ def sensor_border_positions(config: BenchConfig, index: int, speeds: Sequence[fl
     side, then refines each sign change of max over speeds of the largest real
     part with Brent's method.
     """
-    if index not in (0, 1):
-        raise ValueError(f"--sensor-border: sensor plane index must be 0 or 1, got {index}")
+    planes = len(config.sensors.positions)
+    if not 0 <= index < planes:
+        raise ValueError(f"--sensor-border: sensor plane index must be 0 to {planes - 1}, got "
+                         f"{index}")
     positions = list(config.sensors.positions) + list(config.bearings.positions)
     span = abs(config.bearings.positions[1] - config.bearings.positions[0])
     grid = np.linspace(min(positions) - span, max(positions) + span, points)
@@ -127,7 +129,7 @@ def analyze(config: BenchConfig, speeds: Sequence[float],
         "config": config.source,
         "state_order": [*coordinates, *(f"d{c}/dt" for c in coordinates)],
         "input_axes": list(BEARING_AXES),
-        "sensor_axes": list(SENSOR_AXES),
+        "sensor_axes": list(config.sensor_axes),
         "A": ss.A.tolist(),
         "B": ss.B.tolist(),
         "C_sensor": ss.C_sensor.tolist(),

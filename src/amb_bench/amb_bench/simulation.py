@@ -14,8 +14,8 @@ import numpy as np
 
 from amb_controller.registry import build_controller
 from amb_observer.recollocation import ObserverRecollocation, StaticMapping, build_recollocation
-from amb_plant.config import BenchConfig
-from amb_plant.lti import BEARING_AXES, SENSOR_AXES
+from amb_plant.config import BenchConfig, sensor_axes
+from amb_plant.lti import BEARING_AXES
 from amb_plant.simulator import PlantSimulator
 
 
@@ -25,7 +25,7 @@ class Trajectory:
 
     time: np.ndarray  # (N+1,) [s]
     state: np.ndarray  # (N+1, 8) plant state [q, dq]
-    sensor_position: np.ndarray  # (N+1, 4) [m] at x_c, x_d, y_c, y_d
+    sensor_position: np.ndarray  # (N+1, 2 planes) [m] at the sensor axes x_c, x_d, y_c, y_d
     bearing_position: np.ndarray  # (N+1, 4) [m] truth at x_a, x_b, y_a, y_b
     currents: np.ndarray  # (N+1, 4) [A]
     saturated: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
@@ -85,7 +85,7 @@ def summarize(traj: Trajectory) -> dict:
     never touches a touchdown ring.
     """
     displacement = np.hstack([traj.bearing_position, traj.sensor_position])
-    axes = BEARING_AXES + SENSOR_AXES
+    axes = BEARING_AXES + sensor_axes(traj.sensor_position.shape[1] // 2)
     finite = bool(np.all(np.isfinite(displacement)) and np.all(np.isfinite(traj.currents)))
     peak = np.max(np.abs(displacement), axis=0) if finite else np.full(len(axes), np.inf)
     touched = int(np.count_nonzero(traj.touchdown))

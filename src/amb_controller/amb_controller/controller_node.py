@@ -37,7 +37,7 @@ from amb_interfaces.srv import SelectController
 from amb_plant import ros_io, ros_parameters
 from amb_plant.command_source import own_claim
 from amb_plant.config import replace_keys, schema
-from amb_plant.lti import BEARING_AXES, SENSOR_AXES
+from amb_plant.lti import BEARING_AXES
 from amb_plant.validation import InputRejected, SampleSequencer
 
 #: config sections the controller does not read (the others' keys are parameters)
@@ -70,7 +70,7 @@ class ControllerNode(ros_io.ManagedNode):
             raise ValueError(f"input: must be collocated or raw, got {self.input!r}")
         self.topic = ros_io.TOPIC_COLLOCATED if self.input == "collocated" \
             else ros_io.TOPIC_DISPLACEMENT
-        self.axes = BEARING_AXES if self.input == "collocated" else SENSOR_AXES
+        self.axes = BEARING_AXES if self.input == "collocated" else self.config.sensor_axes
         self.status_period = ros_io.declare(
             self, "status_period", 1e-2, "sim seconds [s] between /amb/controller_status "
             "messages (also sent on saturation)", floating_point_range=[FloatingPointRange(

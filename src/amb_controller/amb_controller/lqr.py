@@ -69,10 +69,11 @@ import scipy.linalg
 
 from amb_controller.interface import Controller, ControlOutput, DiscreteController
 from amb_controller.modal import ModalForm, ReducedModalForm, modal_form
+from amb_observer.static_recollocation import recollocation_matrix
 from amb_plant.config import BenchConfig
 from amb_plant.lti import StateSpace, discretize
 from amb_plant.models import plant_model
-from amb_plant.rigid_rotor import both_planes, plane_transformation
+from amb_plant.rigid_rotor import both_planes
 from amb_plant.spectra import spectra_distance
 from amb_plant.validation import InputRejected, check_vector
 
@@ -415,11 +416,8 @@ def bench_measurement(config: BenchConfig, ss: StateSpace) -> tuple[np.ndarray, 
     """
     n_axes = ss.C_sensor.shape[0]
     if config.controller.input == "collocated":
-        t_m = plane_transformation(config.sensors.positions)
-        if abs(np.linalg.det(t_m)) < 1e-12:
-            raise ValueError(f"sensors.positions: sensor planes {config.sensors.positions} "
-                             "make T_m singular")
-        plane = both_planes(plane_transformation(config.bearings.positions) @ np.linalg.inv(t_m))
+        plane = both_planes(recollocation_matrix(config.bearings.positions,
+                                                 config.sensors.positions))
     else:
         plane = np.eye(n_axes)
     if not config.sensors.velocity:

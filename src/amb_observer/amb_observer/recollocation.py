@@ -6,7 +6,7 @@ sensor-plane positions and the currents, giving bearing-plane positions z = P_r
 [y; x_o2] (eq. 67) and velocities from the estimated state; ``auto`` takes static
 when P_r has the zero blocks of eq. (85) (every displacement measured), else observer;
 sensors already at the bearing planes (C_sensor = C_actuator, e.g. seed 002) need nothing
-but P = I.
+but P = I; more than two sensor planes take static, the least-squares P = T_b T_m^+.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from amb_observer.canonical import RecollocationResult, recollocation
 from amb_observer.reduced_observer import ReducedOrderObserver
 from amb_observer.static_recollocation import StaticRecollocation
 from amb_plant.config import BenchConfig
-from amb_plant.lti import BEARING_AXES, SENSOR_AXES
+from amb_plant.lti import BEARING_AXES
 from amb_plant.models import plant_model
 
 
@@ -29,7 +29,6 @@ def default_observer_poles(count: int) -> list[float]:
 class ObserverRecollocation:
     """Bearing-plane positions and velocities from sensor-plane positions and currents."""
 
-    input_axes = SENSOR_AXES
     output_axes = BEARING_AXES
     mode = "observer"
     #: a state of its own, driven by the currents: the loop includes its dynamics
@@ -37,6 +36,11 @@ class ObserverRecollocation:
     dynamic = True
 
     def __init__(self, config: BenchConfig, result: RecollocationResult | None = None) -> None:
+        if len(config.sensor_axes) != len(BEARING_AXES):
+            raise ValueError(f"recollocation.mode: the observer of §4 reads one sensor axis "
+                             f"per bearing axis (2 sensor planes), got "
+                             f"{len(config.sensor_axes) // 2} planes: use static")
+        self.input_axes = config.sensor_axes
         ss = plant_model(config).state_space()
         self.result = result or recollocation(ss.A, ss.B, ss.C_sensor, ss.C_actuator)
         n_estimated = self.result.n - self.result.m
@@ -92,6 +96,8 @@ class StaticMapping(StaticRecollocation):
 def build_recollocation(config: BenchConfig) -> StaticMapping | ObserverRecollocation:
     """The recollocation of ``recollocation.mode`` (auto: eq. 85 decides)."""
     mode, result = config.recollocation.mode, None
+    if mode == "auto" and len(config.sensor_axes) != len(BEARING_AXES):
+        mode = "static"  # redundant sensor planes: the least-squares P (eq. 14 with T_m^+)
     if mode == "auto":
         ss = plant_model(config).state_space()
         if np.allclose(ss.C_sensor, ss.C_actuator):

@@ -3,35 +3,47 @@
 For a rigid rotor the displacement along the shaft is linear in z, so the
 bearing-plane displacements follow from the sensor-plane ones by
 ``p_b = T_b T_m^-1 p_m`` in each plane (eq. 14); the same matrix maps the
-velocities (seed 000 §5.2, eq. 85).  A flexible shaft bends between the planes: P then
-misreads every flexible mode that moves the sensor and bearing planes differently, and
-``neglected_mode`` names the lowest one (``warn_neglected_mode`` warns).
+velocities (seed 000 §5.2, eq. 85).  With more than two sensor planes T_m (one row per
+plane) has more rows than the rigid body has coordinates, and P = T_b T_m^+ with the
+pseudo-inverse: the least-squares fit of the rigid-body line to the sensor planes.  A
+flexible shaft bends between the planes: P then misreads every flexible mode that moves the
+sensor and bearing planes differently, and ``neglected_mode`` names the lowest one
+(``warn_neglected_mode`` warns).
 """
 
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
 
 import numpy as np
 import scipy.linalg
 
 from amb_plant.config import BenchConfig
-from amb_plant.lti import BEARING_AXES, SENSOR_AXES
+from amb_plant.lti import BEARING_AXES
 from amb_plant.rigid_rotor import both_planes, plane_transformation
 from amb_plant.validation import check_vector
 
 
-def recollocation_matrix(bearing_positions: tuple[float, float],
-                         sensor_positions: tuple[float, float]) -> np.ndarray:
-    """P = T_b T_m^-1 of one plane (eq. 14): maps [x_c, x_d] to [x_a, x_b].
+def recollocation_matrix(bearing_positions: Sequence[float],
+                         sensor_positions: Sequence[float]) -> np.ndarray:
+    """P = T_b T_m^+ of one plane (eq. 14): maps [x_c, x_d, ...] to [x_a, x_b].
 
-    With bearings at z = -a, +b and sensors at z = -c, +d this is
-    [[(d+a)/(c+d), (c-a)/(c+d)], [(d-b)/(c+d), (c+b)/(c+d)]].
+    Two sensor planes: T_m^+ = T_m^-1; with bearings at z = -a, +b and sensors at z = -c, +d
+    this is [[(d+a)/(c+d), (c-a)/(c+d)], [(d-b)/(c+d), (c+b)/(c+d)]].  More planes: the
+    least-squares solution (numpy lstsq) of T_m [x, beta] = [x_c, x_d, ...].
     """
     t_m = plane_transformation(sensor_positions)
-    if abs(np.linalg.det(t_m)) < 1e-12:
-        raise ValueError(f"sensors.positions: sensor planes {sensor_positions} make T_m singular")
-    return plane_transformation(bearing_positions) @ np.linalg.inv(t_m)
+    if len(sensor_positions) == 2:
+        if abs(np.linalg.det(t_m)) < 1e-12:
+            raise ValueError(f"sensors.positions: sensor planes {sensor_positions} make T_m "
+                             "singular")
+        return plane_transformation(bearing_positions) @ np.linalg.inv(t_m)
+    pseudo_inverse, _, rank, _ = np.linalg.lstsq(t_m, np.eye(len(sensor_positions)), rcond=None)
+    if rank < 2:
+        raise ValueError(f"sensors.positions: sensor planes {sensor_positions} do not fix "
+                         "the rigid-body line (rank of T_m < 2)")
+    return plane_transformation(bearing_positions) @ pseudo_inverse
 
 
 RIGID_BODY = 1e-2  # [rad/s] free-free natural frequencies below this are rigid-body modes
@@ -82,9 +94,9 @@ def warn_neglected_mode(config: BenchConfig) -> None:
 
 
 class StaticRecollocation:
-    """Maps sensor-axis signals [x_c, x_d, y_c, y_d] to bearing axes [x_a, x_b, y_a, y_b]."""
+    """Maps sensor-axis signals [x_c, x_d, (...,) y_c, y_d, (...)] to bearing axes
+    [x_a, x_b, y_a, y_b]."""
 
-    input_axes = SENSOR_AXES
     output_axes = BEARING_AXES
 
     def __init__(self, config: BenchConfig, plane_matrix: np.ndarray | None = None) -> None:
@@ -95,7 +107,8 @@ class StaticRecollocation:
         self.plane_matrix = plane_matrix if plane_matrix is not None else recollocation_matrix(
             config.bearings.positions, config.sensors.positions)
         self.matrix = both_planes(self.plane_matrix)
+        self.input_axes = config.sensor_axes
 
     def apply(self, sensor_signal: np.ndarray) -> np.ndarray:
         """Bearing-plane positions (or velocities) from sensor-plane ones."""
-        return self.matrix @ check_vector(sensor_signal, len(SENSOR_AXES), "sensor signal")
+        return self.matrix @ check_vector(sensor_signal, self.matrix.shape[1], "sensor signal")

@@ -167,6 +167,22 @@ INDEX = MAX_ENTRIES - 1  # largest element index of a list key
 #: the bearing axes (current and force inputs of every bench model), the entries of an
 #: "axes" key; amb_plant.lti shares them
 BEARING_AXES = ("x_a", "x_b", "y_a", "y_b")
+#: letters of the sensor planes in ``sensors.positions`` order (seed 000: c, d)
+SENSOR_PLANES = "cdefghijklmnopqrstuvwxyz"
+
+
+def sensor_axes(planes: int = 2) -> tuple[str, ...]:
+    """The sensor axes of ``planes`` sensor planes: x at each plane, then y at each
+    (two planes: x_c, x_d, y_c, y_d)."""
+    letters = SENSOR_PLANES[:planes]
+    return tuple(f"x_{p}" for p in letters) + tuple(f"y_{p}" for p in letters)
+
+
+def _sensor_planes(values: list[float]) -> str | None:
+    """at least 2, distinct"""
+    if len(values) < 2:
+        return f"must have at least 2 sensor planes, got {_shown(values)}"
+    return distinct(values)
 
 SCHEMA: dict[str, Field] = {
     "model": Field("str", check=_registered_model,
@@ -197,10 +213,11 @@ SCHEMA: dict[str, Field] = {
     "bearings.current_limit": Field("float", check=positive, group=BENCH_GROUP, low=1e-6,
                                     high=1e4,
                                     description="control current limit per axis [A]"),
-    "sensors.positions": Field("floats", length=2, check=distinct, group=PLANES_GROUP,
-                               low=-LENGTH, high=LENGTH,
-                               description=("signed axial positions of sensor planes c, d (as "
-                                            "bearings.positions) [m]")),
+    "sensors.positions": Field("floats", check=_sensor_planes, group=PLANES_GROUP,
+                               low=-LENGTH, high=LENGTH, max_length=len(SENSOR_PLANES),
+                               description=("signed axial positions of the sensor planes c, d "
+                                            "(e, f, ...: more planes, recollocated by least "
+                                            "squares) (as bearings.positions) [m]")),
     "sensors.velocity": Field("bool", required=False, default=True, group=BENCH_GROUP,
                               description="the sensors also deliver velocities"),
     "sample_time": Field("float", check=positive, low=1e-6, high=0.1,
@@ -529,7 +546,7 @@ class BearingsConfig:
 
 @dataclass(frozen=True)
 class SensorsConfig:
-    positions: tuple[float, float] | None  # axial z of planes c, d [m] (None: matrices)
+    positions: tuple[float, ...] | None  # axial z of planes c, d, ... [m] (None: matrices)
     velocity: bool  # velocities measured too
     gain: float = 1.0  # calibration factor on the measured displacement and velocity
     noise: float = 0.0  # std of the position noise [m] (seeded, one draw per sample)
@@ -580,6 +597,13 @@ class BenchConfig:
     integration_step: float | None  # plant integration step [s]
     source: str  # built-in name or file path it was loaded from
     raw: Mapping[str, Any]  # the validated tree, with defaults filled in
+
+    @property
+    def sensor_axes(self) -> tuple[str, ...]:
+        """The sensor axes of this config's sensor planes (``sensor_axes``; two without
+        plane positions, model matrices)."""
+        positions = None if self.sensors is None else self.sensors.positions
+        return sensor_axes(2 if positions is None else len(positions))
 
     def section(self, name: str) -> Mapping[str, Any]:
         """The validated (defaults filled) subtree of a top-level key, e.g. ``"magnets"``."""
@@ -989,6 +1013,11 @@ def _check_structural_model(values: Mapping[str, Any]) -> None:
             and values["controller.input"] == "collocated":
         raise ConfigError(f"controller.input: must be raw for model {values['model']!r} (no "
                           f"plane positions for the recollocation)")
+    planes = values.get("sensors.positions")
+    if model.bench_axes and planes is not None and len(planes) != 2 \
+            and values["controller.input"] == "raw":
+        raise ConfigError(f"controller.input: must be collocated with {len(planes)} sensor "
+                          f"planes (raw input is one sensor axis per bearing axis: 2 planes)")
 
 
 def _section(cls: type, section: Mapping[str, Any] | None, **fixed: Any) -> Any:

@@ -1,7 +1,9 @@
 """The bench's shared linear-system vocabulary (no rclpy): axes, state space, ZOH.
 
 Every bench model has four bearing axes ``x_a, x_b, y_a, y_b`` (current and force inputs)
-and four sensor axes ``x_c, x_d, y_c, y_d`` (displacement outputs), in this order.
+and the sensor axes of its sensor planes (displacement outputs), x at each plane, then y:
+``x_c, x_d, y_c, y_d`` for two planes (``SENSOR_AXES``, the default), ``x_c, x_d, x_e,
+y_c, y_d, y_e`` for three (``amb_plant.config.sensor_axes``, ``BenchConfig.sensor_axes``).
 """
 
 from __future__ import annotations
@@ -12,9 +14,9 @@ from functools import cached_property
 import numpy as np
 from scipy.linalg import expm
 
-from amb_plant.config import BEARING_AXES  # declared with the config's "axes" keys
+from amb_plant.config import BEARING_AXES, sensor_axes  # declared with the config keys
 
-SENSOR_AXES = ("x_c", "x_d", "y_c", "y_d")
+SENSOR_AXES = sensor_axes(2)
 
 
 @dataclass(frozen=True)
@@ -24,13 +26,13 @@ class StateSpace:
     A: np.ndarray  # (n, n) [1/s, 1/s^2]
     B: np.ndarray  # (n, 4) current input [A]
     B_force: np.ndarray  # (n, 4) external force at the bearing axes [N]
-    C_sensor: np.ndarray  # (4, n) displacements at the sensor planes
+    C_sensor: np.ndarray  # (2 planes, n) displacements at the sensor axes
     C_actuator: np.ndarray  # (4, n) displacements at the bearing planes (B_C^T of eq. 61)
     B_unbalance: np.ndarray | None = None  # (n, 2) force [N] in x, y at the unbalanced disk
 
     @cached_property  # the plant reads it every sample
     def C_sensor_velocity(self) -> np.ndarray:
-        """(4, n) velocities at the sensor planes."""
+        """(2 planes, n) velocities at the sensor axes."""
         n = self.A.shape[0] // 2
         return np.hstack([np.zeros((self.C_sensor.shape[0], n)), self.C_sensor[:, :n]])
 

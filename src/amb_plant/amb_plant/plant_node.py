@@ -20,7 +20,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 
 from amb_interfaces.msg import CoilCurrents, PlantState
 from amb_plant import ros_io
-from amb_plant.lti import BEARING_AXES, SENSOR_AXES
+from amb_plant.lti import BEARING_AXES
 from amb_plant.simulator import PlantDiverged, PlantSimulator
 from amb_plant.validation import InputRejected
 
@@ -288,7 +288,7 @@ class PlantNode(ros_io.ManagedNode):
         stamp = ros_io.stamp(k, self.dt_ns)
         velocity = self.sim.sensor_velocities() if self.config.sensors.velocity else None
         self.pub_displacement.publish(ros_io.displacement_msg(
-            k, stamp, SENSOR_AXES, self.sim.sensor_positions(), velocity,
+            k, stamp, self.config.sensor_axes, self.sim.sensor_positions(), velocity,
             str(self.displacement_source)))
         self.sent_at = time.monotonic()
         if self.pub_state.get_subscription_count() > 0:  # nobody to tell: skip building it

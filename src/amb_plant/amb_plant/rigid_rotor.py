@@ -5,10 +5,13 @@ Generalized coordinates ``q = [x, beta, y, minus_alpha]`` (seed 000, eq. 9:
 in the xz and yz planes, so that the displacement at axial position z is
 ``x + beta z`` and ``y + (-alpha) z``.  State vector ``[q, dq/dt]`` (8 states).
 Inputs: control currents at the bearing axes ``[x_a, x_b, y_a, y_b]`` [A].
-Outputs: displacements at the sensor axes ``[x_c, x_d, y_c, y_d]`` [m].
+Outputs: displacements at the sensor axes ``[x_c, x_d, y_c, y_d]`` [m] (x at each sensor
+plane, then y: ``BenchConfig.sensor_axes``).
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -18,13 +21,14 @@ from amb_plant.models import StructuralModel
 COORDINATES = ("x", "beta", "y", "minus_alpha")
 
 
-def plane_transformation(positions: tuple[float, float]) -> np.ndarray:
-    """T = [[1, z_1], [1, z_2]]: plane displacements from (translation, tilt) of one plane.
+def plane_transformation(positions: Sequence[float]) -> np.ndarray:
+    """T = [[1, z_1], [1, z_2], ...]: plane displacements from (translation, tilt) of one
+    plane, one row per axial position.
 
     For bearing planes at z = -a, +b this is T_b of eq. (9); for sensor planes at
-    z = -c, +d it is T_m of eq. (10).
+    z = -c, +d it is T_m of eq. (10) (more sensor planes: more rows).
     """
-    return np.array([[1.0, positions[0]], [1.0, positions[1]]])
+    return np.array([[1.0, float(z)] for z in positions])
 
 
 def both_planes(t: np.ndarray) -> np.ndarray:
@@ -88,7 +92,8 @@ class RigidRotorModel(StructuralModel):
             A=a,
             B=bearings.k_i * b_force,
             B_force=b_force,
-            C_sensor=np.hstack([self.sensor_transformation, zeros]),
+            C_sensor=np.hstack([self.sensor_transformation,
+                                np.zeros_like(self.sensor_transformation)]),
             C_actuator=np.hstack([t1, zeros]),
             B_unbalance=np.vstack([np.zeros((4, 2)), m_inv[:, [0, 2]]]),  # at the mass centre
         )
