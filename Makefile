@@ -1,6 +1,7 @@
 # Build infrastructure of the AMB bench (ROS 2 Jazzy from PyPI wheels, colcon workspace).
 #
 #   make setup   .venv with requirements.txt (pinned by constraints.txt); stamp-guarded
+#   make setup-ross  the optional extra ROSS (requirements-ross.txt) into .venv, pins kept
 #   make build   colcon build --symlink-install of src/ against the venv prefix
 #   make test    setup + build, then pytest tests src and ruff check . (the full suite, as CI)
 #   make test-fast  the tests marked neither graph (DDS, subprocesses) nor slow, and ruff
@@ -52,12 +53,12 @@ BENCH_ARGS ?=
 DEMO_BAG ?= $(ROOT)/log/demo_bag
 DEMO_CMD ?= amb run rigid_seed000 --duration 0.1 --impulse x_a=0.01 --record $(DEMO_BAG)
 
-.PHONY: all setup build rebuild test test-fast pytest lint demo bench clean distclean constraints help
+.PHONY: all setup setup-ross build rebuild test test-fast pytest lint demo bench clean distclean constraints help
 
 all: build
 
 help:
-	@sed -n '2,14p' $(firstword $(MAKEFILE_LIST)) | sed 's/^# \{0,1\}//'
+	@sed -n '2,15p' $(firstword $(MAKEFILE_LIST)) | sed 's/^# \{0,1\}//'
 
 # ---------------------------------------------------------------- setup ----
 setup: $(SETUP_STAMP) $(VENV_LOCAL_SETUP_SH)
@@ -99,6 +100,13 @@ for d in md.distributions():
 print('\n'.join(f'{n}=={v}' for n, v in sorted(pins.items())))
 endef
 export FREEZE_PY
+
+# The optional extra ROSS (ross-rotordynamics 2.3.0 with plotly < 6): installed together with
+# requirements.txt under constraints.txt, so that pip refuses rather than moves a pinned
+# version (numpy, scipy, ...); the ROSS-comparison tests then also build ROSS's rotors live.
+setup-ross: setup
+	"$(VENV_PY)" -m pip install --disable-pip-version-check -r requirements.txt -r requirements-ross.txt -c constraints.txt
+	"$(VENV_PY)" -c 'import ross, numpy, scipy, plotly; print("ross", ross.__version__, "numpy", numpy.__version__, "scipy", scipy.__version__, "plotly", plotly.__version__)'
 
 $(VENV_LOCAL_SETUP_SH): $(SETUP_STAMP) Makefile
 	for ext in bash zsh sh; do printf '%s\n' "$$VENV_LOCAL_SETUP" > "$(VENV)/local_setup.$$ext"; done

@@ -1,9 +1,10 @@
-"""Reference natural frequencies from ROSS for tests/test_shaft_fe.py (not run by the tests).
+"""Reference natural frequencies from ROSS for tests/test_shaft_fe.py.
 
-Run in a separate environment with ROSS (python3.11 -m venv /tmp/rossvenv;
-/tmp/rossvenv/bin/pip install ross-rotordynamics==2.3.0 'plotly<6'):
+With ROSS installed (make setup-ross, requirements-ross.txt: ross-rotordynamics 2.3.0 with
+plotly < 6), tests/test_ross_live.py imports the rotors below and checks them against the
+recorded figures.  Run as a script, in a venv with ROSS:
 
-    PYTHONPATH=src/amb_plant /tmp/rossvenv/bin/python tests/data/ross_shaft_fe.py
+    PYTHONPATH=src/amb_plant .venv/bin/python tests/data/ross_shaft_fe.py
 
 It writes tests/data/ross_stepped_rotor.yaml (the stepped rotor through
 amb_plant.ross_import as a model: matrices config) and prints the figures pasted into
