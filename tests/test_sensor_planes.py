@@ -18,7 +18,7 @@ from amb_bench.analysis import analyze, max_real_part
 from amb_bench.simulation import simulate, summarize
 from amb_observer.recollocation import build_recollocation
 from amb_observer.static_recollocation import RecollocationWarning
-from amb_plant.config import ConfigError, load_config
+from amb_plant.config import ConfigError, load_config, replace_keys
 from amb_plant.lti import SENSOR_AXES
 
 THREE = [-0.6314, 0.0, 0.2706]  # seed 000's sensor planes c, d and one at the mass centre
@@ -128,3 +128,21 @@ def test_node_graph_levitates_on_three_sensor_planes(domain_id):
         assert got.shape == want.shape
         assert np.max(np.abs(got - want)) <= 1e-9 * np.max(np.abs(want))
     assert summarize(run.trajectory)["stable"]
+
+
+def test_sensitivity_at_each_bearing_axis_is_that_of_collocated_sensors(three_planes):
+    """ISO 14839-3 sensitivity S = (I - P K)^-1 at the four controller inputs: with the exact
+    rigid-body recollocation the loop from three planes is that of sensors at the bearing
+    planes, axis by axis."""
+    from amb_bench.bag.sensitivity import model_sensitivity, sensitivity_system
+
+    bearings = list(three_planes.bearings.positions)
+    collocated = replace_keys(three_planes, {"sensors.positions": bearings})
+    frequencies = [20.0, 80.0, 200.0, 600.0]
+    ours, theirs = sensitivity_system(three_planes), sensitivity_system(collocated)
+    for axis in range(4):
+        got = model_sensitivity(three_planes, frequencies, axis, system=ours)
+        want = model_sensitivity(collocated, frequencies, axis, system=theirs)
+        assert got == pytest.approx(want, rel=1e-9)
+    # the loop is really closed: |S| departs from 1 (rises above it near the crossover)
+    assert np.max(np.abs(model_sensitivity(three_planes, frequencies, 0, system=ours))) > 1.1
