@@ -258,6 +258,10 @@ def cmd_run(args: argparse.Namespace, config) -> int:
                    if run.wall_time > 0 else None)
     summary["controllers"] = controller_changes(run.controller_status)
     summary["scheduled_refused"] = run.scheduled_refused
+    summary.update(run.timing or {})
+    if args.mode == "realtime" and run.timing is None:
+        print("amb run: the plant's closing /diagnostics (answer timing) did not arrive",
+              file=sys.stderr)
     if args.json:
         print(json.dumps(summary))
     else:
@@ -292,8 +296,22 @@ def print_summary(summary: dict) -> None:
         current_text = f"{current:>20.6g}" if current is not None else ""
         print(f"{axis:<6}{peak:>24.6g}{current_text}")
     print(f"stable: {summary['stable']}")
+    if "late_samples" in summary:
+        print_timing(summary)
     for refusal in summary.get("scheduled_refused", []):
         print(f"scheduled switch refused at sample {refusal['sample']}: {refusal['message']}")
+
+
+def print_timing(summary: dict) -> None:
+    """A free-running run's answer timing (amb_plant.timing)."""
+    def ms(key: str) -> str:
+        value = summary[key]
+        return "-" if value is None else f"{value * 1e3:.3g} ms"
+
+    print(f"late answers: {summary['late_samples']} of {summary['timed_samples']} samples "
+          f"({100 * summary['late_fraction']:.2f} %), {summary['deadline_overruns']} deadline "
+          f"overruns; answer latency p50 {ms('latency_p50')}, p99 {ms('latency_p99')}, "
+          f"max {ms('latency_max')}")
 
 
 if __name__ == "__main__":

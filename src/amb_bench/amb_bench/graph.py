@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import ctypes
 import json
+import math
 import os
 import random
 import signal
@@ -36,6 +37,7 @@ from amb_interfaces.msg import CoilCurrents, ControllerStatus, Displacement, Pla
 from amb_plant import ros_io
 from amb_plant.config import BenchConfig
 from amb_plant.models import plant_model
+from amb_plant.timing import REALTIME_KEYS
 
 NODES = tuple((node.package, node.executable) for node in RIG_NODES)  # amb_bench.rig
 
@@ -56,6 +58,7 @@ class GraphRun:
     logs: dict[str, str] = field(default_factory=dict)
     controller_status: list[tuple[int, str]] = field(default_factory=list)  # (sample, active)
     scheduled_refused: list[dict] = field(default_factory=list)  # controller_node diagnostics
+    timing: dict[str, float | int | None] | None = None  # realtime: closing_timing
 
 
 COLLECTOR = "amb_run_collector"  # node names the plant waits for (plant_node state_readers)
@@ -284,6 +287,8 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
                 raise GraphError(problem)
             trajectory = collector.trajectory(config, last_sample,
                                               hold_missing_currents=mode == "realtime")
+            timing = closing_timing(executor, collector, last_sample) \
+                if mode == "realtime" else None
             if final_diagnostics:
                 wait_for_diagnostics(executor, collector, time.monotonic())
             if on_complete is not None:
@@ -304,7 +309,7 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
         raise GraphError(f"{failure}{tails}")
     return GraphRun(trajectory, wall, domain_id, rig_namespace(namespace),
                     {name: values for name, (_, values) in collector.diagnostics.items()},
-                    logs, collector.controller_status, collector.scheduled_refused)
+                    logs, collector.controller_status, collector.scheduled_refused, timing)
 
 
 def bring_up(executor: EventsExecutor, collector: Node, names: Sequence[str],
@@ -350,6 +355,27 @@ def wait_for_diagnostics(executor: EventsExecutor, collector: RunCollector, sinc
     while time.monotonic() < deadline and not all(
             collector.diagnostics.get(name, (-1.0,))[0] > since for name in names):
         executor.spin_once(timeout_sec=0.05)
+
+
+def closing_timing(executor: EventsExecutor, collector: RunCollector, last_sample: int,
+                   timeout: float = 5.0) -> dict[str, float | int | None] | None:
+    """The answer timing of a free-running run: the plant's /diagnostics at its last sample
+    (REALTIME_KEYS, numbers; a latency without any answer is None); None if it never came."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        values = collector.diagnostics.get("plant_node", (0.0, {}))[1]
+        if values.get("sample") == str(last_sample) and "late_fraction" in values:
+            return {key: diagnostic_number(values[key]) for key in REALTIME_KEYS}
+        executor.spin_once(timeout_sec=0.05)
+    return None
+
+
+def diagnostic_number(text: str) -> float | int | None:
+    """A /diagnostics value as a number: an int, a float, or None for nan."""
+    if text.isdigit():
+        return int(text)
+    number = float(text)
+    return None if math.isnan(number) else number
 
 
 def in_process_nodes(params: Mapping[str, dict], context: Context,

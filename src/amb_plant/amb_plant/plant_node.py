@@ -2,9 +2,11 @@
 
 Lockstep (default): sample k is published, and the plant advances to k+1 only when
 the currents answering sample k arrive; a missing answer is reported after
-``lockstep_timeout`` wall seconds and sample k is sent again.  Realtime: a wall
-timer advances the plant every sample period with the latest currents held
-(zero-order hold) and counts the samples whose answer came late.
+``lockstep_timeout`` wall seconds and sample k is sent again.  Realtime: the plant
+steps at the wall deadlines t_0 + k T (amb_plant.timing.Deadlines; in its own process
+``deadline_spin`` waits on the answers until each deadline, in a shared executor a wall
+timer calls it) with the latest currents held (zero-order hold), and times the answers
+(amb_plant.timing.AnswerTiming: late samples, latency percentiles).
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from __future__ import annotations
 import math
 import time
 
+import rclpy
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import FloatingPointRange, SetParametersResult
 from rclpy.clock import Clock, ClockType
@@ -22,6 +25,7 @@ from amb_interfaces.msg import CoilCurrents, PlantState
 from amb_plant import ros_io
 from amb_plant.lti import BEARING_AXES, SENSOR_AXES
 from amb_plant.simulator import PlantDiverged, PlantSimulator
+from amb_plant.timing import AnswerTiming, Deadlines
 from amb_plant.validation import InputRejected
 
 
@@ -71,7 +75,12 @@ RUNTIME = ("duration", "lockstep_timeout", "clock_period")
 class PlantNode(ros_io.ManagedNode):
     """Thin ROS wrapper of :class:`PlantSimulator` (managed: ``ros_io.ManagedNode``)."""
 
+    #: realtime: deadline_spin steps the samples (set before configure: no wall timer)
+    clocked_by_spin = False
+
     def __init__(self, **kwargs) -> None:
+        self.deadlines: Deadlines | None = None
+        self.realtime_timer = None
         super().__init__("plant_node", **kwargs)
 
     def configure_node(self) -> None:
@@ -123,7 +132,7 @@ class PlantNode(ros_io.ManagedNode):
         self.started_at = 0.0
         self.waiting_since = 0.0  # wall time the plant began waiting for the present answer
         self.lockstep_timeouts = 0
-        self.late_samples = 0
+        self.timing = AnswerTiming()
         self.rejections = ros_io.RejectionLog(self)
 
         self.pub_displacement = self.create_publisher(
@@ -143,7 +152,11 @@ class PlantNode(ros_io.ManagedNode):
         if self.mode == "lockstep":
             self.create_timer(0.02, self.lockstep_watch, clock=wall)
         else:
-            self.create_timer(self.config.sample_time, self.realtime_tick, clock=wall)
+            self.deadlines = Deadlines(self.config.sample_time)
+            self.deadlines.start(time.monotonic())  # polls the graph until the start
+            if not self.clocked_by_spin:
+                self.realtime_timer = self.create_timer(
+                    self.config.sample_time, self.on_deadline, clock=wall)
         self.create_timer(1.0, self.publish_diagnostics, clock=wall)
         self.get_logger().info(
             f"plant {self.config.source}: {self.mode}, sample {self.config.sample_time} s, "
@@ -202,8 +215,11 @@ class PlantNode(ros_io.ManagedNode):
         return time.monotonic() - self.ready_since >= delay
 
     def activate_node(self) -> None:
-        """Resume: the present sample again (lockstep), so the loop goes on from it."""
+        """Resume: the present sample again (lockstep), so the loop goes on from it;
+        realtime: the next step a period from now."""
         self.waiting_since = time.monotonic()
+        if self.deadlines is not None:
+            self.deadlines.resume(self.waiting_since)
         if self.started and not self.finished and self.mode == "lockstep":
             self.publish_sample()
 
@@ -234,6 +250,7 @@ class PlantNode(ros_io.ManagedNode):
             return
         if self.mode == "realtime":
             self.currents, self.answered = currents, msg.sample
+            self.timing.answered(msg.sample, time.monotonic())
             return
         if self.finished or msg.sample != self.sim.sample:
             if msg.sample > self.sim.sample:
@@ -248,6 +265,23 @@ class PlantNode(ros_io.ManagedNode):
         self.publish_sample()
 
     # --- realtime -------------------------------------------------------------------------
+    @property
+    def late_samples(self) -> int:
+        """Samples whose currents had not arrived when the step after them was due."""
+        return self.timing.late
+
+    def clock_by_spin(self) -> None:
+        """``deadline_spin`` steps the samples from now on: the wall timer gives way."""
+        self.clocked_by_spin = True
+        if self.realtime_timer is not None:
+            self.destroy_timer(self.realtime_timer)
+            self.realtime_timer = None
+
+    def on_deadline(self) -> None:
+        """The deadline of the present sample: step, then the next deadline a period on."""
+        self.realtime_tick()
+        self.deadlines.advance(time.monotonic())
+
     def realtime_tick(self) -> None:
         """One sample period of wall time: hold the latest currents, step, publish."""
         if self.finished or not self.running:
@@ -256,13 +290,21 @@ class PlantNode(ros_io.ManagedNode):
             self.started = self.graph_ready()
             if self.started:
                 self.publish_sample()
+                self.timing.sent(self.sim.sample, self.sent_at)
+                self.deadlines.start(self.sent_at)
             return
-        if self.answered != self.sim.sample:
-            self.late_samples += 1  # the currents answering this sample have not arrived
+        self.timing.due(self.sim.sample)  # late unless the currents answering it are in
         if not self.step(self.currents):
             return
         self.apply_scheduled()
         self.publish_sample()
+        self.timing.sent(self.sim.sample, self.sent_at)
+
+    def realtime_values(self) -> dict:
+        """/diagnostics keys of the answer timing (realtime only; latencies in s)."""
+        if self.mode != "realtime":
+            return {}
+        return {**self.timing.summary().values(), "deadline_overruns": self.deadlines.overruns}
 
     def step(self, currents) -> bool:
         """One plant sample; on PlantDiverged stop for good (ERROR in the log and on
@@ -337,6 +379,7 @@ class PlantNode(ros_io.ManagedNode):
             "sample": self.sim.sample,
             "lockstep_timeouts": self.lockstep_timeouts,
             "late_samples": self.late_samples,
+            **self.realtime_values(),
             "touchdown": self.sim.touchdown,
             "touchdown_events": self.sim.touchdown_events,
             "rotor_speed": self.sim.speed,
@@ -345,6 +388,24 @@ class PlantNode(ros_io.ManagedNode):
         }))
 
 
+def deadline_spin(node: PlantNode, executor) -> None:
+    """Spin the plant; in realtime step each sample at its deadline (Deadlines), the
+    executor taking the answers and every other callback until then.  Lockstep (or not
+    yet configured): as every node (``ros_io.spin_until_shutdown``)."""
+    node.clock_by_spin()
+    monotonic = time.monotonic
+    while rclpy.ok(context=node.context):
+        deadlines = node.deadlines
+        if deadlines is None or node.finished or not node.running:
+            executor.spin_once(timeout_sec=0.1)  # a lifecycle transition wakes it
+            continue
+        wait = deadlines.remaining(monotonic())
+        if wait > 0:
+            executor.spin_once(timeout_sec=wait)
+        else:
+            node.on_deadline()
+
+
 def main(args: list[str] | None = None) -> None:
-    ros_io.run_node(PlantNode, args)
+    ros_io.run_node(PlantNode, args, spin=deadline_spin)
 

@@ -35,8 +35,12 @@ class Deadlines:
 
     def start(self, now: float) -> None:
         """Sample 0 went out at ``now``: the first step is due a period later."""
-        self.next = now + self.period
+        self.resume(now)
         self.overruns = 0
+
+    def resume(self, now: float) -> None:
+        """The loop goes on (after a pause) with its next step a period after ``now``."""
+        self.next = now + self.period
 
     def remaining(self, now: float) -> float:
         """Seconds until the next deadline (<= 0: due)."""
@@ -65,12 +69,15 @@ class TimingSummary:
     def late_fraction(self) -> float:
         return self.late_samples / self.samples if self.samples else 0.0
 
+    #: the keys of ``values``
+    KEYS = ("late_samples", "late_fraction", "timed_samples", "answered_samples",
+            "latency_p50", "latency_p99", "latency_max")
+
     def values(self) -> dict[str, float | int]:
         """Flat key/value pairs (the plant's /diagnostics keys, ``amb run --json``)."""
-        return {"late_samples": self.late_samples, "late_fraction": self.late_fraction,
-                "timed_samples": self.samples, "answered_samples": self.answered,
-                "latency_p50": self.latency_p50, "latency_p99": self.latency_p99,
-                "latency_max": self.latency_max}
+        return dict(zip(self.KEYS, (
+            self.late_samples, self.late_fraction, self.samples, self.answered,
+            self.latency_p50, self.latency_p99, self.latency_max), strict=True))
 
 
 class AnswerTiming:
@@ -141,3 +148,7 @@ class AnswerTiming:
     def summary(self) -> TimingSummary:
         return TimingSummary(self.samples, self.late, self.timed, self.percentile(0.5),
                              self.percentile(0.99), self.max if self.timed else math.nan)
+
+
+#: a free-running plant's /diagnostics keys of its timing: the summary's and the overruns
+REALTIME_KEYS = (*TimingSummary.KEYS, "deadline_overruns")
