@@ -227,7 +227,7 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
               domain_id: int | None = None,
               extra_parameters: Mapping[str, dict] | None = None,
               record: str | None = None, namespace: str = "",
-              final_diagnostics: bool = False,
+              final_diagnostics: bool = False, priority: int = 0,
               on_complete: Callable[[EventsExecutor, Node], None] | None = None) -> GraphRun:
     """Run the closed loop as a node graph and return what the collector recorded.
 
@@ -241,6 +241,9 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
 
     ``extra_parameters``: more parameters per node name, e.g. a scenario's
     (``amb_bench.scenario.Scenario.node_parameters``).
+
+    ``priority``: realtime, 1-99: the node processes run under SCHED_FIFO at this priority
+    once they are up (``raise_priority``), so a loaded machine delays their answers less.
     """
     impulses = dict(impulses or {})
     domain_id = isolated_domain_id() if domain_id is None else domain_id
@@ -279,6 +282,8 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
             for node in nodes:
                 executor.add_node(node)
             bring_up(executor, collector, [name for _, name in NODES], children)
+            if mode == "realtime" and priority:
+                raise_priority(children, priority)
             nodes_only = {k: v for k, v in children.items() if k != "recorder_node"}
             spin_until_complete(executor, collector, last_sample, nodes_only, timeout,
                                 need_currents=mode == "lockstep")
@@ -337,6 +342,18 @@ def bring_up(executor: EventsExecutor, collector: Node, names: Sequence[str],
     finally:
         for client in clients.values():
             collector.destroy_client(client)
+
+
+def raise_priority(children: Mapping[str, subprocess.Popen], priority: int) -> None:
+    """Every thread of the node processes under SCHED_FIFO at ``priority`` (1-99); a
+    refusal (no CAP_SYS_NICE) is printed and the run goes on at normal priority."""
+    try:
+        for child in children.values():
+            for task in Path(f"/proc/{child.pid}/task").iterdir():
+                os.sched_setscheduler(int(task.name), os.SCHED_FIFO, os.sched_param(priority))
+    except (PermissionError, ProcessLookupError, FileNotFoundError) as error:
+        print(f"amb run: SCHED_FIFO priority {priority} refused ({error}); normal priority",
+              flush=True)
 
 
 def check_alive(children: Mapping[str, subprocess.Popen], deadline: float, waiting: str) -> None:

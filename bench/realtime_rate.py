@@ -1,0 +1,235 @@
+"""Free-running (``--mode realtime``) graph: late answers and answer latency per rate.
+
+For each rate (200 Hz, 500 Hz, 1 kHz, 2 kHz) runs ``amb run``'s graph (plant_node,
+recollocation_node and controller_node as three processes, the runner's collector of every
+sample) free-running for ``--seconds`` of sim time and prints the plant's answer timing
+(amb_plant.timing: late fraction, p50, p99 and max latency from the publication of a sample
+to the arrival of the currents answering it), its deadline overruns and the CPU of the three
+node processes per sample.  Beside it, in the same run, the baseline: a relay ring paced by
+the same deadline loop (this process publishes a Displacement each period; two relay
+processes pass the serialized bytes on, three hops as the bench loop's) with the same
+timing, i.e. what rclpy's transport alone allows at that rate on this machine.
+
+Config: rigid_seed000 with ``sample_time`` = 1/rate; below 1 kHz seed 000's PD is unstable
+(it needs a period under 2 ms), so there the bearings of tests/test_graph.py's realtime test
+(``bearings.k_s=2e3``, ``controller.k_d=1.0``) keep the rotor levitated and the plant's step
+at its levitated cost.  Target: at most 1 % late at 1 kHz.
+
+    python bench/realtime_rate.py [--seconds 10] [--rates 200 500 1000 2000]
+                                  [--profile FASTDDS_PROFILE.xml]
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import gc
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
+
+from amb_bench.graph import NODES, graph_environment, isolated_domain_id, run_graph
+from amb_interfaces.msg import Displacement
+from amb_plant import ros_io
+from amb_plant.config import load_config
+from amb_plant.timing import AnswerTiming, Deadlines, TimingSummary
+
+NODE_NAMES = tuple(name for _, name in NODES)
+SOFT_BEARINGS = ["bearings.k_s=2e3", "controller.k_d=1.0"]  # tests/test_graph.py, realtime
+
+
+def overrides(rate: float) -> list[str]:
+    return [f"sample_time={1 / rate!r}"] + (SOFT_BEARINGS if rate < 1000 else [])
+
+
+TICKS = os.sysconf("SC_CLK_TCK")
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU seconds of process ``pid`` (/proc/PID/stat); 0 once it is gone."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except (FileNotFoundError, ProcessLookupError):
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / TICKS
+
+
+def node_processes() -> dict[str, int]:
+    """The bench node processes among this process's children: executable name -> pid."""
+    found = {}
+    for task in Path(f"/proc/{os.getpid()}/task").iterdir():
+        for pid in (task / "children").read_text().split():
+            with contextlib.suppress(FileNotFoundError, IndexError):
+                name = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")[1]
+                found[Path(name.decode()).name] = int(pid)
+    return {name: pid for name, pid in found.items() if name in NODE_NAMES}
+
+
+class CpuPoll:
+    """Polls the CPU seconds of the node processes while a graph runs (a thread)."""
+
+    def __init__(self, period: float = 0.2) -> None:
+        self.period, self.rows, self.stopped = period, [], threading.Event()
+        self.thread = threading.Thread(target=self.poll, daemon=True)
+        self.thread.start()
+
+    def poll(self) -> None:
+        while not self.stopped.wait(self.period):
+            pids = node_processes()
+            if len(pids) == len(NODE_NAMES):
+                self.rows.append((time.monotonic(), {n: cpu_seconds(p) for n, p in pids.items()}))
+
+    def per_second(self, window: float) -> dict[str, float]:
+        """CPU seconds per wall second of each node over the last ``window`` s polled."""
+        self.stopped.set()
+        self.thread.join()
+        end_time, end = self.rows[-1]
+        start_time, start = next(row for row in self.rows if row[0] >= end_time - window)
+        span = max(end_time - start_time, 1e-9)
+        return {name: (end[name] - start[name]) / span for name in NODE_NAMES}
+
+
+def bench_graph(rate: float, seconds: float, domain_id: int,
+                priority: int = 0) -> tuple[dict, float, dict[str, float]]:
+    """(timing of the plant's closing /diagnostics, wall s, CPU us per sample per node)."""
+    config = load_config("rigid_seed000", overrides(rate))
+    poll = CpuPoll()
+    run = run_graph(config, overrides(rate), seconds, {"x_a": 0.01}, mode="realtime",
+                    domain_id=domain_id, timeout=60 + 20 * seconds, priority=priority)
+    samples_per_second = round(seconds * rate) / run.wall_time
+    cpu = {name: 1e6 * used / samples_per_second
+           for name, used in poll.per_second(0.8 * run.wall_time).items()}
+    return run.timing, run.wall_time, cpu
+
+
+def relay(domain_id: int, source: str, target: str) -> None:
+    """Child process: pass each serialized Displacement of ``source`` on to ``target``."""
+    rclpy.init(domain_id=domain_id)
+    node = rclpy.create_node("realtime_relay_" + source.strip("/").replace("/", "_"))
+    publisher = node.create_publisher(Displacement, target, ros_io.BENCH_QOS)
+    node.create_subscription(Displacement, source, publisher.publish, ros_io.BENCH_QOS,
+                             raw=True)
+    executor = EventsExecutor()
+    executor.add_node(node)
+    gc.freeze()
+    try:
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+
+
+def relay_ring(rate: float, seconds: float, domain_id: int) -> tuple[TimingSummary, int, float]:
+    """(timing, deadline overruns, CPU us per sample of a relay) of a deadline-paced ring."""
+    topics = ["/realtime/t0", "/realtime/t1", "/realtime/t2"]
+    env = graph_environment(domain_id)
+    children = [subprocess.Popen([sys.executable, __file__, "--relay", str(domain_id), a, b],
+                                 env=env) for a, b in zip(topics[:-1], topics[1:], strict=True)]
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    node = rclpy.create_node("realtime_pacer", context=context)
+    executor = EventsExecutor(context=context)
+    executor.add_node(node)
+    timing, deadlines = AnswerTiming(), Deadlines(1 / rate)
+    answered = [-1]
+
+    def on_answer(msg: Displacement) -> None:
+        timing.answered(msg.sample, time.monotonic())
+        answered[0] = msg.sample
+
+    node.create_subscription(Displacement, topics[-1], on_answer, ros_io.BENCH_QOS)
+    publisher = node.create_publisher(Displacement, topics[0], ros_io.BENCH_QOS)
+    axes = ["x_c", "x_d", "y_c", "y_d"]
+
+    def send(k: int) -> float:
+        publisher.publish(Displacement(sample=k, axes=axes, position=[1e-6, 0.0, 0.0, 0.0],
+                                       velocity=[0.0, 0.0, 0.0, 1e-3]))
+        return time.monotonic()
+
+    samples = round(seconds * rate)
+    try:
+        warm_up = 10 * samples  # re-sent until the ring answers
+        while answered[0] != warm_up:
+            send(warm_up)
+            executor.spin_once(timeout_sec=0.2)
+        gc.freeze()
+        k = 0
+        cpu = [cpu_seconds(child.pid) for child in children]
+        timing.sent(0, sent := send(0))
+        deadlines.start(sent)
+        while k < samples:
+            wait = deadlines.remaining(time.monotonic())
+            if wait > 0:
+                executor.spin_once(timeout_sec=wait)
+                continue
+            timing.due(k)
+            k += 1
+            timing.sent(k, send(k))
+            deadlines.advance(time.monotonic())
+        used = sum(cpu_seconds(child.pid) for child in children) - sum(cpu)
+    finally:
+        for child in children:
+            child.send_signal(signal.SIGINT)
+        for child in children:
+            try:
+                child.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                child.kill()
+                child.wait()
+        node.destroy_node()
+        context.try_shutdown()
+    return timing.summary(), deadlines.overruns, used / len(children) / samples * 1e6
+
+
+def ms(value: float | None) -> str:
+    return "    -" if value is None or value != value else f"{value * 1e3:5.2f}"
+
+
+def row(label: str, late: float, p50, p99, worst, overruns: int) -> str:
+    return (f"  {label:<22}{100 * late:7.2f} % late  p50 {ms(p50)} ms  p99 {ms(p99)} ms  "
+            f"max {ms(worst)} ms  {overruns:6d} overruns")
+
+
+def main() -> None:
+    if len(sys.argv) == 5 and sys.argv[1] == "--relay":
+        relay(int(sys.argv[2]), sys.argv[3], sys.argv[4])
+        return
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=10.0, help="sim seconds per rate")
+    parser.add_argument("--rates", type=float, nargs="+", default=[200, 500, 1000, 2000])
+    parser.add_argument("--profile", default=None, metavar="XML",
+                        help="a Fast DDS XML profile for every process of the run "
+                             "(FASTDDS_DEFAULT_PROFILES_FILE)")
+    parser.add_argument("--priority", type=int, default=0,
+                        help="SCHED_FIFO priority of the graph's node processes (0: normal)")
+    args = parser.parse_args()
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    if args.profile:
+        os.environ["FASTDDS_DEFAULT_PROFILES_FILE"] = os.path.abspath(args.profile)
+    domain = 226 + isolated_domain_id() % 6  # away from the tests', amb run's, loop_rate's
+    print(f"load before: {os.getloadavg()[0]:.2f} (1 min); {args.seconds} s per rate"
+          + (f"; profile {args.profile}" if args.profile else ""))
+    for rate in args.rates:
+        timing, wall, cpu = bench_graph(rate, args.seconds, domain, args.priority)
+        ring, ring_overruns, ring_cpu = relay_ring(rate, args.seconds, domain + 1)
+        print(f"{rate:6.0f} Hz ({args.seconds * rate:.0f} samples, graph wall {wall:.1f} s, "
+              f"load {os.getloadavg()[0]:.2f})")
+        print(row("bench graph", timing["late_fraction"], timing["latency_p50"],
+                  timing["latency_p99"], timing["latency_max"], timing["deadline_overruns"]))
+        print(row("relay ring (baseline)", ring.late_fraction, ring.latency_p50,
+                  ring.latency_p99, ring.latency_max, ring_overruns))
+        print("  CPU us per sample: " + ", ".join(f"{name} {us:.0f}" for name, us in cpu.items())
+              + f"; a relay {ring_cpu:.0f}")
+
+
+if __name__ == "__main__":
+    main()
