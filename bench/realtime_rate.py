@@ -5,10 +5,12 @@ recollocation_node and controller_node as three processes, the runner's collecto
 sample) free-running for ``--seconds`` of sim time and prints the plant's answer timing
 (amb_plant.timing: late fraction, p50, p99 and max latency from the publication of a sample
 to the arrival of the currents answering it), its deadline overruns and the CPU of the three
-node processes per sample.  Beside it, in the same run, the baseline: a relay ring paced by
-the same deadline loop (this process publishes a Displacement each period; two relay
-processes pass the serialized bytes on, three hops as the bench loop's) with the same
-timing, i.e. what rclpy's transport alone allows at that rate on this machine.
+node processes per sample.  Beside it, in the same run, two baselines: the same graph with
+the plant stepped by an rclpy wall timer (``create_timer(sample_time)`` in its executor's
+spin, as in a shared executor) instead of the deadline loop, and a relay ring paced by the
+deadline loop (this process publishes a Displacement each period; two relay processes pass
+the serialized bytes on, three hops as the bench loop's), i.e. what rclpy's transport alone
+allows at that rate on this machine.
 
 Config: rigid_seed000 with ``sample_time`` = 1/rate; below 1 kHz seed 000's PD is unstable
 (it needs a period under 2 ms), so there the bearings of tests/test_graph.py's realtime test
@@ -28,6 +30,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from pathlib import Path
@@ -37,6 +40,7 @@ from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 
+from amb_bench import graph
 from amb_bench.graph import NODES, graph_environment, isolated_domain_id, run_graph
 from amb_interfaces.msg import Displacement
 from amb_plant import ros_io
@@ -98,13 +102,38 @@ class CpuPoll:
         return {name: (end[name] - start[name]) / span for name in NODE_NAMES}
 
 
-def bench_graph(rate: float, seconds: float, domain_id: int,
-                priority: int = 0) -> tuple[dict, float, dict[str, float]]:
-    """(timing of the plant's closing /diagnostics, wall s, CPU us per sample per node)."""
+TIMER_PLANT = """#!{python}
+from amb_plant import ros_io
+from amb_plant.plant_node import PlantNode
+ros_io.run_node(PlantNode)  # the default spin: the plant's wall timer steps it
+"""
+
+
+@contextlib.contextmanager
+def timer_plant(folder: Path):
+    """``run_graph`` starts a plant_node stepped by its rclpy wall timer."""
+    script = folder / "plant_node"
+    script.write_text(TIMER_PLANT.format(python=sys.executable))
+    script.chmod(0o755)
+    installed = graph.executable
+    graph.executable = lambda package, name: str(script) if name == "plant_node" \
+        else installed(package, name)
+    try:
+        yield
+    finally:
+        graph.executable = installed
+
+
+def bench_graph(rate: float, seconds: float, domain_id: int, priority: int = 0,
+                timer: bool = False) -> tuple[dict, float, dict[str, float]]:
+    """(timing of the plant's closing /diagnostics, wall s, CPU us per sample per node);
+    ``timer``: the plant on its wall timer."""
     config = load_config("rigid_seed000", overrides(rate))
     poll = CpuPoll()
-    run = run_graph(config, overrides(rate), seconds, {"x_a": 0.01}, mode="realtime",
-                    domain_id=domain_id, timeout=60 + 20 * seconds, priority=priority)
+    with tempfile.TemporaryDirectory() as folder, \
+            timer_plant(Path(folder)) if timer else contextlib.nullcontext():
+        run = run_graph(config, overrides(rate), seconds, {"x_a": 0.01}, mode="realtime",
+                        domain_id=domain_id, timeout=60 + 20 * seconds, priority=priority)
     samples_per_second = round(seconds * rate) / run.wall_time
     cpu = {name: 1e6 * used / samples_per_second
            for name, used in poll.per_second(0.8 * run.wall_time).items()}
@@ -215,16 +244,19 @@ def main() -> None:
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     if args.profile:
         os.environ["FASTDDS_DEFAULT_PROFILES_FILE"] = os.path.abspath(args.profile)
-    domain = 226 + isolated_domain_id() % 6  # away from the tests', amb run's, loop_rate's
+    domain = 226 + isolated_domain_id() % 5  # away from the tests', amb run's, loop_rate's
     print(f"load before: {os.getloadavg()[0]:.2f} (1 min); {args.seconds} s per rate"
           + (f"; profile {args.profile}" if args.profile else ""))
     for rate in args.rates:
         timing, wall, cpu = bench_graph(rate, args.seconds, domain, args.priority)
+        timed, _, _ = bench_graph(rate, args.seconds, domain + 2, args.priority, timer=True)
         ring, ring_overruns, ring_cpu = relay_ring(rate, args.seconds, domain + 1)
         print(f"{rate:6.0f} Hz ({args.seconds * rate:.0f} samples, graph wall {wall:.1f} s, "
               f"load {os.getloadavg()[0]:.2f})")
         print(row("bench graph", timing["late_fraction"], timing["latency_p50"],
                   timing["latency_p99"], timing["latency_max"], timing["deadline_overruns"]))
+        print(row("plant on a wall timer", timed["late_fraction"], timed["latency_p50"],
+                  timed["latency_p99"], timed["latency_max"], timed["deadline_overruns"]))
         print(row("relay ring (baseline)", ring.late_fraction, ring.latency_p50,
                   ring.latency_p99, ring.latency_max, ring_overruns))
         print("  CPU us per sample: " + ", ".join(f"{name} {us:.0f}" for name, us in cpu.items())
