@@ -37,8 +37,8 @@ from pathlib import Path
 
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
+from rclpy.signals import SignalHandlerOptions
 
 from amb_bench import graph
 from amb_bench.graph import NODES, graph_environment, isolated_domain_id, run_graph
@@ -141,8 +141,11 @@ def bench_graph(rate: float, seconds: float, domain_id: int, priority: int = 0,
 
 
 def relay(domain_id: int, source: str, target: str) -> None:
-    """Child process: pass each serialized Displacement of ``source`` on to ``target``."""
-    rclpy.init(domain_id=domain_id)
+    """Child process: pass each serialized Displacement of ``source`` on to ``target``
+    until SIGINT (then it stops between two callbacks)."""
+    stop = []
+    signal.signal(signal.SIGINT, lambda *_: stop.append(True))
+    rclpy.init(domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node("realtime_relay_" + source.strip("/").replace("/", "_"))
     publisher = node.create_publisher(Displacement, target, ros_io.BENCH_QOS)
     node.create_subscription(Displacement, source, publisher.publish, ros_io.BENCH_QOS,
@@ -150,11 +153,10 @@ def relay(domain_id: int, source: str, target: str) -> None:
     executor = EventsExecutor()
     executor.add_node(node)
     gc.freeze()
-    try:
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+    while not stop:
+        executor.spin_once(timeout_sec=0.1)
+    node.destroy_node()
+    rclpy.shutdown()
 
 
 def relay_ring(rate: float, seconds: float, domain_id: int) -> tuple[TimingSummary, int, float]:
