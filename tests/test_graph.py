@@ -145,3 +145,32 @@ def test_diverging_plant_ends_the_run_at_once_with_its_reason(domain_id):
         run_graph(config, overrides, 0.5, {"x_a": 0.01}, processes=False,
                   domain_id=domain_id, timeout=120)
     assert time.monotonic() - started < 60
+
+
+@pytest.mark.slow
+def test_seed000_at_1_ms_levitates_free_running_in_three_processes(domain_id):
+    """Seed 000's stiff bearings at a sample time of 1 ms, free-running (``--mode realtime``)
+    in amb run's three processes.  The sampled PD is stable when each answer is in before
+    the next step (largest pole magnitude 0.933) and unstable with a one-sample delay
+    throughout (1.64), so the rotor levitates only if nearly every sample is answered in
+    time.  Bounds loose enough for a loaded machine: at most 20 % late, and the rotor
+    stays off its touchdown rings with a decaying response."""
+    from amb_bench.simulation import summarize
+    from amb_plant.config import load_config
+
+    overrides = ["sample_time=1e-3"]
+    config = load_config("rigid_seed000", overrides)
+    run = run_graph(config, overrides, 2.0, {"x_a": 0.01}, mode="realtime",
+                    domain_id=domain_id, timeout=120)
+    timing, traj = run.timing, run.trajectory
+    peak = np.max(np.abs(traj.bearing_position))
+    print(f"seed 000 at 1 kHz free-running: {100 * timing['late_fraction']:.2f} % late "
+          f"({timing['late_samples']} of {timing['timed_samples']}), latency p50 "
+          f"{timing['latency_p50'] * 1e3:.3f} ms, p99 {timing['latency_p99'] * 1e3:.3f} ms, "
+          f"max {timing['latency_max'] * 1e3:.3f} ms, {timing['deadline_overruns']} overruns; "
+          f"peak bearing displacement {peak:.3e} m")
+    assert timing["timed_samples"] == 2000
+    assert timing["late_fraction"] <= 0.2
+    assert not traj.touchdown.any()
+    assert peak < config.section("touchdown")["clearance"]
+    assert summarize(traj)["stable"]
