@@ -27,6 +27,7 @@ import argparse
 import contextlib
 import gc
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -41,7 +42,13 @@ from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from amb_bench import graph
-from amb_bench.graph import NODES, graph_environment, isolated_domain_id, run_graph
+from amb_bench.graph import (
+    NODES,
+    graph_environment,
+    isolated_domain_id,
+    run_graph,
+    stop_processes,
+)
 from amb_interfaces.msg import Displacement
 from amb_plant import ros_io
 from amb_plant.config import load_config
@@ -159,12 +166,24 @@ def relay(domain_id: int, source: str, target: str) -> None:
     rclpy.shutdown()
 
 
+def start_relays(topics: list[str], domain_id: int, folder: Path) -> dict[str, subprocess.Popen]:
+    """A relay process per hop topics[i] -> topics[i + 1], its output in ``folder``."""
+    children = {}
+    for source, target in zip(topics[:-1], topics[1:], strict=True):
+        name = source.strip("/").replace("/", "_")
+        with open(folder / f"{name}.log", "w") as log:
+            children[name] = subprocess.Popen(
+                [sys.executable, __file__, "--relay", str(domain_id), source, target],
+                env=graph_environment(domain_id), stdout=log, stderr=subprocess.STDOUT)
+    return children
+
+
 def relay_ring(rate: float, seconds: float, domain_id: int) -> tuple[TimingSummary, int, float]:
     """(timing, deadline overruns, CPU us per sample of a relay) of a deadline-paced ring."""
     topics = ["/realtime/t0", "/realtime/t1", "/realtime/t2"]
-    env = graph_environment(domain_id)
-    children = [subprocess.Popen([sys.executable, __file__, "--relay", str(domain_id), a, b],
-                                 env=env) for a, b in zip(topics[:-1], topics[1:], strict=True)]
+    folder = Path(tempfile.mkdtemp(prefix="realtime_ring_"))
+    relays = start_relays(topics, domain_id, folder)
+    children = list(relays.values())
     context = Context()
     rclpy.init(context=context, domain_id=domain_id)
     node = rclpy.create_node("realtime_pacer", context=context)
@@ -208,14 +227,8 @@ def relay_ring(rate: float, seconds: float, domain_id: int) -> tuple[TimingSumma
             deadlines.advance(time.monotonic())
         used = sum(cpu_seconds(child.pid) for child in children) - sum(cpu)
     finally:
-        for child in children:
-            child.send_signal(signal.SIGINT)
-        for child in children:
-            try:
-                child.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                child.kill()
-                child.wait()
+        stop_processes(relays, folder)
+        shutil.rmtree(folder)
         node.destroy_node()
         context.try_shutdown()
     return timing.summary(), deadlines.overruns, used / len(children) / samples * 1e6
