@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import ctypes
 import json
+import math
 import os
 import random
 import signal
@@ -36,6 +37,7 @@ from amb_interfaces.msg import CoilCurrents, ControllerStatus, Displacement, Pla
 from amb_plant import ros_io
 from amb_plant.config import BenchConfig
 from amb_plant.models import plant_model
+from amb_plant.timing import REALTIME_KEYS
 
 NODES = tuple((node.package, node.executable) for node in RIG_NODES)  # amb_bench.rig
 
@@ -56,6 +58,7 @@ class GraphRun:
     logs: dict[str, str] = field(default_factory=dict)
     controller_status: list[tuple[int, str]] = field(default_factory=list)  # (sample, active)
     scheduled_refused: list[dict] = field(default_factory=list)  # controller_node diagnostics
+    timing: dict[str, float | int | None] | None = None  # realtime: closing_timing
 
 
 COLLECTOR = "amb_run_collector"  # node names the plant waits for (plant_node state_readers)
@@ -224,7 +227,7 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
               domain_id: int | None = None,
               extra_parameters: Mapping[str, dict] | None = None,
               record: str | None = None, namespace: str = "",
-              final_diagnostics: bool = False,
+              final_diagnostics: bool = False, priority: int = 0,
               on_complete: Callable[[EventsExecutor, Node], None] | None = None) -> GraphRun:
     """Run the closed loop as a node graph and return what the collector recorded.
 
@@ -238,6 +241,9 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
 
     ``extra_parameters``: more parameters per node name, e.g. a scenario's
     (``amb_bench.scenario.Scenario.node_parameters``).
+
+    ``priority``: realtime, 1-99: the node processes run under SCHED_FIFO at this priority
+    once they are up (``raise_priority``), so a loaded machine delays their answers less.
     """
     impulses = dict(impulses or {})
     domain_id = isolated_domain_id() if domain_id is None else domain_id
@@ -276,6 +282,8 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
             for node in nodes:
                 executor.add_node(node)
             bring_up(executor, collector, [name for _, name in NODES], children)
+            if mode == "realtime" and priority:
+                raise_priority(children, priority)
             nodes_only = {k: v for k, v in children.items() if k != "recorder_node"}
             spin_until_complete(executor, collector, last_sample, nodes_only, timeout,
                                 need_currents=mode == "lockstep")
@@ -284,6 +292,8 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
                 raise GraphError(problem)
             trajectory = collector.trajectory(config, last_sample,
                                               hold_missing_currents=mode == "realtime")
+            timing = closing_timing(executor, collector, last_sample) \
+                if mode == "realtime" else None
             if final_diagnostics:
                 wait_for_diagnostics(executor, collector, time.monotonic())
             if on_complete is not None:
@@ -304,7 +314,7 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
         raise GraphError(f"{failure}{tails}")
     return GraphRun(trajectory, wall, domain_id, rig_namespace(namespace),
                     {name: values for name, (_, values) in collector.diagnostics.items()},
-                    logs, collector.controller_status, collector.scheduled_refused)
+                    logs, collector.controller_status, collector.scheduled_refused, timing)
 
 
 def bring_up(executor: EventsExecutor, collector: Node, names: Sequence[str],
@@ -334,6 +344,18 @@ def bring_up(executor: EventsExecutor, collector: Node, names: Sequence[str],
             collector.destroy_client(client)
 
 
+def raise_priority(children: Mapping[str, subprocess.Popen], priority: int) -> None:
+    """Every thread of the node processes under SCHED_FIFO at ``priority`` (1-99); a
+    refusal (no CAP_SYS_NICE) is printed and the run goes on at normal priority."""
+    try:
+        for child in children.values():
+            for task in Path(f"/proc/{child.pid}/task").iterdir():
+                os.sched_setscheduler(int(task.name), os.SCHED_FIFO, os.sched_param(priority))
+    except (PermissionError, ProcessLookupError, FileNotFoundError) as error:
+        print(f"amb run: SCHED_FIFO priority {priority} refused ({error}); normal priority",
+              flush=True)
+
+
 def check_alive(children: Mapping[str, subprocess.Popen], deadline: float, waiting: str) -> None:
     for name, child in children.items():
         if child.poll() is not None:
@@ -350,6 +372,27 @@ def wait_for_diagnostics(executor: EventsExecutor, collector: RunCollector, sinc
     while time.monotonic() < deadline and not all(
             collector.diagnostics.get(name, (-1.0,))[0] > since for name in names):
         executor.spin_once(timeout_sec=0.05)
+
+
+def closing_timing(executor: EventsExecutor, collector: RunCollector, last_sample: int,
+                   timeout: float = 5.0) -> dict[str, float | int | None] | None:
+    """The answer timing of a free-running run: the plant's /diagnostics at its last sample
+    (REALTIME_KEYS, numbers; a latency without any answer is None); None if it never came."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        values = collector.diagnostics.get("plant_node", (0.0, {}))[1]
+        if values.get("sample") == str(last_sample) and "late_fraction" in values:
+            return {key: diagnostic_number(values[key]) for key in REALTIME_KEYS}
+        executor.spin_once(timeout_sec=0.05)
+    return None
+
+
+def diagnostic_number(text: str) -> float | int | None:
+    """A /diagnostics value as a number: an int, a float, or None for nan."""
+    if text.isdigit():
+        return int(text)
+    number = float(text)
+    return None if math.isnan(number) else number
 
 
 def in_process_nodes(params: Mapping[str, dict], context: Context,
