@@ -13,13 +13,13 @@ from rclpy.parameter import Parameter
 from ros_graph import RosGraph, spin_until
 
 from amb_interfaces.msg import CoilCurrents, Displacement
-from amb_plant.command_source import CommandSource, claim
+from amb_plant.command_source import SourceCheck, claim
 
 BEARING = ["x_a", "x_b", "y_a", "y_b"]
 
 
 def test_first_source_is_kept_until_it_falls_silent():
-    source = CommandSource(release_after=1.0)
+    source = SourceCheck(release_after=1.0)
     assert source.accept("ctrl#1", 0.0)
     assert not source.accept("rogue", 0.5) and not source.accept("rogue", 0.95)
     assert source.accept("ctrl#1", 1.0)
@@ -29,13 +29,13 @@ def test_first_source_is_kept_until_it_falls_silent():
     assert source.accept("ctrl#2", 2.5) and source.active == "ctrl#2"  # after 1.05 s
     assert not source.accept("ctrl#1", 2.6)
     assert source.conflict and source.changes == 1
-    assert dict(source.ignored) == {"rogue": 3, "ctrl#2": 1, "ctrl#1": 1}
+    assert dict(source.ignored.by_source) == {"rogue": 3, "ctrl#2": 1, "ctrl#1": 1}
 
 
 def test_claims_are_checked_against_the_graph():
     """Endpoints (node, gid) as get_publishers_info_by_topic lists them."""
     ctrl, rogue = ("/controller_node", "aa01"), ("/rogue", "bb02")
-    source = CommandSource(release_after=1.0)
+    source = SourceCheck(release_after=1.0)
     alone = [rogue]  # a rogue started before the controller
     assert not source.accept("/controller_node#aa01", 0.0, alone)  # copied name: not listed
     assert not source.accept("/controller_node#bb02", 0.0, alone)  # its own gid, other name
@@ -47,21 +47,21 @@ def test_claims_are_checked_against_the_graph():
     assert source.accept("/controller_node#aa01", 0.1, both)  # takes over at once
     assert source.active == "/controller_node#aa01" and source.changes == 1
     assert not source.accept("", 0.2, both)
-    assert set(source.reasons) == {"/controller_node#aa01", "/controller_node#bb02",
+    assert set(source.ignored.reasons) == {"/controller_node#aa01", "/controller_node#bb02",
                                    "/rogue#bb02", "", "/controller_node#cc03"}  # history
-    assert "not a publisher here" in source.reasons["/controller_node#aa01"]
-    assert "belongs to /rogue" in source.reasons["/controller_node#bb02"]
-    assert "not the selected" in source.reasons["/rogue#bb02"]
-    assert "anonymous while 2 publishers" in source.reasons[""]
-    late = CommandSource(1.0)  # the graph lists the endpoint before it knows its node
+    assert "not a publisher here" in source.ignored.reasons["/controller_node#aa01"]
+    assert "belongs to /rogue" in source.ignored.reasons["/controller_node#bb02"]
+    assert "not the expected" in source.ignored.reasons["/rogue#bb02"]
+    assert "anonymous while 2 publishers" in source.ignored.reasons[""]
+    late = SourceCheck(1.0)  # the graph lists the endpoint before it knows its node
     unknown = [("_NODE_NAMESPACE_UNKNOWN_/_NODE_NAME_UNKNOWN_", "aa01")]
     assert not late.accept("/controller_node#aa01", 0.0, unknown)
     assert late.unverified == 1 and not late.conflict  # held back, not reported
     assert late.accept("/controller_node#aa01", 0.01, [ctrl])
-    namespaced = CommandSource(1.0, node="/bench/controller_node")
+    namespaced = SourceCheck(1.0, node="/bench/controller_node")
     assert namespaced.selected("/bench/controller_node") and not namespaced.selected(
         "/controller_node")
-    assert CommandSource(1.0).selected("/bench/controller_node")
+    assert SourceCheck(1.0).selected("/bench/controller_node")
 
 
 @pytest.mark.graph
@@ -260,15 +260,15 @@ def test_rogue_started_before_the_controller_is_ignored(domain_id, claim_kind):
             executor.spin_once(timeout_sec=0.05)
         trajectory = collector.trajectory(config, last)
         source = plant.command_source
-        reason = source.reasons.get(frame_id, "")
-        ignored, active = source.ignored[frame_id], source.active
-        assert active == controller.source
+        reason = source.ignored.reasons.get(frame_id, "")
+        ignored, active = source.ignored.by_source[frame_id], source.active
+        assert active == str(controller.source)
     library = simulate(config, duration, impulses)
     error = np.max(np.abs(trajectory.state - library.state))
     print(f"{claim_kind}: rogue sent {len(sent)} answers ({before} before the controller), "
           f"plant ignored {ignored}: {reason}; state deviation {error:.3e}")
     assert ignored >= len(sent) - 5 and len(sent) > last  # the last few may be in flight
-    expected = "not a publisher here" if claim_kind == "copied name" else "not the selected"
+    expected = "not a publisher here" if claim_kind == "copied name" else "not the expected"
     assert expected in reason
     assert error <= 1e-9 * np.max(np.abs(library.state))
 

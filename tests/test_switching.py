@@ -294,7 +294,7 @@ def test_service_and_parameter_switch_strictly(node_graph):
     while not answers and time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.05)
     assert answers and all(math.isfinite(v) for v in answers[0].current)
-    assert answers[0].source == node.source and answers[0].header.frame_id == ""
+    assert answers[0].source == str(node.source) and answers[0].header.frame_id == ""
 
 
 @pytest.mark.graph

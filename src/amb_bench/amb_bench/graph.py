@@ -34,6 +34,7 @@ from amb_bench.rig import RIG_NODES, clock_remapping, rig_namespace
 from amb_bench.simulation import Trajectory
 from amb_interfaces.msg import CoilCurrents, ControllerStatus, Displacement, PlantState
 from amb_plant import ros_io
+from amb_plant.command_source import PublisherNodes, RigKey, SourceCheck, qualified
 from amb_plant.config import BenchConfig
 from amb_plant.models import plant_model
 
@@ -63,11 +64,16 @@ RUN_RECORDER = "amb_run_recorder"  # the recorder of amb run --record (remapped 
 
 
 class RunCollector(Node):
-    """Records every sample of the run, keyed by sample index."""
+    """Records every sample of the run, keyed by sample index: state, displacements, currents
+    and diagnostics of the rig's own nodes only (a source check per input,
+    amb_plant.command_source; ``key``: the run's rig key, so a foreign publisher, even one
+    named as a rig node, is ignored and counted in ``ignored``)."""
 
-    def __init__(self, namespace: str = "", **kwargs) -> None:
+    def __init__(self, namespace: str = "", key: RigKey | None = None,
+                 release_after: float = 1.0, **kwargs) -> None:
         super().__init__(COLLECTOR, namespace=rig_namespace(namespace) or "/", **kwargs)
         self.rig = rig_namespace(namespace)
+        self.key, self.release_after = key, release_after
         self.diagnostics: dict[str, tuple[float, dict[str, str]]] = {}  # node: (wall, values)
         self.states: dict[int, np.ndarray] = {}
         self.touchdown: dict[int, bool] = {}
@@ -75,52 +81,78 @@ class RunCollector(Node):
         self.currents: dict[int, np.ndarray] = {}
         self.first_wall: float | None = None
         self.last_wall = 0.0
-        qos = ros_io.BENCH_QOS
         self.inputs = [
-            self.create_subscription(Displacement, ros_io.TOPIC_DISPLACEMENT, self.on_sensor, qos),
-            self.create_subscription(CoilCurrents, ros_io.TOPIC_CURRENTS, self.on_currents, qos)]
-        self.state_subscription = None
+            self.checked(Displacement, ros_io.TOPIC_DISPLACEMENT, self.on_sensor, "plant_node",
+                         ros_io.displacement_payload),
+            self.checked(CoilCurrents, ros_io.TOPIC_CURRENTS, self.on_currents,
+                         "controller_node", ros_io.currents_payload)]
+        self.state_input: ros_io.CheckedInput | None = None
         self.matched_at: float | None = None
         self.controller_status: list[tuple[int, str]] = []
         self.create_subscription(
             ControllerStatus, ros_io.TOPIC_CONTROLLER_STATUS,
-            lambda m: self.controller_status.append((m.sample, m.active_controller)), qos)
+            lambda m: self.controller_status.append((m.sample, m.active_controller)),
+            ros_io.BENCH_QOS)
         self.scheduled_refused: list[dict] = []  # refused scheduled switches (sent at once)
         self.plant_stopped: str | None = None  # plant_node's PlantDiverged message
-        self.create_subscription(ros_io.DiagnosticArray, ros_io.TOPIC_DIAGNOSTICS,
-                                 self.on_diagnostics, 10)
+        self.diagnostics_checks = {name: self.check(name) for _, name in NODES}
+        subscription = self.create_subscription(
+            ros_io.DiagnosticArray, ros_io.TOPIC_DIAGNOSTICS, self.on_diagnostics, 10)
+        self.diagnostics_publishers = PublisherNodes(
+            subscription.get_publisher_count,
+            lambda: self.get_publishers_info_by_topic(ros_io.TOPIC_DIAGNOSTICS))
+
+    def check(self, node: str) -> SourceCheck:
+        return SourceCheck(self.release_after, qualified(node, self.rig or "/"), self.key)
+
+    def checked(self, msg_type, topic: str, callback, node: str, payload
+                ) -> ros_io.CheckedInput:
+        """A subscription that takes messages of the rig's ``node`` only."""
+        checked = ros_io.CheckedInput(self, msg_type, topic, lambda msg: (
+            callback(msg) if checked.accept(msg) else None), self.check(node), payload)
+        return checked
+
+    @property
+    def ignored(self) -> dict[str, int]:
+        """Messages of other sources ignored, per input."""
+        inputs = [*self.inputs, *([self.state_input] if self.state_input else [])]
+        counts = {i.topic: i.check.ignored_total for i in inputs}
+        counts[ros_io.TOPIC_DIAGNOSTICS] = sum(
+            c.ignored_total for c in self.diagnostics_checks.values())
+        return counts
 
     def on_diagnostics(self, msg) -> None:
         for status in msg.status:
             node = status.name.removeprefix(self.rig + "/")
-            if "/" in node:
-                continue  # another rig's node
-            self.diagnostics[node] = (time.monotonic(),
-                                      {kv.key: kv.value for kv in status.values})
-            if node == "controller_node":
-                for kv in status.values:
-                    if kv.key == "scheduled_refused":
-                        self.scheduled_refused = json.loads(kv.value)
-            elif node == "plant_node":
-                for kv in status.values:
-                    if kv.key == "diverged" and kv.value:
-                        self.plant_stopped = kv.value  # the run cannot complete
+            check = self.diagnostics_checks.get(node)
+            if check is None:
+                continue  # another rig's node, or not a rig node
+            values = {kv.key: kv.value for kv in status.values}
+            if not self.diagnostics_publishers.accept(
+                    check, values.get("source", ""), time.monotonic(), 0,
+                    lambda status=status: ros_io.diagnostics_payload(status)):
+                continue
+            self.diagnostics[node] = (time.monotonic(), values)
+            if node == "controller_node" and "scheduled_refused" in values:
+                self.scheduled_refused = json.loads(values["scheduled_refused"])
+            elif node == "plant_node" and values.get("diverged"):
+                self.plant_stopped = values["diverged"]  # the run cannot complete
 
     def connect(self) -> None:
         """Subscribe /amb/state once the other topics are matched.
 
         The plant starts when /amb/state has a reader, so no sample of any topic is missed.
         """
-        if self.state_subscription is not None:
+        if self.state_input is not None:
             return
-        if not all(s.get_publisher_count() > 0 for s in self.inputs):
+        if not all(i.subscription.get_publisher_count() > 0 for i in self.inputs):
             self.matched_at = None
             return
         # the writers match this reader a little after it has matched them: give them 0.5 s
         self.matched_at = self.matched_at or time.monotonic()
         if time.monotonic() - self.matched_at > 0.5:
-            self.state_subscription = self.create_subscription(
-                PlantState, ros_io.TOPIC_STATE, self.on_state, ros_io.BENCH_QOS)
+            self.state_input = self.checked(PlantState, ros_io.TOPIC_STATE, self.on_state,
+                                            "plant_node", ros_io.state_payload)
 
     def on_state(self, msg: PlantState) -> None:
         now = time.monotonic()
@@ -266,8 +298,13 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
     children: dict[str, subprocess.Popen] = {}
     failure: GraphError | None = None
     with tempfile.TemporaryDirectory(prefix="amb_run_") as tmp:
+        key = RigKey.generate()  # this run's: the nodes read it from a file only they can read
+        key_file = str(key.write(Path(tmp) / "rig.key"))
+        for _, name in NODES:
+            params[name]["rig_key_file"] = key_file
         try:
-            collector = RunCollector(namespace, context=context)
+            collector = RunCollector(namespace, key, config.section("command_source")[
+                "release_after"], context=context)
             nodes.append(collector)
             if processes:
                 children = start_processes(params, Path(tmp), domain_id, namespace)

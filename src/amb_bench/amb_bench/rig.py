@@ -6,6 +6,7 @@ bench.launch.py``) and the runner (``amb_bench.graph``) read the same table.
 
 from __future__ import annotations
 
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,12 +37,23 @@ def clock_remapping(namespace: str) -> list[tuple[str, str]]:
     return [("/clock", f"{rig}/clock")] if rig else []
 
 
-def launch_parameters(config: str, controller: str = "", mode: str = "lockstep"
-                      ) -> dict[str, dict[str, Any]]:
-    """Parameters per node of the launch file's arguments (node name -> parameters)."""
+def new_rig_key_file() -> Path:
+    """A fresh rig key (amb_plant.command_source.RigKey) in a new private folder (mode 0700,
+    the file 0600): its path is a node parameter, its content readable by this user only."""
+    from amb_plant.command_source import RigKey
+
+    return RigKey.generate().write(Path(tempfile.mkdtemp(prefix="amb_rig_")) / "rig.key")
+
+
+def launch_parameters(config: str, controller: str = "", mode: str = "lockstep",
+                      rig_key_file: str = "") -> dict[str, dict[str, Any]]:
+    """Parameters per node of the launch file's arguments (node name -> parameters);
+    ``rig_key_file``: the run's key (``new_rig_key_file``), given to every node."""
     result = {}
     for node in RIG_NODES:
         values: dict[str, Any] = {"config": config}
+        if rig_key_file:
+            values["rig_key_file"] = rig_key_file
         if node.sim_time:
             values["use_sim_time"] = True
         result[node.executable] = values

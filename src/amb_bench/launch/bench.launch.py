@@ -7,7 +7,9 @@
 are in share/amb_bench/config); ``controller``: the controller that runs (default: the
 config's ``controller.type``); ``namespace``: the rig's namespace (every topic and service
 moves; /clock is remapped to NS/clock); ``mode``: lockstep or realtime.  The nodes start
-with ``autostart: true``: they configure and activate themselves and close the loop.
+with ``autostart: true``: they configure and activate themselves and close the loop.  Each
+launch creates a rig key of its own (``amb_bench.rig.new_rig_key_file``: a file of mode
+0600, its path the parameter ``rig_key_file``), so the nodes take each other's messages only.
 """
 
 from launch import LaunchDescription
@@ -15,7 +17,13 @@ from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from amb_bench.rig import RIG_NODES, clock_remapping, launch_parameters, rig_namespace
+from amb_bench.rig import (
+    RIG_NODES,
+    clock_remapping,
+    launch_parameters,
+    new_rig_key_file,
+    rig_namespace,
+)
 
 ARGUMENTS = (("config", "rigid_seed000", "built-in config name or YAML path"),
              ("controller", "", "controller type (empty: the config's controller.type)"),
@@ -26,7 +34,8 @@ ARGUMENTS = (("config", "rigid_seed000", "built-in config name or YAML path"),
 def rig_nodes(context) -> list:
     """The Node actions of the rig table, with the arguments' values."""
     value = {name: LaunchConfiguration(name).perform(context) for name, _, _ in ARGUMENTS}
-    parameters = launch_parameters(value["config"], value["controller"], value["mode"])
+    parameters = launch_parameters(value["config"], value["controller"], value["mode"],
+                                   str(new_rig_key_file()))
     namespace = rig_namespace(value["namespace"])
     return [Node(package=node.package, executable=node.executable, name=node.executable,
                  namespace=namespace, parameters=[parameters[node.executable]],

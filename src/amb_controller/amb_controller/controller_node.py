@@ -35,7 +35,6 @@ from amb_controller.watchdog import Watchdog
 from amb_interfaces.msg import CoilCurrents, ControllerStatus, Displacement
 from amb_interfaces.srv import SelectController
 from amb_plant import ros_io, ros_parameters
-from amb_plant.command_source import own_claim
 from amb_plant.config import replace_keys, schema
 from amb_plant.lti import BEARING_AXES, SENSOR_AXES
 from amb_plant.validation import InputRejected, SampleSequencer
@@ -102,7 +101,7 @@ class ControllerNode(ros_io.ManagedNode):
         self._announce = False  # a scheduled switch: status after the sample it computed
         self._switching_by_service = False
         self.pub = self.create_publisher(CoilCurrents, ros_io.TOPIC_CURRENTS, ros_io.BENCH_QOS)
-        self._source = own_claim(self, self.pub.topic_name)  # name#gid (command_source)
+        self.source = ros_io.OwnClaim(self, self.pub)  # name#gid[#MAC] (command_source)
         # excitation d added to the control error, published on /amb/excitation
         self.excitation = build_excitation(config, self.axes)
         self.pub_excitation = self.create_publisher(
@@ -113,7 +112,9 @@ class ControllerNode(ros_io.ManagedNode):
             ControllerStatus, ros_io.TOPIC_CONTROLLER_STATUS, 10)
         self.pub_diag = self.create_publisher(
             ros_io.DiagnosticArray, ros_io.TOPIC_DIAGNOSTICS, 10)
-        self.create_subscription(Displacement, self.topic, self.on_displacement, ros_io.BENCH_QOS)
+        self.measurement_input = ros_io.MeasurementInput(  # the plant's or recollocation's only
+            self, self.config, self.topic, self.on_displacement, self.rejections,
+            "recollocation_node" if self.input == "collocated" else "plant_node")
         self.create_service(SelectController, ros_io.SERVICE_SELECT_CONTROLLER, self.on_select)
         duration = ros_io.declare(
             self, "duration", 0.0, "sim seconds [s] of the run (0: until stopped); after its "
@@ -167,9 +168,13 @@ class ControllerNode(ros_io.ManagedNode):
 
     # --- samples ------------------------------------------------------------------------
     def on_displacement(self, msg: Displacement) -> None:
+        measured = self.measurement_input.read(msg, self.axes)  # source, content, range
+        if measured is None:
+            self.status.rejected = self.rejections.total
+            return
+        position, velocity = measured
         try:
-            position, velocity = ros_io.read_displacement(msg, self.axes)
-            kind = self.sequencer.classify(msg.sample)
+            kind = self.sequencer.classify(msg.sample)  # accepted sources only
         except InputRejected as error:
             self.rejections.reject(self.topic, error)
             self.status.rejected = self.rejections.total
@@ -191,7 +196,7 @@ class ControllerNode(ros_io.ManagedNode):
             d = self.excitation.value(msg.sample)
             position = position - d
             self.pub_excitation.publish(ros_io.displacement_msg(
-                msg.sample, msg.header.stamp, self.axes, d, None, str(self.excitation_source)))
+                msg.sample, msg.header.stamp, self.axes, d, None, self.excitation_source))
         try:
             output = self.host.update(position, velocity)
         except InputRejected as error:  # e.g. no velocities for an estimator that needs them
@@ -230,13 +235,6 @@ class ControllerNode(ros_io.ManagedNode):
             self.pub.publish(ros_io.currents_msg(
                 self.last_answer.sample, self.last_answer.header.stamp, BEARING_AXES,
                 self.watchdog.safe_current, self.source))
-
-    @property
-    def source(self) -> str:
-        """The claim in the field ``source``; asked again while the graph did not list it."""
-        if self._source is None:
-            self._source = own_claim(self, self.pub.topic_name)
-        return self._source or ""  # anonymous until then (accepted while it is alone)
 
     def recover(self, sample: int) -> None:
         """Measurements are back; when the plant ran on (realtime), continue from safe output."""
@@ -350,7 +348,9 @@ class ControllerNode(ros_io.ManagedNode):
         self.pub_diag.publish(ros_io.diagnostics_msg(self, level, host.name, {
             "active_controller": host.name, "input_topic": self.topic,
             "status_period": self.status_period,
-            "command_source": self.source,
+            "command_source": str(self.source),
+            **self.measurement_input.diagnostics("measurement"),
+            "identity": self.measurement_input.check.identity,
             "processed": self.status.processed, "duplicates": self.duplicates,
             "saturated_samples": self.saturated_samples,
             **host.active.diagnostics(),  # the controller's own counters

@@ -19,7 +19,6 @@ from amb_interfaces.msg import CoilCurrents, Displacement
 from amb_observer.recollocation import build_recollocation
 from amb_plant import ros_io
 from amb_plant.lti import BEARING_AXES
-from amb_plant.validation import InputRejected
 
 #: config sections the recollocation does not read (the others' keys: read-only parameters)
 SKIPPED = ros_io.CONTROLLER_SECTIONS | ros_io.ASSESSMENT_SECTIONS
@@ -52,8 +51,9 @@ class RecollocationNode(ros_io.ManagedNode):
         self.source = ros_io.OwnClaim(self, self.pub)
         self.pub_diag = self.create_publisher(
             ros_io.DiagnosticArray, ros_io.TOPIC_DIAGNOSTICS, 10)
-        self.create_subscription(Displacement, ros_io.TOPIC_DISPLACEMENT, self.on_displacement,
-                                 ros_io.BENCH_QOS)
+        self.measurement_input = ros_io.MeasurementInput(
+            self, self.config, ros_io.TOPIC_DISPLACEMENT, self.on_displacement,
+            self.rejections, "plant_node")
         self.currents_input = ros_io.CurrentsInput(  # the static mapping needs no input u
             self, self.config, self.on_currents, self.rejections,
             "the controller node whose currents the observer uses",
@@ -72,21 +72,24 @@ class RecollocationNode(ros_io.ManagedNode):
         return SetParametersResult(successful=True)
 
     def on_displacement(self, msg: Displacement) -> None:
-        if not self.running:
-            return
+        if not self.running or not self.measurement_input.accept(msg):
+            return  # a message not from the plant is counted by the source check
+        self.process(msg)
+
+    def process(self, msg: Displacement) -> None:
+        """One accepted measurement: held for its input u (observer), or recollocated."""
         if (self.recollocation.dynamic and self.wait_for_currents
                 and msg.sample > 0 and self.currents_sample != msg.sample - 1):
             self.pending = msg  # its input u (currents of sample k-1) is still on its way
             return
-        try:
-            position, velocity = ros_io.read_displacement(msg, self.recollocation.input_axes)
-        except InputRejected as error:
-            self.rejections.reject(ros_io.TOPIC_DISPLACEMENT, error)
-            return
+        measured = self.measurement_input.content(msg, self.recollocation.input_axes)
+        if measured is None:
+            return  # rejected (counted)
+        position, velocity = measured
         z, dz = self.recollocation.apply(position, velocity, self.currents)
         self.pub.publish(ros_io.displacement_msg(
             msg.sample, msg.header.stamp, self.recollocation.output_axes, z, dz,
-            str(self.source)))
+            self.source))
         self.processed += 1
         if msg.sample == self.last_sample:
             self.get_logger().info(f"run complete at sample {msg.sample}: idle")
@@ -99,17 +102,19 @@ class RecollocationNode(ros_io.ManagedNode):
         self.currents_sample = msg.sample
         if self.pending is not None and self.pending.sample == msg.sample + 1:
             pending, self.pending = self.pending, None
-            self.on_displacement(pending)
+            self.process(pending)
 
     def publish_diagnostics(self) -> None:
         level = ros_io.WARN if self.rejections.total or self.command_source.conflict \
-            else ros_io.OK
+            or self.measurement_input.check.conflict else ros_io.OK
         self.pub_diag.publish(ros_io.diagnostics_msg(self, level, self.recollocation.mode, {
             "processed": self.processed, "rejected": self.rejections.total,
             "wait_for_currents": self.wait_for_currents,
             "command_source": self.command_source.active or "",
             "ignored_currents": self.command_source.ignored_total,
             "ignored_reasons": self.command_source.report(),
+            **self.measurement_input.diagnostics("measurement"),
+            "identity": self.measurement_input.check.identity,
             **{f"rejected_{k}": v for k, v in self.rejections.counts.items()}}))
 
 

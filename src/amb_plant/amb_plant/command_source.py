@@ -1,36 +1,55 @@
-"""Single command source for ``/amb/currents`` (no rclpy).
+"""Source checks of the bench's input topics and the rig key (no rclpy).
 
-Every controller node names itself in the field ``source`` of the currents it publishes:
-``<fully qualified node name>#<endpoint gid>``, the gid (hex) of its own ``/amb/currents``
-publisher as the ROS graph lists it (``claim``); an empty source is one anonymous source.
-rclpy (Jazzy) gives a subscriber no publisher GID with the message, so the identity is this
-*claimed* name, checked against the graph: the readers of ``/amb/currents`` (plant,
-observer) pass the topic's publisher endpoints (``get_publishers_info_by_topic``: node name,
-endpoint gid) to ``accept``.  This is not a cryptographic identity: a process that copies the
-whole source of the running controller (gid included; the graph is public) is not told
-apart.  What is refused and counted:
+Every publisher of the rig names itself in the field ``source`` of its messages:
+``<fully qualified node name>#<endpoint gid>``, the gid (hex) of its own publisher on that
+topic as the ROS graph lists it (``claim``), followed by ``#<MAC>`` when the rig has a key
+(``RigKey``); an empty claim is one anonymous source.  rclpy (Jazzy) gives a subscriber no
+publisher GID with the message, so the identity is this *claimed* name, checked against the
+graph: a reader passes the topic's publisher endpoints (``get_publishers_info_by_topic``:
+node name, endpoint gid; cached by ``PublisherNodes``) to ``SourceCheck.accept``.  One
+``SourceCheck`` per input topic: the plant's and the observer's ``amb/currents`` (expected
+node ``command_source.node``, default ``controller_node``), the controller's and the
+observer's measurements (``measurement_source.node``: ``plant_node`` for
+``amb/displacement``, ``recollocation_node`` for ``amb/displacement_collocated``) and the
+run collector's inputs.  What is refused, counted by reason (``IgnoredReport``):
 
-* a claim whose gid is not a publisher endpoint of the topic, or whose endpoint belongs to
-  another node than the one named (a copied, invented or stale name);
-* a named source other than the selected controller node (``command_source.node``,
-  default ``controller_node``: the readers qualify a bare name with their own namespace
-  (``qualified``), so ``/rig2/plant_node`` accepts ``/rig2/controller_node`` only; here a
-  bare name matches that node in any namespace, a name with ``/`` the fully qualified one),
-  also when it starts before the controller;
-* an anonymous source while the graph shows more than one publisher (a lone anonymous
-  publisher is a test or tool driving the plant and is accepted until another appears).
+* ``unauthenticated``: the reader has the rig key and the message carries no valid MAC over
+  its claim, sample index and payload (a node that merely calls itself ``controller_node``,
+  whether it starts first or not, a forged or replayed-and-altered message);
+* ``unlisted``: a claimed gid that is not a publisher endpoint of the topic (a copied,
+  invented or stale claim); ``impersonation``: the endpoint belongs to another node;
+* ``not_selected``: a named node other than the expected one (a bare name is that node in
+  the reader's namespace, ``qualified``; here a bare name matches the node in any
+  namespace, a name with ``/`` the fully qualified one), also when it starts first;
+* ``ambiguous`` (no rig key only): the claimed node name is on endpoints of more than one
+  DDS participant (the first 12 bytes of the gid, the GUID prefix): the graph cannot prove
+  which one is the rig's node;
+* ``anonymous``: an anonymous source while the graph shows more than one publisher (a lone
+  anonymous publisher is a test or tool driving the node and is accepted until another
+  appears);
+* ``second_source``: an eligible source other than the active one.
 
 Among the eligible sources the first heard is applied; another takes over when the active
-one has been silent for ``command_source.release_after`` wall seconds (a killed and
-restarted controller, counted in ``changes``) or at once when the active one is no longer
-eligible (an anonymous source, once the controller publishes).
+one has been silent for ``release_after`` wall seconds (a killed and restarted node, counted
+in ``changes``) or at once when the active one is no longer eligible (an anonymous source,
+once the real node publishes).  Without a rig key (a plain ``ros2 run``) the claim checked
+against the graph is all: a process that copies the whole claim of a running node (gid
+included; the graph is public) from the same participant is not told apart, and the
+diagnostics say ``identity: unauthenticated``.
 """
 
 from __future__ import annotations
 
-from collections import Counter
+import hashlib
+import hmac
+import os
+import secrets
+import stat
+from array import array
+from collections import Counter, deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 DEFAULT_NODE = "controller_node"
@@ -47,73 +66,216 @@ Endpoint = tuple[str, str]  # (fully qualified node name, endpoint gid hex)
 UNKNOWN_NODE = "_NODE_NAMESPACE_UNKNOWN_/_NODE_NAME_UNKNOWN_"
 
 
+MAC_BYTES = 16  # keyed BLAKE2b digest size of a message's MAC
+
+
+class RigKey:
+    """The per-run secret of a rig: a MAC (keyed BLAKE2b, RFC 7693) over a message's claim,
+    sample index and payload.  Handed to the nodes out of band, in a file of mode 0600 whose
+    path is the node parameter ``rig_key_file`` (parameters are readable by anyone)."""
+
+    def __init__(self, secret: bytes) -> None:
+        if not 16 <= len(secret) <= 64:
+            raise ValueError(f"rig key: expected 16 to 64 bytes, got {len(secret)}")
+        self._secret = secret
+
+    @classmethod
+    def generate(cls) -> RigKey:
+        return cls(secrets.token_bytes(32))
+
+    @classmethod
+    def from_file(cls, path: str | Path) -> RigKey:
+        """The key in ``path`` (hex); refused when group or others may read the file."""
+        path = Path(path)
+        mode = path.stat().st_mode
+        if mode & 0o077:
+            raise ValueError(f"rig_key_file: {path} is readable by others (mode "
+                             f"{stat.S_IMODE(mode):o}, expected 600)")
+        try:
+            return cls(bytes.fromhex(path.read_text(encoding="ascii").strip()))
+        except ValueError as error:
+            raise ValueError(f"rig_key_file: {path}: {error}") from None
+
+    def write(self, path: str | Path) -> Path:
+        """Write the key to ``path`` with mode 0600 (created so, never wider)."""
+        path = Path(path)
+        descriptor = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+        with os.fdopen(descriptor, "w", encoding="ascii") as file:
+            file.write(self._secret.hex())
+        return path
+
+    def mac(self, identity: str, sample: int, payload: bytes) -> str:
+        digest = hashlib.blake2b(key=self._secret, digest_size=MAC_BYTES)
+        digest.update(identity.encode())
+        digest.update(sample.to_bytes(8, "little", signed=sample < 0))
+        digest.update(payload)
+        return digest.hexdigest()
+
+    def sign(self, identity: str, sample: int, payload: bytes) -> str:
+        """``identity#MAC``: the field ``source`` of a message of this rig."""
+        return f"{identity}#{self.mac(identity, sample, payload)}"
+
+    def valid(self, source: str, sample: int, payload: bytes) -> bool:
+        identity, _, mac = source.rpartition("#")
+        return len(mac) == 2 * MAC_BYTES and hmac.compare_digest(
+            mac, self.mac(identity, sample, payload))
+
+
+def signed_payload(*vectors: Sequence[float]) -> bytes:
+    """The bytes a MAC covers: each vector's length and float64 values (an rclpy array,
+    a float64 numpy array or a list)."""
+    parts = []
+    for values in vectors:
+        try:
+            view = memoryview(values)
+            raw = view.tobytes() if view.format == "d" else array("d", values).tobytes()
+        except TypeError:
+            raw = array("d", values).tobytes()
+        parts.append(len(raw).to_bytes(4, "little") + raw)
+    return b"".join(parts)
+
+
+def identity_of(source: str, keyed: bool) -> str:
+    """The claim (``node#gid``) of a message's ``source``: without its MAC when keyed."""
+    return source.rpartition("#")[0] if keyed else source
+
+
+REASON_KINDS = ("unauthenticated", "unlisted", "impersonation", "not_selected", "ambiguous",
+                "anonymous", "second_source")
+OTHER_SOURCES = "(other sources)"
+
+
 @dataclass
-class CommandSource:
-    """Which publisher's currents the reader applies."""
+class IgnoredReport:
+    """Ignored messages, bounded: exact counts by reason kind and in total, counts per
+    source for the first ``sources_kept`` sources (the others together), the last
+    ``examples_kept`` examples; every text cut to ``text_limit`` characters."""
+
+    sources_kept: int = 16
+    examples_kept: int = 5
+    text_limit: int = 120
+    by_reason: Counter[str] = field(default_factory=Counter)
+    by_source: Counter[str] = field(default_factory=Counter)
+    reasons: dict[str, str] = field(default_factory=dict)  # last reason per kept source
+    examples: deque[tuple[str, str]] = field(default_factory=deque)
+
+    def add(self, source: str, kind: str, reason: str) -> None:
+        name = self.cut(source)
+        if name not in self.by_source and len(self.by_source) >= self.sources_kept:
+            name = OTHER_SOURCES
+        self.by_reason[kind] += 1
+        self.by_source[name] += 1
+        reason = self.cut(reason)
+        if name != OTHER_SOURCES:
+            self.reasons[name] = reason
+        self.examples.append((self.cut(source), reason))
+        while len(self.examples) > self.examples_kept:
+            self.examples.popleft()
+
+    def cut(self, text: str) -> str:
+        return text if len(text) <= self.text_limit else text[:self.text_limit - 3] + "..."
+
+    @property
+    def total(self) -> int:
+        return sum(self.by_reason.values())
+
+    def __bool__(self) -> bool:
+        return bool(self.by_reason)
+
+    def text(self) -> str:
+        """``kind=count, ...; last: source: reason | ...`` for diagnostics."""
+        counts = ", ".join(f"{kind}={n}" for kind, n in sorted(self.by_reason.items()))
+        last = " | ".join(f"{name or '(anonymous)'}: {why}" for name, why in self.examples)
+        return f"{counts}; last: {last}" if counts else ""
+
+
+@dataclass
+class SourceCheck:
+    """Which publisher's messages a reader of one topic takes (see the module docstring)."""
 
     release_after: float  # [s] wall silence of the active source before another may take over
-    node: str = DEFAULT_NODE  # the selected controller node ("": any node)
-    active: str | None = None
+    node: str = DEFAULT_NODE  # the expected publisher node ("": any node)
+    key: RigKey | None = None
+    active: str | None = None  # identity (claim without MAC) of the applied source
     last_heard: float = 0.0
     changes: int = 0  # hand-overs to another source
-    ignored: Counter[str] = field(default_factory=Counter)  # messages per ignored source
-    reasons: dict[str, str] = field(default_factory=dict)  # why, per ignored source
+    ignored: IgnoredReport = field(default_factory=IgnoredReport)
     unverified: int = 0  # messages held back while the graph did not know the claimed node
 
+    @property
+    def identity(self) -> str:
+        """What a taken message proves: ``authenticated`` (rig key) or ``unauthenticated``."""
+        return "authenticated (rig key)" if self.key is not None else \
+            "unauthenticated (graph claim only)"
+
     def selected(self, node: str) -> bool:
-        """``node`` (fully qualified) is the selected controller node."""
+        """``node`` (fully qualified) is the expected publisher node."""
         if not self.node:
             return True
         if self.node.startswith("/"):
             return node == self.node
         return node.rsplit("/", 1)[-1] == self.node
 
-    def refusal(self, source: str, publishers: Sequence[Endpoint] | None) -> str | None:
-        """Why ``source`` may not command, given the topic's publisher endpoints (None: ok)."""
-        node, _, gid = source.partition("#")
+    def refusal(self, source: str, publishers: Sequence[Endpoint] | None, sample: int = 0,
+                payload: bytes | Callable[[], bytes] = b"") -> tuple[str, str] | None:
+        """(kind, why) ``source`` is refused, given the topic's publisher endpoints; None: ok."""
+        if self.key is not None and not self.key.valid(
+                source, sample, payload() if callable(payload) else payload):
+            return "unauthenticated", "no valid rig-key MAC"
+        return self.graph_refusal(identity_of(source, self.key is not None), publishers)
+
+    def graph_refusal(self, claimed: str, publishers: Sequence[Endpoint] | None
+                      ) -> tuple[str, str] | None:
+        """(kind, why) the graph refuses the claim ``node#gid``; None: ok."""
+        node, _, gid = claimed.partition("#")
         if publishers is None:  # no graph information: the claim alone
             return None
         if node:
             owner = next((n for n, g in publishers if g == gid), None)
             if owner is None:
-                return f"claims endpoint {gid or '(none)'} of {node}: not a publisher here"
+                return "unlisted", f"claims endpoint {gid or '(none)'} of {node}: not a " \
+                                   "publisher here"
             if owner != node:
-                return f"claims {node}, but endpoint {gid} belongs to {owner}"
-        if node and not self.selected(node):
-            return f"{node} is not the selected command_source.node {self.node!r}"
-        if not node and len(publishers) > 1:
-            return f"anonymous while {len(publishers)} publishers are on the topic"
+                return "impersonation", f"claims {node}, but endpoint {gid} belongs to {owner}"
+            if not self.selected(node):
+                return "not_selected", f"{node} is not the expected node {self.node!r}"
+            participants = {g[:24] for n, g in publishers if n == node}
+            if self.key is None and len(participants) > 1:
+                return "ambiguous", f"{len(participants)} participants have a node {node} " \
+                                    "on the topic (no rig key to tell them apart)"
+        elif len(publishers) > 1:
+            return "anonymous", f"anonymous while {len(publishers)} publishers are on the topic"
         return None
 
-    def accept(self, source: str, now: float,
-               publishers: Sequence[Endpoint] | None = None) -> bool:
-        """True when the currents of ``source`` heard at ``now`` are to be applied;
-        ``publishers``: the topic's publisher endpoints (graph)."""
-        reason = self.refusal(source, publishers)
-        if reason is not None and reason.endswith(f"belongs to {UNKNOWN_NODE}"):
-            self.unverified += 1  # a new endpoint: not applied, not a conflict (yet)
+    def accept(self, source: str, now: float, publishers: Sequence[Endpoint] | None = None,
+               sample: int = 0, payload: bytes | Callable[[], bytes] = b"") -> bool:
+        """True when the message of ``source`` (sample index, signed payload) heard at ``now``
+        is to be taken; ``publishers``: the topic's publisher endpoints (graph)."""
+        refused = self.refusal(source, publishers, sample, payload)
+        claimed = identity_of(source, self.key is not None)
+        if refused is not None and refused[1].endswith(f"belongs to {UNKNOWN_NODE}"):
+            self.unverified += 1  # a new endpoint: not taken, not a conflict (yet)
             return False
-        if reason is not None:
-            self.ignored[source] += 1
-            self.reasons[source] = reason
+        if refused is not None:
+            self.ignored.add(claimed, *refused)
             return False
         if self.active is None:
-            self.active = source
-        elif source != self.active and (
+            self.active = claimed
+        elif claimed != self.active and (
                 now - self.last_heard > self.release_after
-                or self.refusal(self.active, publishers) is not None):
-            self.active = source
+                or self.graph_refusal(self.active, publishers) is not None):
+            self.active = claimed
             self.changes += 1
-        if source == self.active:
+        if claimed == self.active:
             self.last_heard = now
             return True
-        self.ignored[source] += 1
-        self.reasons[source] = f"second source (applying {self.active or '(anonymous)'})"
+        self.ignored.add(claimed, "second_source",
+                         f"second source (taking {self.active or '(anonymous)'})")
         return False
 
     @property
     def conflict(self) -> bool:
-        """Another source has published currents (ever: the history)."""
+        """Another source has published (ever: the history)."""
         return bool(self.ignored)
 
     def conflict_among(self, publishers: Sequence[Endpoint]) -> bool:
@@ -123,11 +285,11 @@ class CommandSource:
 
     @property
     def ignored_total(self) -> int:
-        return sum(self.ignored.values())
+        return self.ignored.total
 
     def report(self) -> str:
-        """``source: reason`` per ignored source, for diagnostics."""
-        return "; ".join(f"{name or '(anonymous)'}: {why}" for name, why in self.reasons.items())
+        """Counts by reason and the last examples, bounded (``IgnoredReport.text``)."""
+        return self.ignored.text()
 
 
 class PublisherNodes:
@@ -153,13 +315,14 @@ class PublisherNodes:
                                    for i in self.infos())
         return self.endpoints
 
-    def accept(self, source: CommandSource, claimed: str, now: float) -> bool:
-        """``source.accept`` with the graph; a claim not listed yet queries it once more."""
+    def accept(self, check: SourceCheck, source: str, now: float, sample: int = 0,
+               payload: bytes | Callable[[], bytes] = b"") -> bool:
+        """``check.accept`` with the graph; a claim not listed yet queries it once more."""
         endpoints = self(now)
-        gid = claimed.partition("#")[2]
-        if claimed and all(g != gid or n == UNKNOWN_NODE for n, g in endpoints):
+        gid = source.partition("#")[2].partition("#")[0]
+        if source and all(g != gid or n == UNKNOWN_NODE for n, g in endpoints):
             endpoints = self(now, force=True)  # not listed yet, or its node not known yet
-        return source.accept(claimed, now, endpoints)
+        return check.accept(source, now, endpoints, sample, payload)
 
 
 def fully_qualified(info: Any) -> str:

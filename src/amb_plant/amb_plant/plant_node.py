@@ -289,7 +289,7 @@ class PlantNode(ros_io.ManagedNode):
         velocity = self.sim.sensor_velocities() if self.config.sensors.velocity else None
         self.pub_displacement.publish(ros_io.displacement_msg(
             k, stamp, SENSOR_AXES, self.sim.sensor_positions(), velocity,
-            str(self.displacement_source)))
+            self.displacement_source))
         self.sent_at = time.monotonic()
         if self.pub_state.get_subscription_count() > 0:  # nobody to tell: skip building it
             self.publish_state(stamp)
@@ -310,9 +310,9 @@ class PlantNode(ros_io.ManagedNode):
         sim = self.sim
         state = PlantState(sample=sim.sample, coordinates=self.coordinates, q=sim.q.tolist(),
                            dq=sim.dq.tolist(), rotor_speed=sim.speed, touchdown=sim.touchdown,
-                           touchdown_events=sim.touchdown_events,
-                           source=str(self.state_source))
+                           touchdown_events=sim.touchdown_events)
         state.header.stamp = stamp
+        state.source = self.state_source.sign(sim.sample, lambda: ros_io.state_payload(state))
         self.pub_state.publish(state)
 
     def publish_diagnostics(self) -> None:
@@ -329,8 +329,10 @@ class PlantNode(ros_io.ManagedNode):
             "currents_publishers": self.currents_input.subscription.get_publisher_count(),
             "command_source_conflict": conflict,
             "ignored_currents": source.ignored_total,
-            "ignored_sources": ",".join(name or "(anonymous)" for name in source.ignored),
+            "ignored_sources": ",".join(name or "(anonymous)"
+                                        for name in source.ignored.by_source),
             "ignored_reasons": source.report(),
+            "identity": source.identity,
             "unverified_currents": source.unverified,
             "currents_publisher_endpoints": ",".join(f"{node}#{gid}" for node, gid in endpoints),
             "command_source_changes": source.changes,

@@ -29,13 +29,20 @@ from amb_interfaces.msg import CoilCurrents, Displacement
 from amb_plant import ros_parameters
 from amb_plant.command_source import (
     DEFAULT_NODE,
-    CommandSource,
     PublisherNodes,
+    RigKey,
+    SourceCheck,
     own_claim,
     qualified,
+    signed_payload,
 )
 from amb_plant.config import BenchConfig, load_config
-from amb_plant.validation import InputRejected, check_axis_signal, check_vector
+from amb_plant.validation import (
+    InputRejected,
+    PlausibleLimits,
+    check_axis_signal,
+    check_vector,
+)
 
 # Relative names: a node's namespace (``--ros-args -r __ns:=/rig2``) moves the whole rig.
 # /diagnostics and /clock stay global as in ROS (diagnostic_updater, rclpy's TimeSource): the
@@ -117,16 +124,32 @@ def sample_time_ns(config: BenchConfig) -> int:
 
 
 def displacement_msg(sample: int, time: Time, axes: Sequence[str], position: np.ndarray,
-                     velocity: np.ndarray | None, source: str = "") -> Displacement:
-    """``source``: the publisher's identity (amb_plant.command_source)."""
+                     velocity: np.ndarray | None, source: OwnClaim | str = "") -> Displacement:
+    """``source``: the publisher's identity (amb_plant.command_source; an OwnClaim signs)."""
     msg = Displacement()
-    msg.source = source
     msg.header.stamp = time
     msg.sample = sample
     msg.axes = list(axes)
     msg.position = position.tolist()
     msg.velocity = [] if velocity is None else velocity.tolist()
+    msg.source = source if isinstance(source, str) else source.sign(sample, lambda: (
+        signed_payload(msg.position, msg.velocity)))
     return msg
+
+
+def displacement_payload(msg: Displacement) -> bytes:
+    """What a Displacement's MAC covers besides its claim and sample index."""
+    return signed_payload(msg.position, msg.velocity)
+
+
+def currents_payload(msg: CoilCurrents) -> bytes:
+    return signed_payload(msg.current)
+
+
+def state_payload(msg) -> bytes:
+    """PlantState: q, dq, rotor speed, touchdown flag and events."""
+    return signed_payload(msg.q, msg.dq, [msg.rotor_speed, float(msg.touchdown),
+                                          float(msg.touchdown_events)])
 
 
 def read_displacement(msg: Displacement,
@@ -139,29 +162,38 @@ def read_displacement(msg: Displacement,
 
 
 def currents_msg(sample: int, time: Time, axes: Sequence[str],
-                 currents: np.ndarray, source: str = "") -> CoilCurrents:
-    """``source``: the publisher's command-source identity (amb_plant.command_source)."""
+                 currents: np.ndarray, source: OwnClaim | str = "") -> CoilCurrents:
+    """``source``: the publisher's command-source identity (amb_plant.command_source; an
+    OwnClaim signs)."""
     msg = CoilCurrents()
     msg.header.stamp = time
-    msg.source = source
     msg.sample = sample
     msg.axes = list(axes)
     msg.current = currents.tolist()
+    msg.source = source if isinstance(source, str) else source.sign(
+        sample, lambda: signed_payload(msg.current))
     return msg
 
 
 class OwnClaim:
     """A node's identity on one of its publishers (``source`` of its messages), looked up in
-    the graph until it is listed (amb_plant.command_source.own_claim); "" until then."""
+    the graph until it is listed (amb_plant.command_source.own_claim); "" until then.
+    ``sign``: the claim with the MAC of the node's rig key (``ManagedNode.rig_key``)."""
 
-    def __init__(self, node: Node, publisher) -> None:
+    def __init__(self, node: Node, publisher, key: RigKey | None = None) -> None:
         self.node, self.topic = node, publisher.topic_name
+        self.key = key if key is not None else getattr(node, "rig_key", None)
         self._claim = own_claim(node, self.topic)
 
     def __str__(self) -> str:
         if self._claim is None:
             self._claim = own_claim(self.node, self.topic)
         return self._claim or ""
+
+    def sign(self, sample: int, payload: Callable[[], bytes]) -> str:
+        """The field ``source`` of the message of ``sample`` with ``payload()``."""
+        claim = str(self)
+        return claim if self.key is None else self.key.sign(claim, sample, payload())
 
 
 class RejectionLog:
@@ -181,47 +213,117 @@ class RejectionLog:
         return sum(self.counts.values())
 
 
-class CurrentsInput:
-    """A node's ``/amb/currents`` input: checked currents of the single command source only.
+def source_check(node: Node, config: BenchConfig, parameter: str, default: str,
+                 description: str) -> SourceCheck:
+    """The source check of one input: the node parameter ``parameter`` names the expected
+    publisher node (bare: in this node's namespace), the node's rig key authenticates."""
+    expected = declare(node, parameter, default, description, read_only=True)
+    return SourceCheck(config.section("command_source")["release_after"],
+                       qualified(expected, node.get_namespace()),
+                       getattr(node, "rig_key", None))
 
-    ``source`` (amb_plant.command_source.CommandSource, parameter ``command_source.node``)
-    decides among the topic's publishers, ``publishers`` lists them from the graph; a
-    malformed message is rejected into ``rejections``.  ``subscribe=False``: the parameter
-    and the (idle) source only, for a node that needs no currents in its present mode.
+
+class CheckedInput:
+    """One input topic of a node: messages of the expected publisher only.
+
+    ``check`` (amb_plant.command_source.SourceCheck) decides among the topic's publishers,
+    ``publishers`` lists them from the graph (cached), ``payload`` gives the bytes a message's
+    MAC covers.  ``accept(msg)`` is all a callback calls before it reads the content; a
+    refused message is counted in ``check.ignored``.  ``subscribe=False``: the check only.
     """
 
-    def __init__(self, node: Node, config: BenchConfig, callback, rejections: RejectionLog,
-                 node_description: str, log_ignored: bool = False,
+    def __init__(self, node: Node, msg_type, topic: str, callback, check: SourceCheck,
+                 payload: Callable[[object], bytes], log_ignored: bool = False,
                  subscribe: bool = True) -> None:
-        self.node, self.rejections, self.log_ignored = node, rejections, log_ignored
-        self.source = CommandSource(
-            config.section("command_source")["release_after"],
-            qualified(declare(node, "command_source.node", DEFAULT_NODE, node_description,
-                              read_only=True), node.get_namespace()))
+        self.node, self.topic, self.check = node, topic, check
+        self.payload, self.log_ignored = payload, log_ignored
         if not subscribe:
             return
-        self.subscription = node.create_subscription(
-            CoilCurrents, TOPIC_CURRENTS, callback, BENCH_QOS)
+        self.subscription = node.create_subscription(msg_type, topic, callback, BENCH_QOS)
         self.publishers = PublisherNodes(
             self.subscription.get_publisher_count,
             lambda: node.get_publishers_info_by_topic(self.subscription.topic_name))
 
+    def accept(self, msg) -> bool:
+        """The message comes from the expected publisher (graph claim; MAC with a key)."""
+        if self.publishers.accept(self.check, msg.source, time.monotonic(), msg.sample,
+                                  lambda: self.payload(msg)):
+            return True
+        if self.log_ignored:
+            last = self.check.ignored.examples[-1][1] if self.check.ignored.examples \
+                else "unverified claim"
+            self.node.get_logger().error(
+                f"source check on {self.topic}: ignoring "
+                f"{self.check.ignored.cut(msg.source) or '(anonymous)'} ({last}), taking "
+                f"{self.check.active or '(none)'}", throttle_duration_sec=1.0)
+        return False
+
+    def diagnostics(self, prefix: str) -> dict[str, object]:
+        """``PREFIX_source`` (the source taken), ``ignored_PREFIXs`` (count) and
+        ``ignored_PREFIX_reasons`` (bounded report) for /diagnostics."""
+        return {f"{prefix}_source": self.check.active or "",
+                f"ignored_{prefix}s": self.check.ignored_total,
+                f"ignored_{prefix}_reasons": self.check.report()}
+
+
+class CurrentsInput(CheckedInput):
+    """A node's ``amb/currents`` input: checked, plausible currents of the single command
+    source only (parameter ``command_source.node``); a malformed or implausible message is
+    rejected into ``rejections``."""
+
+    def __init__(self, node: Node, config: BenchConfig, callback, rejections: RejectionLog,
+                 node_description: str, log_ignored: bool = False,
+                 subscribe: bool = True) -> None:
+        self.rejections = rejections
+        self.limits = PlausibleLimits.from_config(config)
+        self.source = source_check(node, config, "command_source.node", DEFAULT_NODE,
+                                   node_description)
+        super().__init__(node, CoilCurrents, TOPIC_CURRENTS, callback, self.source,
+                         currents_payload, log_ignored, subscribe)
+
     def read(self, msg: CoilCurrents, axes: Sequence[str]) -> np.ndarray | None:
-        """The message's currents, or None (rejected, or not from the command source)."""
+        """The message's currents, or None (not from the command source, or rejected)."""
+        if not self.accept(msg):
+            return None
         try:
             currents = check_axis_signal(msg.axes, msg.current, axes, "currents")
+            self.limits.check_current(currents, "currents")
         except InputRejected as error:
             self.rejections.reject(TOPIC_CURRENTS, error)
             return None
-        if self.publishers.accept(self.source, msg.source, time.monotonic()):
-            return currents
-        if self.log_ignored:
-            self.node.get_logger().error(
-                f"command source on {TOPIC_CURRENTS}: ignoring "
-                f"{msg.source or '(anonymous)'} "
-                f"({self.source.reasons.get(msg.source)}), applying "
-                f"{self.source.active or '(none)'}", throttle_duration_sec=1.0)
-        return None
+        return currents
+
+
+class MeasurementInput(CheckedInput):
+    """A node's displacement input (``amb/displacement`` or ``amb/displacement_collocated``):
+    checked, plausible positions of the expected publisher node only (parameter
+    ``measurement_source.node``), so a foreign sample index never reaches the sequencer."""
+
+    def __init__(self, node: Node, config: BenchConfig, topic: str, callback,
+                 rejections: RejectionLog, expected: str) -> None:
+        self.rejections = rejections
+        self.limits = PlausibleLimits.from_config(config)
+        check = source_check(node, config, "measurement_source.node", expected,
+                             f"the node whose {topic} the node takes (bare name: in this "
+                             "node's namespace; empty: any node)")
+        super().__init__(node, Displacement, topic, callback, check, displacement_payload,
+                         log_ignored=True)
+
+    def read(self, msg: Displacement, axes: Sequence[str]
+             ) -> tuple[np.ndarray, np.ndarray | None] | None:
+        """(position, velocity or None), or None (not from the expected node, or rejected)."""
+        return self.content(msg, axes) if self.accept(msg) else None
+
+    def content(self, msg: Displacement, axes: Sequence[str]
+                ) -> tuple[np.ndarray, np.ndarray | None] | None:
+        """(position, velocity or None) of an accepted message, or None (rejected)."""
+        try:
+            position, velocity = read_displacement(msg, axes)
+            self.limits.check_position(position, "displacement.position")
+        except InputRejected as error:
+            self.rejections.reject(self.topic, error)
+            return None
+        return position, velocity
 
 
 ENTITIES = ("publishers", "subscriptions", "timers", "services", "clients")
@@ -241,6 +343,7 @@ class ManagedNode(LifecycleNode):
 
     def __init__(self, name: str, **kwargs) -> None:
         super().__init__(name, **kwargs)
+        self.rig_key: RigKey | None = None  # read at configure (rig_key)
         self.running = False
         self.configured = False
         self.configure_error = ""
@@ -272,6 +375,7 @@ class ManagedNode(LifecycleNode):
 
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         try:
+            self.rig_key = rig_key(self)
             self.configure_node()
         except Exception as error:  # the reason is the answer; the node stays unconfigured
             self.configure_error = f"{type(error).__name__}: {error}" \
@@ -309,11 +413,29 @@ class ManagedNode(LifecycleNode):
                 getattr(self, f"destroy_{kind[:-1]}")(entity)
 
 
+def diagnostics_payload(status: DiagnosticStatus) -> bytes:
+    """What a DiagnosticStatus's MAC (its value ``source``) covers: level, name, message and
+    the other values."""
+    return "\0".join([str(status.level), status.name, status.message, *(
+        f"{kv.key}={kv.value}" for kv in status.values if kv.key != "source")]).encode()
+
+
+def rig_key(node: Node) -> RigKey | None:
+    """The rig key of the file named by the parameter ``rig_key_file`` (mode 0600; ""
+    none: the readers check graph claims only and say ``identity: unauthenticated``)."""
+    path = declare(node, "rig_key_file", "", "file (mode 0600) with this run's rig key, "
+                   "which authenticates the rig's messages (empty: none)", read_only=True)
+    return RigKey.from_file(path) if path else None
+
+
 def diagnostics_msg(node: Node, level: int, message: str, values: dict) -> DiagnosticArray:
     """One DiagnosticStatus named after the node, values as key/value strings."""
     status = DiagnosticStatus(level=level, name=node.get_fully_qualified_name(),
                               message=message, hardware_id="amb_bench")
     status.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
+    claim, key = own_claim(node, TOPIC_DIAGNOSTICS) or "", getattr(node, "rig_key", None)
+    status.values.append(KeyValue(key="source", value=claim if key is None else key.sign(
+        claim, 0, diagnostics_payload(status))))  # the node's identity (command_source)
     array = DiagnosticArray(status=[status])
     array.header.stamp = node.get_clock().now().to_msg()
     return array

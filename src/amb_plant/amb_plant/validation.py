@@ -3,17 +3,27 @@
 A rejected input raises :class:`InputRejected` with a short ``reason`` code that
 nodes count per kind: ``nan`` (NaN or inf), ``length`` (wrong number of
 values), ``axes`` (unknown or misordered axis names), ``sample`` (stale,
-duplicate or absurd sample index).
+duplicate or absurd sample index), ``range`` (finite, but physically impossible:
+``PlausibleLimits``).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-REASONS = ("nan", "length", "axes", "sample")
+REASONS = ("nan", "length", "axes", "sample", "range")
+
+#: positions are plausible up to this multiple of the larger of air gap and touchdown
+#: clearance: the sensor planes lie outside the bearing planes (a tilted rotor shows more
+#: there), and a touchdown contact penetrates the ring a little
+POSITION_MARGIN = 2.0
+#: currents are plausible up to the amplifier limit and this relative rounding allowance
+CURRENT_TOLERANCE = 1e-9
 
 
 class InputRejected(ValueError):
@@ -99,3 +109,48 @@ class SampleSequencer:
         self.last = sample
         self._rejected_in_row = 0
         return "new"
+
+
+@dataclass(frozen=True)
+class PlausibleLimits:
+    """The largest magnitudes a message may carry (None: no bound known)."""
+
+    position: float | None  # [m]
+    current: float | None  # [A]
+
+    @classmethod
+    def from_config(cls, config: Any) -> PlausibleLimits:
+        """From a ``BenchConfig``: positions from ``magnets.air_gap`` and
+        ``touchdown.clearance`` (``POSITION_MARGIN`` times the larger), currents from
+        ``bearings.current_limit`` (what a controller commands at most) and
+        ``amplifier.current_limit``."""
+        return cls(position_limit(config.section("magnets"), config.section("touchdown")),
+                   current_limit(config.section("bearings"), config.section("amplifier")))
+
+    def check_position(self, values: np.ndarray, what: str) -> None:
+        check_range(values, self.position, what, "m")
+
+    def check_current(self, values: np.ndarray, what: str) -> None:
+        check_range(values, self.current, what, "A")
+
+
+def position_limit(magnets: Mapping[str, Any], touchdown: Mapping[str, Any]) -> float | None:
+    gaps = [v for v in (magnets.get("air_gap"), touchdown.get("clearance")) if v is not None]
+    return POSITION_MARGIN * max(gaps) if gaps else None
+
+
+def current_limit(bearings: Mapping[str, Any], amplifier: Mapping[str, Any]) -> float | None:
+    limits = [v for v in (bearings.get("current_limit"), amplifier.get("current_limit"))
+              if v is not None]
+    return max(limits) * (1.0 + CURRENT_TOLERANCE) if limits else None
+
+
+def check_range(values: np.ndarray, limit: float | None, what: str, unit: str) -> None:
+    """Raise InputRejected("range") when a value's magnitude exceeds ``limit`` (plain
+    Python over the few values of a message)."""
+    if limit is None or not len(values):
+        return
+    largest = max(map(abs, values.tolist()))
+    if largest > limit:
+        raise InputRejected("range", f"{what}: |value| up to {largest:.3g} {unit}, beyond "
+                                     f"the plausible {limit:.3g} {unit}")
