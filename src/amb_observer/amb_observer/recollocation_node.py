@@ -37,7 +37,7 @@ class RecollocationNode(ros_io.ManagedNode):
         self.recollocation = build_recollocation(self.config)
         self.currents = np.zeros(len(BEARING_AXES))  # observer input u, last heard
         self.currents_sample = -1
-        self.pending: Displacement | None = None
+        self.pending: tuple[Displacement, np.ndarray, np.ndarray | None] | None = None
         self.wait_for_currents = ros_io.declare(
             self, "wait_for_currents", True,
             "observer in lockstep: hold sample k until the currents of sample k-1 are heard")
@@ -72,20 +72,18 @@ class RecollocationNode(ros_io.ManagedNode):
         return SetParametersResult(successful=True)
 
     def on_displacement(self, msg: Displacement) -> None:
-        if not self.running or not self.measurement_input.accept(msg):
-            return  # a message not from the plant is counted by the source check
-        self.process(msg)
+        if not self.running:
+            return
+        measured = self.measurement_input.read(msg, self.recollocation.input_axes)
+        if measured is not None:  # else rejected, or not the plant's (counted either way)
+            self.process(msg, *measured)
 
-    def process(self, msg: Displacement) -> None:
+    def process(self, msg: Displacement, position: np.ndarray, velocity) -> None:
         """One accepted measurement: held for its input u (observer), or recollocated."""
         if (self.recollocation.dynamic and self.wait_for_currents
                 and msg.sample > 0 and self.currents_sample != msg.sample - 1):
-            self.pending = msg  # its input u (currents of sample k-1) is still on its way
+            self.pending = (msg, position, velocity)  # its input u (currents of k-1) is late
             return
-        measured = self.measurement_input.content(msg, self.recollocation.input_axes)
-        if measured is None:
-            return  # rejected (counted)
-        position, velocity = measured
         z, dz = self.recollocation.apply(position, velocity, self.currents)
         self.pub.publish(ros_io.displacement_msg(
             msg.sample, msg.header.stamp, self.recollocation.output_axes, z, dz,
@@ -100,9 +98,9 @@ class RecollocationNode(ros_io.ManagedNode):
             return  # rejected, or not the plant's command source (counted either way)
         self.currents = currents
         self.currents_sample = msg.sample
-        if self.pending is not None and self.pending.sample == msg.sample + 1:
+        if self.pending is not None and self.pending[0].sample == msg.sample + 1:
             pending, self.pending = self.pending, None
-            self.process(pending)
+            self.process(*pending)
 
     def publish_diagnostics(self) -> None:
         level = ros_io.WARN if self.rejections.total or self.command_source.conflict \

@@ -31,8 +31,8 @@ run collector's inputs.  What is refused, counted by reason (``IgnoredReport``):
 
 Among the eligible sources the first heard is applied; another takes over when the active
 one has been silent for ``release_after`` wall seconds (a killed and restarted node, counted
-in ``changes``) or at once when the active one is no longer eligible (an anonymous source,
-once the real node publishes).  Without a rig key (a plain ``ros2 run``) the claim checked
+in ``changes``) or at once when the active one is anonymous (a node before the graph listed
+its endpoint) or no longer eligible.  Without a rig key (a plain ``ros2 run``) the claim checked
 against the graph is all: a process that copies the whole claim of a running node (gid
 included; the graph is public) from the same participant is not told apart, and the
 diagnostics say ``identity: unauthenticated``.
@@ -112,11 +112,15 @@ class RigKey:
         return digest.hexdigest()
 
     def sign(self, identity: str, sample: int, payload: bytes) -> str:
-        """``identity#MAC``: the field ``source`` of a message of this rig."""
+        """``identity#MAC``: the field ``source`` of a message of this rig (an anonymous
+        identity is ``#``: no node, no gid)."""
+        identity = identity or "#"
         return f"{identity}#{self.mac(identity, sample, payload)}"
 
     def valid(self, source: str, sample: int, payload: bytes) -> bool:
         identity, _, mac = source.rpartition("#")
+        if identity != identity_of(source):
+            return False  # not node#gid#MAC
         return len(mac) == 2 * MAC_BYTES and hmac.compare_digest(
             mac, self.mac(identity, sample, payload))
 
@@ -135,9 +139,15 @@ def signed_payload(*vectors: Sequence[float]) -> bytes:
     return b"".join(parts)
 
 
-def identity_of(source: str, keyed: bool) -> str:
-    """The claim (``node#gid``) of a message's ``source``: without its MAC when keyed."""
-    return source.rpartition("#")[0] if keyed else source
+def identity_of(source: str) -> str:
+    """The claim (``node#gid``) of a message's ``source``, without its MAC."""
+    node, _, rest = source.partition("#")
+    return f"{node}#{rest.partition('#')[0]}" if rest or source.endswith("#") else node
+
+
+def anonymous(identity: str) -> bool:
+    """An identity without node and gid (``""``, signed ``#``)."""
+    return not identity.strip("#")
 
 
 REASON_KINDS = ("unauthenticated", "unlisted", "impersonation", "not_selected", "ambiguous",
@@ -222,7 +232,7 @@ class SourceCheck:
         if self.key is not None and not self.key.valid(
                 source, sample, payload() if callable(payload) else payload):
             return "unauthenticated", "no valid rig-key MAC"
-        return self.graph_refusal(identity_of(source, self.key is not None), publishers)
+        return self.graph_refusal(identity_of(source), publishers)
 
     def graph_refusal(self, claimed: str, publishers: Sequence[Endpoint] | None
                       ) -> tuple[str, str] | None:
@@ -252,7 +262,7 @@ class SourceCheck:
         """True when the message of ``source`` (sample index, signed payload) heard at ``now``
         is to be taken; ``publishers``: the topic's publisher endpoints (graph)."""
         refused = self.refusal(source, publishers, sample, payload)
-        claimed = identity_of(source, self.key is not None)
+        claimed = identity_of(source)
         if refused is not None and refused[1].endswith(f"belongs to {UNKNOWN_NODE}"):
             self.unverified += 1  # a new endpoint: not taken, not a conflict (yet)
             return False
@@ -263,6 +273,7 @@ class SourceCheck:
             self.active = claimed
         elif claimed != self.active and (
                 now - self.last_heard > self.release_after
+                or (anonymous(self.active) and not anonymous(claimed))
                 or self.graph_refusal(self.active, publishers) is not None):
             self.active = claimed
             self.changes += 1

@@ -282,16 +282,14 @@ class CurrentsInput(CheckedInput):
                          currents_payload, log_ignored, subscribe)
 
     def read(self, msg: CoilCurrents, axes: Sequence[str]) -> np.ndarray | None:
-        """The message's currents, or None (not from the command source, or rejected)."""
-        if not self.accept(msg):
-            return None
+        """The message's currents, or None (rejected, or not from the command source)."""
         try:
             currents = check_axis_signal(msg.axes, msg.current, axes, "currents")
             self.limits.check_current(currents, "currents")
         except InputRejected as error:
             self.rejections.reject(TOPIC_CURRENTS, error)
             return None
-        return currents
+        return currents if self.accept(msg) else None
 
 
 class MeasurementInput(CheckedInput):
@@ -311,19 +309,15 @@ class MeasurementInput(CheckedInput):
 
     def read(self, msg: Displacement, axes: Sequence[str]
              ) -> tuple[np.ndarray, np.ndarray | None] | None:
-        """(position, velocity or None), or None (not from the expected node, or rejected)."""
-        return self.content(msg, axes) if self.accept(msg) else None
-
-    def content(self, msg: Displacement, axes: Sequence[str]
-                ) -> tuple[np.ndarray, np.ndarray | None] | None:
-        """(position, velocity or None) of an accepted message, or None (rejected)."""
+        """(position, velocity or None), or None (rejected, or not from the expected node:
+        content first, so an implausible message counts as ``range`` whoever sent it)."""
         try:
             position, velocity = read_displacement(msg, axes)
             self.limits.check_position(position, "displacement.position")
         except InputRejected as error:
             self.rejections.reject(self.topic, error)
             return None
-        return position, velocity
+        return (position, velocity) if self.accept(msg) else None
 
 
 ENTITIES = ("publishers", "subscriptions", "timers", "services", "clients")
