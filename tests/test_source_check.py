@@ -436,13 +436,12 @@ def test_foreign_state_does_not_change_amb_run_results(domain_id):
         state = foreign.node.create_publisher(PlantState, "/amb/state", BENCH_QOS)
         currents = foreign.node.create_publisher(CoilCurrents, "/amb/currents", BENCH_QOS)
 
-        def spam() -> None:
-            for _ in range(5):
-                k = sent[0] % (last + 1)
-                state.publish(PlantState(sample=k, q=[1.797e308] * 4, dq=[0.0] * 3,
-                                         coordinates=["x", "beta", "y", "minus_alpha"]))
-                currents.publish(CoilCurrents(sample=k, axes=BEARING, current=[1.797e308] * 4))
-                sent[0] += 1
+        def spam() -> None:  # 200 Hz of each (a flood beyond what a reader takes is a DoS)
+            k = sent[0] % (last + 1)
+            state.publish(PlantState(sample=k, q=[1.797e308] * 4, dq=[0.0] * 3,
+                                     coordinates=["x", "beta", "y", "minus_alpha"]))
+            currents.publish(CoilCurrents(sample=k, axes=BEARING, current=[1.797e308] * 4))
+            sent[0] += 1
 
         foreign.node.create_timer(0.005, spam)
         result = subprocess.run(

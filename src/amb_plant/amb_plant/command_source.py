@@ -45,6 +45,7 @@ import hmac
 import os
 import secrets
 import stat
+import struct
 from array import array
 from collections import Counter, deque
 from collections.abc import Callable, Sequence
@@ -78,6 +79,7 @@ class RigKey:
         if not 16 <= len(secret) <= 64:
             raise ValueError(f"rig key: expected 16 to 64 bytes, got {len(secret)}")
         self._secret = secret
+        self._keyed = hashlib.blake2b(key=secret, digest_size=MAC_BYTES)  # copied per MAC
 
     @classmethod
     def generate(cls) -> RigKey:
@@ -105,10 +107,8 @@ class RigKey:
         return path
 
     def mac(self, identity: str, sample: int, payload: bytes) -> str:
-        digest = hashlib.blake2b(key=self._secret, digest_size=MAC_BYTES)
-        digest.update(identity.encode())
-        digest.update(sample.to_bytes(8, "little", signed=sample < 0))
-        digest.update(payload)
+        digest = self._keyed.copy()
+        digest.update(b"%b\0%d\0%b" % (identity.encode(), sample, payload))
         return digest.hexdigest()
 
     def sign(self, identity: str, sample: int, payload: bytes) -> str:
@@ -126,17 +126,11 @@ class RigKey:
 
 
 def signed_payload(*vectors: Sequence[float]) -> bytes:
-    """The bytes a MAC covers: each vector's length and float64 values (an rclpy array,
-    a float64 numpy array or a list)."""
-    parts = []
-    for values in vectors:
-        try:
-            view = memoryview(values)
-            raw = view.tobytes() if view.format == "d" else array("d", values).tobytes()
-        except TypeError:
-            raw = array("d", values).tobytes()
-        parts.append(len(raw).to_bytes(4, "little") + raw)
-    return b"".join(parts)
+    """The bytes a MAC covers: the vectors' lengths, then their float64 values (an rclpy
+    array, a float64 numpy array or a list give the same bytes)."""
+    raws = [values.tobytes() if type(values) is array and values.typecode == "d"
+            else array("d", values).tobytes() for values in vectors]
+    return struct.pack(f"<{len(raws)}I", *map(len, raws)) + b"".join(raws)
 
 
 def identity_of(source: str) -> str:
@@ -211,6 +205,7 @@ class SourceCheck:
     changes: int = 0  # hand-overs to another source
     ignored: IgnoredReport = field(default_factory=IgnoredReport)
     unverified: int = 0  # messages held back while the graph did not know the claimed node
+    _verdict: tuple = field(default=(None, None, None), repr=False)  # (claim, endpoints, why)
 
     @property
     def identity(self) -> str:
@@ -232,7 +227,13 @@ class SourceCheck:
         if self.key is not None and not self.key.valid(
                 source, sample, payload() if callable(payload) else payload):
             return "unauthenticated", "no valid rig-key MAC"
-        return self.graph_refusal(identity_of(source), publishers)
+        claimed = identity_of(source)
+        known, endpoints, verdict = self._verdict
+        if claimed == known and publishers is endpoints and publishers is not None:
+            return verdict  # the same claim against the same (cached) graph: the same answer
+        verdict = self.graph_refusal(claimed, publishers)
+        self._verdict = (claimed, publishers, verdict)
+        return verdict
 
     def graph_refusal(self, claimed: str, publishers: Sequence[Endpoint] | None
                       ) -> tuple[str, str] | None:
