@@ -57,6 +57,7 @@ class GraphRun:
     logs: dict[str, str] = field(default_factory=dict)
     controller_status: list[tuple[int, str]] = field(default_factory=list)  # (sample, active)
     scheduled_refused: list[dict] = field(default_factory=list)  # controller_node diagnostics
+    ignored: dict[str, int] = field(default_factory=dict)  # foreign messages per topic
 
 
 COLLECTOR = "amb_run_collector"  # node names the plant waits for (plant_node state_readers)
@@ -341,7 +342,8 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
         raise GraphError(f"{failure}{tails}")
     return GraphRun(trajectory, wall, domain_id, rig_namespace(namespace),
                     {name: values for name, (_, values) in collector.diagnostics.items()},
-                    logs, collector.controller_status, collector.scheduled_refused)
+                    logs, collector.controller_status, collector.scheduled_refused,
+                    collector.ignored)
 
 
 def bring_up(executor: EventsExecutor, collector: Node, names: Sequence[str],

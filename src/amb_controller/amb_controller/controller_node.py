@@ -1,7 +1,9 @@
 """controller_node: currents from displacements, one answer per sample, switchable at runtime.
 
 Subscribes ``/amb/displacement_collocated`` (parameter ``input: collocated``) or
-``/amb/displacement`` (``input: raw``), publishes ``/amb/currents`` with the sample index of
+``/amb/displacement`` (``input: raw``), taking the messages of the recollocation or plant node
+only (``measurement_source.node``, ``ros_io.MeasurementInput``: a foreign sample index never
+reaches the sequencer), publishes ``/amb/currents`` with the sample index of
 the measurement answered (field ``source``: this node's command-source identity,
 ``amb_plant.command_source``), ``/amb/controller_status`` and ``/diagnostics``.
 A repeated sample (the plant re-sending it in lockstep) gets the same answer again; stale
@@ -343,7 +345,8 @@ class ControllerNode(ros_io.ManagedNode):
     # --- diagnostics --------------------------------------------------------------------
     def publish_diagnostics(self) -> None:
         level = ros_io.ERROR if self.watchdog.tripped else \
-            ros_io.WARN if self.rejections.total or self.saturated_samples else ros_io.OK
+            ros_io.WARN if self.rejections.total or self.saturated_samples \
+            or self.measurement_input.check.conflict else ros_io.OK
         host, dog = self.host, self.watchdog
         self.pub_diag.publish(ros_io.diagnostics_msg(self, level, host.name, {
             "active_controller": host.name, "input_topic": self.topic,

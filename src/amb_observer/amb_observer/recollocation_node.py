@@ -1,6 +1,7 @@
 """recollocation_node: sensor-plane displacements -> bearing-plane displacements (seed 000, eq. 14).
 
-Subscribes ``/amb/displacement`` (axes x_c, x_d, y_c, y_d) and, in observer mode only,
+Subscribes ``/amb/displacement`` (axes x_c, x_d, y_c, y_d; the plant node's only, parameter
+``measurement_source.node``, ``ros_io.MeasurementInput``) and, in observer mode only,
 ``/amb/currents`` (its input u); publishes ``/amb/displacement_collocated`` (axes
 x_a, x_b, y_a, y_b) with the sample index and stamp of the measurement it came from.
 The mode (static, observer) follows ``recollocation.mode`` of the config.  The currents
