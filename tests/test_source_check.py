@@ -421,9 +421,12 @@ def test_impossible_positions_are_rejected_as_range(domain_id, tmp_path):
 @pytest.mark.graph
 def test_foreign_state_does_not_change_amb_run_results(domain_id):
     """During amb run a foreign participant, its node named plant_node, spams amb/state with
-    1.797e308 and a wrong-length dq and amb/currents with 1.797e308 for every sample index:
-    the JSON's peaks and stable are those of the library run."""
+    1.797e308 and a wrong-length dq and amb/currents with 1.797e308 for every sample index,
+    and /diagnostics as the plant (diverged) and the controller (a refused switch): the JSON's
+    peaks and stable are those of the library run, nothing forged in it."""
     import shutil
+
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
     from amb_bench.simulation import simulate, summarize
     from amb_interfaces.msg import CoilCurrents, PlantState
@@ -443,7 +446,15 @@ def test_foreign_state_does_not_change_amb_run_results(domain_id):
             currents.publish(CoilCurrents(sample=k, axes=BEARING, current=[1.797e308] * 4))
             sent[0] += 1
 
+        diagnostics = foreign.node.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        forged = DiagnosticArray(status=[
+            DiagnosticStatus(name="/plant_node", values=[
+                KeyValue(key="diverged", value="forged divergence"),
+                KeyValue(key="source", value="/plant_node#" + "ab" * 16)]),
+            DiagnosticStatus(name="/controller_node", values=[KeyValue(
+                key="scheduled_refused", value='[{"sample": 1, "controller": "forged"}]')])])
         foreign.node.create_timer(0.005, spam)
+        foreign.node.create_timer(0.1, lambda: diagnostics.publish(forged))
         result = subprocess.run(
             [shutil.which("amb") or "amb", "run", "rigid_seed000", "--duration", str(duration),
              "--impulse", "x_a=0.01", "--json", "--domain-id", str(domain_id)],
@@ -454,6 +465,7 @@ def test_foreign_state_does_not_change_amb_run_results(domain_id):
     print(f"foreign messages sent {2 * sent[0]}; amb run peak_current "
           f"{summary['peak_current']}, stable {summary['stable']}")
     assert sent[0] > 100
+    assert summary["scheduled_refused"] == []
     assert summary["stable"] is library["stable"] is True
     for name in ("peak_current", "peak_displacement"):
         for axis, value in library[name].items():

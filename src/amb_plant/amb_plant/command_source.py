@@ -119,7 +119,7 @@ class RigKey:
 
     def valid(self, source: str, sample: int, payload: bytes) -> bool:
         identity, _, mac = source.rpartition("#")
-        if identity != identity_of(source):
+        if identity.count("#") != 1:
             return False  # not node#gid#MAC
         return len(mac) == 2 * MAC_BYTES and hmac.compare_digest(
             mac, self.mac(identity, sample, payload))
@@ -222,12 +222,14 @@ class SourceCheck:
         return node.rsplit("/", 1)[-1] == self.node
 
     def refusal(self, source: str, publishers: Sequence[Endpoint] | None, sample: int = 0,
-                payload: bytes | Callable[[], bytes] = b"") -> tuple[str, str] | None:
-        """(kind, why) ``source`` is refused, given the topic's publisher endpoints; None: ok."""
+                payload: bytes | Callable[[], bytes] = b"", claimed: str | None = None
+                ) -> tuple[str, str] | None:
+        """(kind, why) ``source`` is refused, given the topic's publisher endpoints; None: ok.
+        ``claimed``: its identity when known (``identity_of``)."""
         if self.key is not None and not self.key.valid(
                 source, sample, payload() if callable(payload) else payload):
             return "unauthenticated", "no valid rig-key MAC"
-        claimed = identity_of(source)
+        claimed = identity_of(source) if claimed is None else claimed
         known, endpoints, verdict = self._verdict
         if claimed == known and publishers is endpoints and publishers is not None:
             return verdict  # the same claim against the same (cached) graph: the same answer
@@ -262,8 +264,8 @@ class SourceCheck:
                sample: int = 0, payload: bytes | Callable[[], bytes] = b"") -> bool:
         """True when the message of ``source`` (sample index, signed payload) heard at ``now``
         is to be taken; ``publishers``: the topic's publisher endpoints (graph)."""
-        refused = self.refusal(source, publishers, sample, payload)
         claimed = identity_of(source)
+        refused = self.refusal(source, publishers, sample, payload, claimed)
         if refused is not None and refused[1].endswith(f"belongs to {UNKNOWN_NODE}"):
             self.unverified += 1  # a new endpoint: not taken, not a conflict (yet)
             return False
