@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from amb_plant.command_source import (
+    REASON_KINDS,
     IgnoredReport,
     RigKey,
     SourceCheck,
@@ -97,6 +98,7 @@ def test_report_is_bounded_and_counts_exact():
     assert len(report) < 1500  # 5 examples of 2 x 120 characters, 7 counts
     assert check.ignored_total == 2501
     assert dict(check.ignored.by_reason) == {"unlisted": 2500, "anonymous": 1}
+    assert set(check.ignored.by_reason) <= set(REASON_KINDS)
     assert len(check.ignored.by_source) == 17  # the first 16 and "(other sources)"
     assert sum(check.ignored.by_source.values()) == 2501
     assert check.ignored.by_source["(other sources)"] == 2501 - 16
@@ -470,3 +472,40 @@ def test_foreign_state_does_not_change_amb_run_results(domain_id):
     for name in ("peak_current", "peak_displacement"):
         for axis, value in library[name].items():
             assert summary[name][axis] == pytest.approx(value, rel=1e-6, abs=1e-15)
+
+
+@pytest.mark.graph
+def test_lockstep_resynchronizes_a_controller_ahead(domain_id, tmp_path):
+    """The controller's sequencer is moved 50 samples ahead of the plant mid-run (what one
+    forged index did before the source checks): the plant re-sends after its timeout and then
+    every 0.1 s, the controller resynchronizes after its resync_after stale samples, and the
+    run ends on the library trajectory (lockstep: the plant waited)."""
+    from rclpy.experimental import EventsExecutor
+    from ros_graph import RosGraph
+
+    from amb_bench.graph import RunCollector, in_process_nodes
+
+    duration = 0.05
+    config, last, params, _ = rig(domain_id, tmp_path, duration, keyed=False)
+    with RosGraph(domain_id, EventsExecutor) as graph:
+        collector = graph.add(RunCollector(context=graph.context))
+        plant, recollocation, controller = (graph.add(n) for n in
+                                            in_process_nodes(params, graph.context))
+        deadline = time.monotonic() + 60
+        while plant.sim.sample < 200 and time.monotonic() < deadline:
+            collector.connect()
+            graph.executor.spin_once(timeout_sec=0.05)
+        assert plant.sim.sample >= 200
+        controller.sequencer.last = plant.sim.sample + 50  # between two callbacks
+        started = time.monotonic()
+        assert run_to_end(graph.executor, collector, last)
+        wall = time.monotonic() - started
+        trajectory = collector.trajectory(config, last)
+        stale, resyncs = controller.rejections.counts["sample"], controller.sequencer.resyncs
+        print(f"controller 50 samples ahead: {plant.lockstep_timeouts} lockstep timeouts, "
+              f"{stale} stale samples, {resyncs} resync; run ended {wall:.2f} s later")
+        assert resyncs == 1 and stale == controller.sequencer.resync_after
+        # a re-send per timeout only would take resync_after (10) timeouts
+        assert 1 <= plant.lockstep_timeouts < controller.sequencer.resync_after / 2
+    error, scale = library_error(config, trajectory, duration)
+    assert error <= 1e-9 * scale

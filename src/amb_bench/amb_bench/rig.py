@@ -6,6 +6,8 @@ bench.launch.py``) and the runner (``amb_bench.graph``) read the same table.
 
 from __future__ import annotations
 
+import atexit
+import shutil
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,10 +41,13 @@ def clock_remapping(namespace: str) -> list[tuple[str, str]]:
 
 def new_rig_key_file() -> Path:
     """A fresh rig key (amb_plant.command_source.RigKey) in a new private folder (mode 0700,
-    the file 0600): its path is a node parameter, its content readable by this user only."""
+    the file 0600), removed when this process ends: its path is a node parameter, its
+    content readable by this user only."""
     from amb_plant.command_source import RigKey
 
-    return RigKey.generate().write(Path(tempfile.mkdtemp(prefix="amb_rig_")) / "rig.key")
+    folder = tempfile.mkdtemp(prefix="amb_rig_")
+    atexit.register(shutil.rmtree, folder, True)
+    return RigKey.generate().write(Path(folder) / "rig.key")
 
 
 def launch_parameters(config: str, controller: str = "", mode: str = "lockstep",

@@ -144,6 +144,7 @@ def anonymous(identity: str) -> bool:
     return not identity.strip("#")
 
 
+#: the kinds of ``SourceCheck.refusal`` and ``second_source``: the keys of the report's counts
 REASON_KINDS = ("unauthenticated", "unlisted", "impersonation", "not_selected", "ambiguous",
                 "anonymous", "second_source")
 OTHER_SOURCES = "(other sources)"

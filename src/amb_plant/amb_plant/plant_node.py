@@ -2,7 +2,9 @@
 
 Lockstep (default): sample k is published, and the plant advances to k+1 only when
 the currents answering sample k arrive; a missing answer is reported after
-``lockstep_timeout`` wall seconds and sample k is sent again.  Realtime: a wall
+``lockstep_timeout`` wall seconds and sample k is sent again, then every 0.1 s until it is
+answered (a controller whose sequencer got ahead resynchronizes on the re-sent samples,
+``amb_plant.validation.SampleSequencer``).  Realtime: a wall
 timer advances the plant every sample period with the latest currents held
 (zero-order hold) and counts the samples whose answer came late.
 """
@@ -123,6 +125,7 @@ class PlantNode(ros_io.ManagedNode):
         self.started_at = 0.0
         self.waiting_since = 0.0  # wall time the plant began waiting for the present answer
         self.lockstep_timeouts = 0
+        self.resending = False  # after a lockstep timeout: re-send every 0.1 s until answered
         self.late_samples = 0
         self.rejections = ros_io.RejectionLog(self)
 
@@ -224,9 +227,12 @@ class PlantNode(ros_io.ManagedNode):
                 f"lockstep timeout: no currents for sample {self.sim.sample} within "
                 f"{self.timeout} s; sending it again")
             self.waiting_since = now
+            self.resending = True
             self.publish_sample()
-        elif self.answered < 0 and now - self.sent_at > 0.1:
-            self.publish_sample()  # start-up: a late-joining hop may have missed sample 0
+        elif (self.answered < 0 or self.resending) and now - self.sent_at > 0.1:
+            # start-up: a late-joining hop may have missed sample 0; after a timeout: a
+            # controller whose sequencer is ahead resynchronizes on the re-sent samples
+            self.publish_sample()
 
     def on_currents(self, msg: CoilCurrents) -> None:
         currents = self.currents_input.read(msg, BEARING_AXES)
@@ -240,7 +246,7 @@ class PlantNode(ros_io.ManagedNode):
                 self.rejections.reject(ros_io.TOPIC_CURRENTS, InputRejected(
                     "sample", f"currents for future sample {msg.sample} (at {self.sim.sample})"))
             return  # an answer to a sample sent twice: already applied
-        self.answered = msg.sample
+        self.answered, self.resending = msg.sample, False
         if not self.step(currents):
             return
         self.apply_scheduled()
