@@ -386,12 +386,12 @@ SCHEMA: dict[str, Field] = {
                                      check=positive, low=1e-9, high=10.0,
                                      description=("v_eps of the regularized friction sign v / "
                                                   "sqrt(v² + v_eps²) [m/s]")),
-    # the command-source check of the plant and the nodes (amb_plant.command_source)
+    # the source checks of the nodes' inputs (amb_plant.command_source)
     "command_source.release_after": Field("float", required=False, default=1.0,
                                           check=positive, low=1e-3, high=3600.0,
-                                          description=("silence of the active /amb/currents "
-                                                       "source before another may take over [s, "
-                                                       "wall]")),
+                                          description=("silence of the active source of an "
+                                                       "input (currents, displacements) before "
+                                                       "another may take over [s, wall]")),
 }
 
 # Key groups of whole sections (a Field's own ``group`` takes precedence).
