@@ -247,9 +247,13 @@ def forger(foreign: ForeignParticipant, topic: str, controller, sources: list,
     publisher = foreign.node.create_publisher(Displacement, topic, BENCH_QOS)
     sent: list[int] = []
 
+    def matched() -> bool:
+        """Both sides see the match (the forger's own reader of the topic counts too)."""
+        return publisher.get_subscription_count() >= 2 and \
+            controller.measurement_input.subscription.get_publisher_count() >= 2
+
     def forge() -> None:
-        if controller.sequencer.last is None or controller.done \
-                or publisher.get_subscription_count() == 0:
+        if controller.sequencer.last is None or controller.done or not matched():
             return
         msg = Displacement(sample=controller.sequencer.last + 1, axes=BEARING,
                            position=position)
