@@ -1,6 +1,7 @@
 """recollocation_node: sensor-plane displacements -> bearing-plane displacements (seed 000, eq. 14).
 
-Subscribes ``/amb/displacement`` (axes x_c, x_d, y_c, y_d) and, in observer mode only,
+Subscribes ``/amb/displacement`` (axes x_c, x_d, y_c, y_d; the plant node's only, parameter
+``measurement_source.node``, ``ros_io.MeasurementInput``) and, in observer mode only,
 ``/amb/currents`` (its input u); publishes ``/amb/displacement_collocated`` (axes
 x_a, x_b, y_a, y_b) with the sample index and stamp of the measurement it came from.
 The mode (static, observer) follows ``recollocation.mode`` of the config.  The currents
@@ -19,7 +20,6 @@ from amb_interfaces.msg import CoilCurrents, Displacement
 from amb_observer.recollocation import build_recollocation
 from amb_plant import ros_io
 from amb_plant.lti import BEARING_AXES
-from amb_plant.validation import InputRejected
 
 #: config sections the recollocation does not read (the others' keys: read-only parameters)
 SKIPPED = ros_io.CONTROLLER_SECTIONS | ros_io.ASSESSMENT_SECTIONS
@@ -38,7 +38,7 @@ class RecollocationNode(ros_io.ManagedNode):
         self.recollocation = build_recollocation(self.config)
         self.currents = np.zeros(len(BEARING_AXES))  # observer input u, last heard
         self.currents_sample = -1
-        self.pending: Displacement | None = None
+        self.pending: tuple[Displacement, np.ndarray, np.ndarray | None] | None = None
         self.wait_for_currents = ros_io.declare(
             self, "wait_for_currents", True,
             "observer in lockstep: hold sample k until the currents of sample k-1 are heard")
@@ -52,8 +52,9 @@ class RecollocationNode(ros_io.ManagedNode):
         self.source = ros_io.OwnClaim(self, self.pub)
         self.pub_diag = self.create_publisher(
             ros_io.DiagnosticArray, ros_io.TOPIC_DIAGNOSTICS, 10)
-        self.create_subscription(Displacement, ros_io.TOPIC_DISPLACEMENT, self.on_displacement,
-                                 ros_io.BENCH_QOS)
+        self.measurement_input = ros_io.MeasurementInput(
+            self, self.config, ros_io.TOPIC_DISPLACEMENT, self.on_displacement,
+            self.rejections, "plant_node")
         self.currents_input = ros_io.CurrentsInput(  # the static mapping needs no input u
             self, self.config, self.on_currents, self.rejections,
             "the controller node whose currents the observer uses",
@@ -74,19 +75,20 @@ class RecollocationNode(ros_io.ManagedNode):
     def on_displacement(self, msg: Displacement) -> None:
         if not self.running:
             return
+        measured = self.measurement_input.read(msg, self.recollocation.input_axes)
+        if measured is not None:  # else rejected, or not the plant's (counted either way)
+            self.process(msg, *measured)
+
+    def process(self, msg: Displacement, position: np.ndarray, velocity) -> None:
+        """One accepted measurement: held for its input u (observer), or recollocated."""
         if (self.recollocation.dynamic and self.wait_for_currents
                 and msg.sample > 0 and self.currents_sample != msg.sample - 1):
-            self.pending = msg  # its input u (currents of sample k-1) is still on its way
-            return
-        try:
-            position, velocity = ros_io.read_displacement(msg, self.recollocation.input_axes)
-        except InputRejected as error:
-            self.rejections.reject(ros_io.TOPIC_DISPLACEMENT, error)
+            self.pending = (msg, position, velocity)  # its input u (currents of k-1) is late
             return
         z, dz = self.recollocation.apply(position, velocity, self.currents)
         self.pub.publish(ros_io.displacement_msg(
             msg.sample, msg.header.stamp, self.recollocation.output_axes, z, dz,
-            str(self.source)))
+            self.source))
         self.processed += 1
         if msg.sample == self.last_sample:
             self.get_logger().info(f"run complete at sample {msg.sample}: idle")
@@ -97,19 +99,21 @@ class RecollocationNode(ros_io.ManagedNode):
             return  # rejected, or not the plant's command source (counted either way)
         self.currents = currents
         self.currents_sample = msg.sample
-        if self.pending is not None and self.pending.sample == msg.sample + 1:
+        if self.pending is not None and self.pending[0].sample == msg.sample + 1:
             pending, self.pending = self.pending, None
-            self.on_displacement(pending)
+            self.process(*pending)
 
     def publish_diagnostics(self) -> None:
         level = ros_io.WARN if self.rejections.total or self.command_source.conflict \
-            else ros_io.OK
+            or self.measurement_input.check.conflict else ros_io.OK
         self.pub_diag.publish(ros_io.diagnostics_msg(self, level, self.recollocation.mode, {
             "processed": self.processed, "rejected": self.rejections.total,
             "wait_for_currents": self.wait_for_currents,
             "command_source": self.command_source.active or "",
             "ignored_currents": self.command_source.ignored_total,
             "ignored_reasons": self.command_source.report(),
+            **self.measurement_input.diagnostics("measurement"),
+            "identity": self.measurement_input.check.identity,
             **{f"rejected_{k}": v for k, v in self.rejections.counts.items()}}))
 
 

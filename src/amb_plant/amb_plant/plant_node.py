@@ -2,7 +2,9 @@
 
 Lockstep (default): sample k is published, and the plant advances to k+1 only when
 the currents answering sample k arrive; a missing answer is reported after
-``lockstep_timeout`` wall seconds and sample k is sent again.  Realtime: the plant
+``lockstep_timeout`` wall seconds and sample k is sent again, then every 0.1 s until it is
+answered (a controller whose sequencer got ahead resynchronizes on the re-sent samples,
+``amb_plant.validation.SampleSequencer``).  Realtime: the plant
 steps at the wall deadlines t_0 + k T (amb_plant.timing.Deadlines; in its own process
 ``deadline_spin`` waits on the answers until each deadline, in a shared executor a wall
 timer calls it) with the latest currents held (zero-order hold), and times the answers
@@ -133,6 +135,7 @@ class PlantNode(ros_io.ManagedNode):
         self.waiting_since = 0.0  # wall time the plant began waiting for the present answer
         self.lockstep_timeouts = 0
         self.timing = AnswerTiming()
+        self.resending = False  # after a lockstep timeout: re-send every 0.1 s until answered
         self.rejections = ros_io.RejectionLog(self)
 
         self.pub_displacement = self.create_publisher(
@@ -240,9 +243,12 @@ class PlantNode(ros_io.ManagedNode):
                 f"lockstep timeout: no currents for sample {self.sim.sample} within "
                 f"{self.timeout} s; sending it again")
             self.waiting_since = now
+            self.resending = True
             self.publish_sample()
-        elif self.answered < 0 and now - self.sent_at > 0.1:
-            self.publish_sample()  # start-up: a late-joining hop may have missed sample 0
+        elif (self.answered < 0 or self.resending) and now - self.sent_at > 0.1:
+            # start-up: a late-joining hop may have missed sample 0; after a timeout: a
+            # controller whose sequencer is ahead resynchronizes on the re-sent samples
+            self.publish_sample()
 
     def on_currents(self, msg: CoilCurrents) -> None:
         currents = self.currents_input.read(msg, BEARING_AXES)
@@ -257,7 +263,7 @@ class PlantNode(ros_io.ManagedNode):
                 self.rejections.reject(ros_io.TOPIC_CURRENTS, InputRejected(
                     "sample", f"currents for future sample {msg.sample} (at {self.sim.sample})"))
             return  # an answer to a sample sent twice: already applied
-        self.answered = msg.sample
+        self.answered, self.resending = msg.sample, False
         if not self.step(currents):
             return
         self.apply_scheduled()
@@ -331,7 +337,7 @@ class PlantNode(ros_io.ManagedNode):
         velocity = self.sim.sensor_velocities() if self.config.sensors.velocity else None
         self.pub_displacement.publish(ros_io.displacement_msg(
             k, stamp, self.config.sensor_axes, self.sim.sensor_positions(), velocity,
-            str(self.displacement_source)))
+            self.displacement_source))
         self.sent_at = time.monotonic()
         if self.pub_state.get_subscription_count() > 0:  # nobody to tell: skip building it
             self.publish_state(stamp)
@@ -352,9 +358,9 @@ class PlantNode(ros_io.ManagedNode):
         sim = self.sim
         state = PlantState(sample=sim.sample, coordinates=self.coordinates, q=sim.q.tolist(),
                            dq=sim.dq.tolist(), rotor_speed=sim.speed, touchdown=sim.touchdown,
-                           touchdown_events=sim.touchdown_events,
-                           source=str(self.state_source))
+                           touchdown_events=sim.touchdown_events)
         state.header.stamp = stamp
+        state.source = self.state_source.sign(sim.sample, lambda: ros_io.state_payload(state))
         self.pub_state.publish(state)
 
     def publish_diagnostics(self) -> None:
@@ -371,8 +377,10 @@ class PlantNode(ros_io.ManagedNode):
             "currents_publishers": self.currents_input.subscription.get_publisher_count(),
             "command_source_conflict": conflict,
             "ignored_currents": source.ignored_total,
-            "ignored_sources": ",".join(name or "(anonymous)" for name in source.ignored),
+            "ignored_sources": ",".join(name or "(anonymous)"
+                                        for name in source.ignored.by_source),
             "ignored_reasons": source.report(),
+            "identity": source.identity,
             "unverified_currents": source.unverified,
             "currents_publisher_endpoints": ",".join(f"{node}#{gid}" for node, gid in endpoints),
             "command_source_changes": source.changes,
