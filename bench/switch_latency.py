@@ -1,10 +1,11 @@
 """Wall time of a runtime switch (``ControllerHost.switch``), beside building the controller.
 
-A switch stalls the lockstep loop (it runs between two samples in the controller node's
-only thread): candidate config, construction, interlock (sampled closed-loop eigenvalues),
-bumpless initialization and the predicted step.  Baseline measured in the same run: the
-bare ``build_controller`` of the same config.  Config rigid_seed000 at 1000 rad/s.
-Target: a switch to lqr below 50 ms (a few lockstep samples at ~500 samples/s).
+A switch is the design (candidate config, construction, interlock: sampled closed-loop
+eigenvalues), which the controller node runs in its request thread beside the samples,
+and the hand-over (bumpless initialization, the predicted step, the exchange), the only
+part that holds the sample callback, under the host's lock.  Baseline measured in the same
+run: the bare ``build_controller`` of the same config.  Config rigid_seed000 at 1000 rad/s.
+Targets: a switch to lqr below 50 ms; a hand-over below a lockstep sample (~2 ms).
 
     python bench/switch_latency.py [--repeats 20]
 """
@@ -37,13 +38,18 @@ def main() -> None:
     config = load_config("rigid_seed000", ["rotor.speed=1000"])
     host = ControllerHost(config)
     host.update(np.array([1e-6, 0, 0, 0]), np.zeros(4))
-    print(f"{'controller':<10}{'switch median [ms]':>20}{'build median [ms]':>20}{'ratio':>8}")
+    print(f"{'controller':<10}{'switch median [ms]':>20}{'build median [ms]':>20}{'ratio':>8}"
+          f"{'hand-over median [ms]':>24}")
     for name in CONTROLLERS:
         candidate = replace_keys(config, {"controller.type": name})
         build = timed(lambda c=candidate: build_controller(c), args.repeats)
         switch = timed(lambda n=name: host.switch(n), args.repeats)
+        hand_over = []
+        for _ in range(args.repeats):
+            host.switch(name)
+            hand_over.append(host.hand_over_time * 1e3)
         print(f"{name:<10}{np.median(switch):>20.2f}{np.median(build):>20.2f}"
-              f"{np.median(switch) / np.median(build):>8.2f}")
+              f"{np.median(switch) / np.median(build):>8.2f}{np.median(hand_over):>24.3f}")
 
 
 if __name__ == "__main__":

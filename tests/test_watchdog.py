@@ -10,7 +10,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.parameter import Parameter
 from ros_graph import spin_until
 
-from amb_controller.watchdog import Watchdog
+from amb_controller.watchdog import StallMonitor, Watchdog
 from amb_interfaces.msg import CoilCurrents, ControllerStatus, Displacement
 from amb_plant.config import load_config
 
@@ -33,6 +33,45 @@ def test_trip_and_recovery_are_counted():
     assert dog.feed(5.1) and not dog.tripped
     assert not dog.feed(5.2)
     assert (dog.trips, dog.recoveries) == (1, 1)
+
+
+def test_stall_monitor_reports_a_long_sample_once():
+    now = [0.0]
+    monitor = StallMonitor(0.25, lambda token: None, clock=lambda: now[0])
+    assert not monitor.check(10.0)  # no sample running
+    monitor.begin("k=7")
+    now[0] = 0.25
+    assert not monitor.check(0.25)  # exactly the timeout: not yet
+    assert monitor.check(0.2501) and not monitor.check(3.0)  # once per sample
+    monitor.end()
+    monitor.begin("k=8")
+    assert not monitor.check(0.3) and monitor.check(0.51)
+    assert monitor.stalls == 2
+
+
+def test_stall_monitor_thread_calls_back_while_the_sample_hangs():
+    """The thread reports the hanging sample within its timeout plus its check period."""
+    seen: list[tuple[str, float]] = []
+    monitor = StallMonitor(0.1, lambda token: seen.append((token, time.monotonic())))
+    monitor.start()
+    try:
+        monitor.begin("fast")
+        time.sleep(0.05)
+        monitor.end()
+        started = time.monotonic()
+        monitor.begin("hanging")
+        time.sleep(0.4)  # the sample callback hangs for four timeouts
+        monitor.end()
+    finally:
+        monitor.stop()
+    assert [token for token, _ in seen] == ["hanging"]
+    assert 0.1 < seen[0][1] - started <= 0.1 + 0.02 + 0.05  # timeout, check period, slack
+
+
+def test_a_stall_trips_the_watchdog_once():
+    dog = Watchdog(0.25, np.zeros(4))
+    assert dog.trip() and not dog.trip() and dog.trips == 1
+    assert dog.feed(1.0) and dog.recoveries == 1
 
 
 @pytest.fixture
@@ -110,8 +149,9 @@ def test_excuse_moves_the_deadline_by_the_switch_duration_only():
 @pytest.mark.graph
 def test_switch_requests_do_not_keep_the_watchdog_from_tripping(controller):
     """Measurements lost at t = 0 and a switch request every 0.2 s (refused and carried out,
-    from t = 0.4 s on carried out): the watchdog trips within its timeout plus the measured
-    switch durations, before 1.1 s (before the fix, every request reset it: never)."""
+    from t = 0.4 s on carried out): the watchdog trips within its timeout; the requests are
+    designed in the request thread, so only their hand-overs (under a millisecond each)
+    may move its deadline."""
     from amb_interfaces.srv import SelectController
 
     node, probe, executor = controller
@@ -145,5 +185,5 @@ def test_switch_requests_do_not_keep_the_watchdog_from_tripping(controller):
           f"took {switched_for * 1e3:.1f} ms); timeout {node.watchdog.timeout} s")
     assert node.watchdog.tripped and node.watchdog.trips == 1
     assert answers[:2] == [False, False] and answers[2]  # refusals, then a switch
-    assert 0.0 < excused <= switched_for
-    assert node.watchdog.timeout < tripped_at < node.watchdog.timeout + switched_for + 0.15
+    assert 0.0 <= excused < min(0.01, switched_for)  # a hand-over, not the switch request
+    assert node.watchdog.timeout < tripped_at < node.watchdog.timeout + 0.15

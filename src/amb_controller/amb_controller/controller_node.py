@@ -31,7 +31,7 @@ from rclpy.parameter import Parameter
 
 from amb_controller.excitation import TOPIC_EXCITATION, build_excitation
 from amb_controller.switching import SWITCHABLE_SECTIONS, ControllerHost
-from amb_controller.watchdog import Watchdog
+from amb_controller.watchdog import StallMonitor, Watchdog
 from amb_interfaces.msg import CoilCurrents, ControllerStatus, Displacement
 from amb_interfaces.srv import SelectController
 from amb_plant import ros_io, ros_parameters
@@ -53,7 +53,15 @@ def switchable(key: str) -> bool:
 
 class ControllerNode(ros_io.ManagedNode):
     """Thin ROS wrapper of the controller library (managed: ``ros_io.ManagedNode``;
-    deactivate lands the rotor, activate lifts it again)."""
+    deactivate lands the rotor, activate lifts it again).
+
+    The samples run on the node's executor; the select service, parameter sets and
+    /diagnostics run in its request thread (``ros_io.RequestThread``): a switch is designed
+    there (``ControllerHost.design``) while the samples go on, and handed over between two
+    samples (``ControllerHost.hand_over``, under the host's lock).
+    """
+
+    request_thread = True
 
     def __init__(self, **kwargs) -> None:
         self.landing: tuple[int | None, np.ndarray] | None = None  # (first sample, from)
@@ -113,8 +121,11 @@ class ControllerNode(ros_io.ManagedNode):
             ControllerStatus, ros_io.TOPIC_CONTROLLER_STATUS, 10)
         self.pub_diag = self.create_publisher(
             ros_io.DiagnosticArray, ros_io.TOPIC_DIAGNOSTICS, 10)
-        self.create_subscription(Displacement, self.topic, self.on_displacement, ros_io.BENCH_QOS)
-        self.create_service(SelectController, ros_io.SERVICE_SELECT_CONTROLLER, self.on_select)
+        self.create_subscription(Displacement, self.topic, self.on_sample, ros_io.BENCH_QOS)
+        self.stall_monitor = StallMonitor(self.watchdog.timeout, self.on_stall)
+        self.stall_monitor.start(f"{self.get_name()} stall monitor")
+        self.requests.create_service(SelectController, ros_io.SERVICE_SELECT_CONTROLLER,
+                                     self.on_select)
         duration = ros_io.declare(
             self, "duration", 0.0, "sim seconds [s] of the run (0: until stopped); after its "
             "last sample the node says so and idles (watchdog off)", read_only=True)
@@ -124,7 +135,7 @@ class ControllerNode(ros_io.ManagedNode):
             self, "landing_time", 0.02, "sim seconds [s] over which deactivate ramps the "
             "currents to zero (the rotor lands on its touchdown bearings)", read_only=True)
         wall = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(1.0, self.publish_diagnostics, clock=wall)
+        self.requests.create_timer(1.0, self.publish_diagnostics, clock=wall)
         self.create_timer(min(0.05, self.watchdog.timeout / 5), self.watch, clock=wall)
         self.get_logger().info(f"{self.host.name} on {self.topic}: {self.describe()}")
 
@@ -165,7 +176,21 @@ class ControllerNode(ros_io.ManagedNode):
                                                currents, self.source)
         self.pub.publish(self.last_answer)
 
+    def release(self) -> None:
+        if getattr(self, "stall_monitor", None) is not None:
+            self.stall_monitor.stop()
+            self.stall_monitor = None
+        super().release()
+
     # --- samples ------------------------------------------------------------------------
+    def on_sample(self, msg: Displacement) -> None:
+        """One measurement, with the heartbeat the stall monitor watches around it."""
+        self.stall_monitor.begin(msg)
+        try:
+            self.on_displacement(msg)
+        finally:
+            self.stall_monitor.end()
+
     def on_displacement(self, msg: Displacement) -> None:
         try:
             position, velocity = ros_io.read_displacement(msg, self.axes)
@@ -231,6 +256,22 @@ class ControllerNode(ros_io.ManagedNode):
                 self.last_answer.sample, self.last_answer.header.stamp, BEARING_AXES,
                 self.watchdog.safe_current, self.source))
 
+    def on_stall(self, msg: Displacement) -> None:
+        """From the stall monitor's thread: the sample callback has been computing ``msg``
+        for longer than the watchdog time; answer it with the safe current and report."""
+        if not self.running or self.done:
+            return
+        self.pub.publish(ros_io.currents_msg(msg.sample, msg.header.stamp, BEARING_AXES,
+                                             self.watchdog.safe_current, self.source))
+        if self.watchdog.trip():
+            self.get_logger().error(
+                f"watchdog: the sample callback has been computing sample {msg.sample} for "
+                f"more than {self.watchdog.timeout:g} s (stalled); output "
+                f"{self.watchdog.safe_current.tolist()} A")
+            self.status.watchdog_tripped = True
+            self.pub_status.publish(self.status)
+            self.publish_diagnostics()
+
     @property
     def source(self) -> str:
         """The claim in the field ``source``; asked again while the graph did not list it."""
@@ -254,7 +295,8 @@ class ControllerNode(ros_io.ManagedNode):
         report = self.host.switch(controller, parameters)
         if report.ok:
             self.show_active_parameters()
-            self.switched(f"sample {sample}: {report.message}", started, announce=False)
+            self.switched(f"sample {sample}: {report.message}", time.monotonic() - started,
+                          announce=False)
             self._announce = True
         else:
             self.requests_refused["scheduled"] = self.requests_refused.get("scheduled", 0) + 1
@@ -270,7 +312,6 @@ class ControllerNode(ros_io.ManagedNode):
         if len(set(keys)) != len(keys):
             return self.refuse(response, "duplicate", f"refused: duplicate parameter keys "
                                                       f"{keys}; {self.host.name} stays active")
-        started = time.monotonic()
         try:
             report = self.host.switch(request.controller,
                                       {kv.key: kv.value for kv in request.parameters})
@@ -279,7 +320,7 @@ class ControllerNode(ros_io.ManagedNode):
         if not report.ok:
             return self.refuse(response, "refused", report.message)
         self.show_active_parameters()
-        self.switched(report.message, started)
+        self.switched(report.message, self.host.hand_over_time)
         response.ok, response.message = True, report.message
         return response
 
@@ -323,20 +364,20 @@ class ControllerNode(ros_io.ManagedNode):
                     return SetParametersResult(successful=False, reason=str(error))
                 changes[parameter.name] = json.dumps(value)
         if name != self.host.name or changes:
-            started = time.monotonic()
             report = self.host.switch(name, changes)
             if not report.ok:
                 self.requests_refused["parameter"] = self.requests_refused.get("parameter", 0) + 1
                 return SetParametersResult(successful=False, reason=report.message)
-            self.switched(report.message, started)
+            self.switched(report.message, self.host.hand_over_time)
         for parameter in parameters:
             if parameter.name == "status_period":
                 self.status_period = parameter.value
         return SetParametersResult(successful=True)
 
-    def switched(self, message: str, started: float, announce: bool = True) -> None:
-        """A switch carried out since ``started``: the watchdog excuses that time only."""
-        self.watchdog.excuse(time.monotonic() - started)
+    def switched(self, message: str, held: float, announce: bool = True) -> None:
+        """A switch carried out that held the samples for ``held`` wall seconds (the
+        hand-over; a scheduled switch all of it): the watchdog excuses that time only."""
+        self.watchdog.excuse(held)
         self.get_logger().info(f"{message}; {self.describe()}")
         self.status.active_controller = self.host.name
         if announce:
@@ -358,6 +399,7 @@ class ControllerNode(ros_io.ManagedNode):
             **{f"rejected_{k}": v for k, v in self.rejections.counts.items()},
             "watchdog_tripped": dog.tripped, "watchdog_trips": dog.trips,
             "watchdog_recoveries": dog.recoveries, "watchdog_timeout": dog.timeout,
+            "watchdog_stalls": self.stall_monitor.stalls if self.stall_monitor else 0,
             "switches": host.switches, "switches_refused": host.refused,
             **{f"requests_refused_{k}": v for k, v in self.requests_refused.items()},
             "scheduled_refused": json.dumps(self.scheduled_refused),

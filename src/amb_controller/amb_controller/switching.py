@@ -28,6 +28,10 @@ active controller; ``ControllerHost.switch`` builds the candidate from a copy of
    disturbed by more than needed.  With ``transfer_time`` 0 an excess refuses the switch;
 3. hand-over: the candidate becomes active between two samples (the host is locked while a
    sample is computed), the active controller is never touched by a refused request.
+
+Steps 1 and the construction (``ControllerHost.design``, milliseconds to tens of them) touch
+nothing the samples use, so a node runs them beside its sample callback; only the hand-over
+(``ControllerHost.hand_over``: step 2 and the exchange) takes the lock.
 """
 
 from __future__ import annotations
@@ -35,6 +39,7 @@ from __future__ import annotations
 import copy
 import math
 import threading
+import time
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -184,6 +189,17 @@ def observer_loop_matrix(phi: np.ndarray, gamma: np.ndarray, c_sensor: np.ndarra
                       block(xc, c.A) + c.B @ v_k])
 
 
+@dataclass(frozen=True)
+class SwitchDesign:
+    """A candidate that passed the interlock, not yet active (``ControllerHost.design``)."""
+
+    name: str
+    config: BenchConfig  # the candidate's config
+    base: BenchConfig  # the active config it was designed from
+    candidate: Controller
+    interlock: Interlock
+
+
 @dataclass
 class SwitchReport:
     """What a switch did (the service's message is built from it)."""
@@ -216,6 +232,7 @@ class ControllerHost:
         self.switches = 0
         self.refused = 0
         self.last_message = ""
+        self.hand_over_time = 0.0  # [s] wall time of the last hand-over (under the lock)
         self._lock = threading.Lock()
         self._transferring = False  # a transfer term is being added
 
@@ -267,16 +284,39 @@ class ControllerHost:
     def switch(self, controller: str, parameters: Mapping[str, str] | None = None
                ) -> SwitchReport:
         """Activate ``controller`` with ``parameters``, or refuse and change nothing."""
+        design = self.design(controller, parameters)
+        return design if isinstance(design, SwitchReport) else self.hand_over(design)
+
+    def design(self, controller: str, parameters: Mapping[str, str] | None = None
+               ) -> SwitchDesign | SwitchReport:
+        """The candidate built and its interlock passed, or the refusal (a report).
+
+        Touches nothing the samples use, so it may run in another thread while the active
+        controller goes on; ``hand_over`` then activates it between two samples.
+        """
         try:
-            report = self._switch(controller, dict(parameters or {}))
+            return self._design(controller, dict(parameters or {}))
         except (SwitchRefused, ValueError) as error:  # ConfigError, the controllers' checks
-            self.refused += 1
-            report = SwitchReport(False, f"refused: {error}; {self.active.name} stays active")
+            return self._refuse(error)
+
+    def hand_over(self, design: SwitchDesign) -> SwitchReport:
+        """Activate a designed candidate between two samples (bumpless), or refuse."""
+        try:
+            report = self._hand_over(design)
+        except (SwitchRefused, ValueError) as error:  # e.g. the candidate's initialize
+            return self._refuse(error)
         self.last_message = report.message
         return report
 
-    def _switch(self, name: str, parameters: dict[str, str]) -> SwitchReport:
-        config = candidate_config(self.active_config, name, parameters)
+    def _refuse(self, error: Exception) -> SwitchReport:
+        self.refused += 1
+        report = SwitchReport(False, f"refused: {error}; {self.active.name} stays active")
+        self.last_message = report.message
+        return report
+
+    def _design(self, name: str, parameters: dict[str, str]) -> SwitchDesign:
+        base = self.active_config
+        config = candidate_config(base, name, parameters)
         candidate = build_controller(config)
         speed = self.speed
         check = loop_interlock(config, candidate, speed, self.recollocation)
@@ -288,8 +328,16 @@ class ControllerHost:
                 f"max |z| = {check.spectral_radius:.6f} (decay rate {check.margin:.4g} 1/s < "
                 f"switching.min_stability_margin {wanted:g} 1/s"
                 f"{', unstable' if check.spectral_radius >= 1 else ''})")
+        return SwitchDesign(name, config, base, candidate, check)
+
+    def _hand_over(self, design: SwitchDesign) -> SwitchReport:
+        name, check = design.name, design.interlock
         with self._lock:  # between two samples
-            mismatch = self._prepare(candidate)
+            if self.active_config is not design.base:
+                raise SwitchRefused(f"another switch ({self.active.name}) landed while {name} "
+                                    "was designed")
+            started = time.perf_counter()
+            mismatch = self._prepare(design.candidate)
             bound = self.settings.max_current_step
             excess = mismatch - np.clip(mismatch, -bound, bound)
             if self.decay == 0.0 and np.any(excess != 0.0):
@@ -298,17 +346,18 @@ class ControllerHost:
                     f"switching.max_current_step {self.settings.max_current_step:g} A "
                     "(switching.transfer_time 0: no transfer term)")
             previous = self.active.name
-            self.active, self.active_config = candidate, config
+            self.active, self.active_config = design.candidate, design.config
             self.offset = -excess
             self._transferring = bool(np.any(excess != 0.0))
             self.switches += 1
+            self.hand_over_time = time.perf_counter() - started
         step, transferred = float(np.max(np.abs(mismatch))), float(np.max(np.abs(excess)))
         taken = f", {transferred:.3g} A above the bound taken back by the transfer term" \
             if transferred else ""
         return SwitchReport(
             True, f"switched {previous} -> {name}: sampled loop max |z| = "
                   f"{check.spectral_radius:.6f} (decay rate {check.margin:.4g} 1/s) at "
-                  f"{speed:g} rad/s; predicted current step {step:.3g} A{taken}",
+                  f"{check.speed:g} rad/s; predicted current step {step:.3g} A{taken}",
             check, step, transferred)
 
     def _prepare(self, candidate: Controller) -> np.ndarray:

@@ -111,6 +111,10 @@ class CommandSource:
         self.reasons[source] = f"second source (applying {self.active or '(anonymous)'})"
         return False
 
+    def silent_for(self, now: float) -> float | None:
+        """[s] since the applied source was last heard; None before any was applied."""
+        return None if self.active is None else now - self.last_heard
+
     @property
     def conflict(self) -> bool:
         """Another source has published currents (ever: the history)."""
@@ -184,3 +188,11 @@ def own_claim(node: Any, topic: str) -> str | None:
         if fully_qualified(info) == name:
             return claim(name, info.endpoint_gid)
     return None
+
+
+def watchdog_time(config: Any) -> float:
+    """[s] wall time after which a silent peer of the loop is lost: ``watchdog.periods``
+    sample periods, at least ``watchdog.min_timeout`` (the controller's watchdog, and the
+    plant's check of its command source)."""
+    w = config.section("watchdog")
+    return max(w["periods"] * config.sample_time, w["min_timeout"])

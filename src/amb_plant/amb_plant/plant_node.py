@@ -20,6 +20,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 
 from amb_interfaces.msg import CoilCurrents, PlantState
 from amb_plant import ros_io
+from amb_plant.command_source import watchdog_time
 from amb_plant.lti import BEARING_AXES, SENSOR_AXES
 from amb_plant.simulator import PlantDiverged, PlantSimulator
 from amb_plant.validation import InputRejected
@@ -145,6 +146,9 @@ class PlantNode(ros_io.ManagedNode):
         else:
             self.create_timer(self.config.sample_time, self.realtime_tick, clock=wall)
         self.create_timer(1.0, self.publish_diagnostics, clock=wall)
+        self.lost_after = watchdog_time(self.config)
+        self.command_lost = False
+        self.create_timer(min(0.05, self.lost_after / 5), self.watch_command_source, clock=wall)
         self.get_logger().info(
             f"plant {self.config.source}: {self.mode}, sample {self.config.sample_time} s, "
             f"{self.config.substeps} integration steps per sample")
@@ -315,14 +319,34 @@ class PlantNode(ros_io.ManagedNode):
         state.header.stamp = stamp
         self.pub_state.publish(state)
 
+    def watch_command_source(self) -> None:
+        """A command source silent for the watchdog time while the run goes on is lost:
+        ERROR in the log and at once on /diagnostics; heard again, it is back."""
+        if not self.started or self.finished or not self.running:
+            return
+        silent = self.command_source.silent_for(time.monotonic())
+        lost = silent is not None and silent > self.lost_after
+        if lost and not self.command_lost:
+            self.command_lost = True
+            self.get_logger().error(
+                f"plant lost its command source {self.command_source.active or '(anonymous)'}"
+                f": no currents for {silent:.3f} s (watchdog time {self.lost_after:g} s) at "
+                f"sample {self.sim.sample}")
+            self.publish_diagnostics()
+        elif self.command_lost and not lost:
+            self.command_lost = False
+            self.get_logger().warn(f"command source heard again at sample {self.sim.sample}")
+
     def publish_diagnostics(self) -> None:
         diverged = self.sim.diverged
         source = self.command_source
         endpoints = self.currents_input.publishers(time.monotonic())
         conflict = source.conflict_among(endpoints)
         level = ros_io.ERROR if self.lockstep_timeouts or conflict or diverged \
-            else ros_io.WARN if self.sim.touchdown else ros_io.OK
-        message = f"{self.mode}: plant diverged, stopped" if diverged else self.mode
+            or self.command_lost else ros_io.WARN if self.sim.touchdown else ros_io.OK
+        message = f"{self.mode}: plant diverged, stopped" if diverged else \
+            f"{self.mode}: command source lost" if self.command_lost else self.mode
+        silent = source.silent_for(time.monotonic())
         self.pub_diag.publish(ros_io.diagnostics_msg(self, level, message, {
             "diverged": "" if diverged is None else str(diverged),
             "command_source": source.active or "",
@@ -334,6 +358,8 @@ class PlantNode(ros_io.ManagedNode):
             "unverified_currents": source.unverified,
             "currents_publisher_endpoints": ",".join(f"{node}#{gid}" for node, gid in endpoints),
             "command_source_changes": source.changes,
+            "command_source_lost": self.command_lost,
+            "command_source_silent_for": "" if silent is None else f"{silent:.3f}",
             "sample": self.sim.sample,
             "lockstep_timeouts": self.lockstep_timeouts,
             "late_samples": self.late_samples,

@@ -8,6 +8,7 @@ from __future__ import annotations
 import contextlib
 import gc
 import signal
+import threading
 import time
 from collections import Counter
 from collections.abc import Callable, Sequence
@@ -22,6 +23,7 @@ from rclpy.experimental import EventsExecutor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.parameter_service import ParameterService
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
@@ -227,6 +229,73 @@ class CurrentsInput:
 ENTITIES = ("publishers", "subscriptions", "timers", "services", "clients")
 
 
+class _ParameterHost:
+    """The node to ``ParameterService``, except that its services are created on another."""
+
+    def __init__(self, node: Node, service_node: Node) -> None:
+        self._node, self._service_node = node, service_node
+
+    def create_service(self, *args, **kwargs):
+        return self._service_node.create_service(*args, **kwargs)
+
+    def __getattr__(self, name: str):
+        return getattr(self._node, name)
+
+
+class RequestThread:
+    """Requests beside the sample callbacks: a helper node ``<name>_requests`` in the node's
+    namespace, spun by its own EventsExecutor in a thread of its own.
+
+    It serves the node's parameter services (``<name>/set_parameters``, ...: the same
+    service names as a node's own) and what the node creates through ``create_service`` and
+    ``create_timer`` here (e.g. a switch request, /diagnostics), so a slow request never
+    holds a sample; the node's sample path stays on its own single-threaded executor (the
+    per-sample cost of a MultiThreadedExecutor is several times an EventsExecutor's).
+    """
+
+    def __init__(self, node: Node) -> None:
+        self.node = rclpy.create_node(
+            f"{node.get_name()}_requests", namespace=node.get_namespace(),
+            context=node.context, use_global_arguments=False,
+            start_parameter_services=False)
+        self._parameter_host = _ParameterHost(node, self.node)  # kept: held by a weakref
+        ParameterService(self._parameter_host)
+        self._base = {kind: set(getattr(self.node, kind)) for kind in ENTITIES}
+        self.executor = EventsExecutor(context=node.context)
+        self.executor.add_node(self.node)
+        self._stop = threading.Event()
+        self.thread = threading.Thread(target=self._spin, name=f"{node.get_name()} requests",
+                                       daemon=True)
+        self.thread.start()
+
+    def _spin(self) -> None:
+        while not self._stop.is_set() and self.node.context.ok():
+            try:
+                self.executor.spin_once(timeout_sec=0.1)
+            except ExternalShutdownException:
+                return
+
+    def create_service(self, *args, **kwargs):
+        return self.node.create_service(*args, **kwargs)
+
+    def create_timer(self, *args, **kwargs):
+        return self.node.create_timer(*args, **kwargs)
+
+    def release(self) -> None:
+        """Destroy the services and timers created since (the parameter services stay)."""
+        for kind, base in self._base.items():
+            for entity in set(getattr(self.node, kind)) - base:
+                getattr(self.node, f"destroy_{kind[:-1]}")(entity)
+
+    def close(self) -> None:
+        self._stop.set()
+        if threading.current_thread() is not self.thread:
+            self.thread.join(timeout=5.0)
+        self.executor.remove_node(self.node)
+        self.node.destroy_node()
+        self.executor.shutdown()
+
+
 class ManagedNode(LifecycleNode):
     """A bench node as a ROS 2 managed (lifecycle) node.
 
@@ -239,8 +308,14 @@ class ManagedNode(LifecycleNode):
     error then ends the node with the reason).
     """
 
+    #: parameter services and the node's requests in a thread of their own (RequestThread)
+    request_thread = False
+
     def __init__(self, name: str, **kwargs) -> None:
+        if self.request_thread:
+            kwargs["start_parameter_services"] = False
         super().__init__(name, **kwargs)
+        self.requests = RequestThread(self) if self.request_thread else None
         self.running = False
         self.configured = False
         self.configure_error = ""
@@ -301,9 +376,17 @@ class ManagedNode(LifecycleNode):
         self.release()
         return super().on_shutdown(state)
 
+    def destroy_node(self) -> None:
+        if getattr(self, "requests", None) is not None:
+            self.requests.close()
+            self.requests = None
+        super().destroy_node()
+
     def release(self) -> None:
         """Destroy the publishers, subscriptions, timers, services configure created."""
         self.configured = False
+        if self.requests is not None:
+            self.requests.release()
         for kind, base in self._base.items():
             for entity in set(getattr(self, kind)) - base:
                 getattr(self, f"destroy_{kind[:-1]}")(entity)
