@@ -213,3 +213,67 @@ def test_recorder_stopping_at_until_sample_keeps_a_late_message(tmp_path):
     bag = open_bag(folder)
     assert [m.sample for m in bag.iter_topic("/amb/displacement")] == list(range(5))
     assert [m.sample for m in bag.iter_topic("/amb/currents")] == [4]
+
+
+def descendants(pid: int) -> list[int]:
+    """Process ids below ``pid`` (Linux /proc)."""
+    from pathlib import Path
+
+    found = []
+    for task in Path(f"/proc/{pid}/task").glob("*"):
+        for child in (task / "children").read_text().split():
+            found += [int(child), *descendants(int(child))]
+    return found
+
+
+def test_killed_recorder_leaves_the_run_json_with_the_failure(tmp_path):
+    """``amb run --record`` with its recorder killed (SIGKILL) mid-run: the plant completes
+    every sample, and amb run prints its JSON with the recorder named in ``failures``, exit
+    code 1."""
+    import json
+    import os
+    from pathlib import Path
+
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.experimental import EventsExecutor
+
+    from amb_interfaces.msg import PlantState
+    from amb_plant import ros_io
+
+    domain = random.randint(101, 200)
+    run = subprocess.Popen(["amb", "run", "rigid_seed000", "--duration", "0.3", "--impulse",
+                            "x_a=0.01", "--domain-id", str(domain), "--record",
+                            str(tmp_path / "bag"), "--json"], stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True, env=graph_environment(domain))
+    context = Context()
+    rclpy.init(context=context, domain_id=domain)
+    executor = EventsExecutor(context=context)
+    samples: list[int] = []
+    try:
+        probe = rclpy.create_node("state_probe", context=context)
+        probe.create_subscription(PlantState, ros_io.TOPIC_STATE,
+                                  lambda m: samples.append(m.sample), ros_io.BENCH_QOS)
+        executor.add_node(probe)
+        deadline = time.monotonic() + 120
+        while max(samples, default=-1) < 500 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        assert max(samples, default=-1) >= 500, "the run did not start"
+        recorders = [pid for pid in descendants(run.pid)
+                     if b"recorder_node" in Path(f"/proc/{pid}/cmdline").read_bytes()]
+        assert len(recorders) == 1
+        killed_at = max(samples)
+        os.kill(recorders[0], signal.SIGKILL)
+        out, err = run.communicate(timeout=240)
+    finally:
+        if run.poll() is None:
+            run.kill()
+            run.wait()
+        executor.shutdown()
+        context.try_shutdown()
+    print(f"recorder killed at sample {killed_at}; exit {run.returncode}; {err[-1500:]}")
+    assert run.returncode == 1
+    summary = json.loads(out.strip().splitlines()[-1])
+    assert summary["samples"] == 3001 and summary["stable"]  # 0.3 s at 1e-4 s, from 0
+    assert summary["failures"] == ["recorder_node exited with code -9"]
+    assert "amb run: recorder_node exited with code -9" in err

@@ -258,12 +258,15 @@ def cmd_run(args: argparse.Namespace, config) -> int:
                    if run.wall_time > 0 else None)
     summary["controllers"] = controller_changes(run.controller_status)
     summary["scheduled_refused"] = run.scheduled_refused
+    summary["failures"] = run.failures  # e.g. the recorder died: the run itself is complete
     if args.json:
         print(json.dumps(summary))
     else:
         print_summary(summary)
     bag_commands.report_recording(args, run.logs)
-    return 0
+    for failure in run.failures:
+        print(f"amb run: {failure}", file=sys.stderr)
+    return 1 if run.failures else 0
 
 
 def cmd_switch(args: argparse.Namespace) -> int:

@@ -56,6 +56,7 @@ class GraphRun:
     logs: dict[str, str] = field(default_factory=dict)
     controller_status: list[tuple[int, str]] = field(default_factory=list)  # (sample, active)
     scheduled_refused: list[dict] = field(default_factory=list)  # controller_node diagnostics
+    failures: list[str] = field(default_factory=list)  # what failed after the loop completed
 
 
 COLLECTOR = "amb_run_collector"  # node names the plant waits for (plant_node state_readers)
@@ -234,7 +235,9 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
     called with the executor and the collector node once the run is in, while the nodes
     still run (e.g. to read their parameters).
 
-    ``record``: bag folder; the recorder runs as a fourth process (amb_bench.bag).
+    ``record``: bag folder; the recorder runs as a fourth process (amb_bench.bag).  A
+    recorder that fails once the loop has completed does not void the run: it is named in
+    ``GraphRun.failures``.
 
     ``extra_parameters``: more parameters per node name, e.g. a scenario's
     (``amb_bench.scenario.Scenario.node_parameters``).
@@ -279,9 +282,10 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
             nodes_only = {k: v for k, v in children.items() if k != "recorder_node"}
             spin_until_complete(executor, collector, last_sample, nodes_only, timeout,
                                 need_currents=mode == "lockstep")
+            failures = []  # the loop completed: what fails from here is reported beside it
             if record is not None and (problem := wait_for_recorder(
                     children.get("recorder_node"))):
-                raise GraphError(problem)
+                failures.append(problem)
             trajectory = collector.trajectory(config, last_sample,
                                               hold_missing_currents=mode == "realtime")
             if final_diagnostics:
@@ -304,7 +308,7 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
         raise GraphError(f"{failure}{tails}")
     return GraphRun(trajectory, wall, domain_id, rig_namespace(namespace),
                     {name: values for name, (_, values) in collector.diagnostics.items()},
-                    logs, collector.controller_status, collector.scheduled_refused)
+                    logs, collector.controller_status, collector.scheduled_refused, failures)
 
 
 def bring_up(executor: EventsExecutor, collector: Node, names: Sequence[str],

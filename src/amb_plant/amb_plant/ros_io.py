@@ -274,6 +274,10 @@ class RequestThread:
                 self.executor.spin_once(timeout_sec=0.1)
             except ExternalShutdownException:
                 return
+            except Exception:
+                if self._stop.is_set() or not self.node.context.ok():
+                    return  # closing: the node or the context went away under the spin
+                raise
 
     def create_service(self, *args, **kwargs):
         return self.node.create_service(*args, **kwargs)
