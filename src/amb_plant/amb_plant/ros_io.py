@@ -325,11 +325,15 @@ class ManagedNode(LifecycleNode):
         self.configure_error = ""
         self._base = {kind: set(getattr(self, kind)) for kind in ENTITIES}
         self.add_on_set_parameters_callback(self._on_parameters)
-        if declare(self, "autostart", True, "configure and activate at start (false: wait "
-                   "for the lifecycle transitions, ~/change_state)", read_only=True):
-            if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
-                raise ValueError(self.configure_error)
-            self.trigger_activate()
+        try:
+            if declare(self, "autostart", True, "configure and activate at start (false: "
+                       "wait for the lifecycle transitions, ~/change_state)", read_only=True):
+                if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+                    raise ValueError(self.configure_error)
+                self.trigger_activate()
+        except BaseException:  # no node to destroy later: its request thread ends here
+            self.close_requests()
+            raise
 
     def configure_node(self) -> None:
         """Load, validate, build; create publishers, subscriptions, timers (raise on error)."""
@@ -380,10 +384,14 @@ class ManagedNode(LifecycleNode):
         self.release()
         return super().on_shutdown(state)
 
-    def destroy_node(self) -> None:
+    def close_requests(self) -> None:
+        """End the request thread and its helper node."""
         if getattr(self, "requests", None) is not None:
             self.requests.close()
             self.requests = None
+
+    def destroy_node(self) -> None:
+        self.close_requests()
         super().destroy_node()
 
     def release(self) -> None:
