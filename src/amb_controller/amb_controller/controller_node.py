@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import math
+import threading
 import time
 
 import numpy as np
@@ -108,7 +109,7 @@ class ControllerNode(ros_io.ManagedNode):
         self.requests_refused: dict[str, int] = {}
         self.scheduled_refused: list[dict] = []  # {sample, controller, message} per refusal
         self._announce = False  # a scheduled switch: status after the sample it computed
-        self._switching_by_service = False
+        self._showing: set[int] = set()  # threads showing a switch's parameters
         self.pub = self.create_publisher(CoilCurrents, ros_io.TOPIC_CURRENTS, ros_io.BENCH_QOS)
         self._source = own_claim(self, self.pub.topic_name)  # name#gid (command_source)
         # excitation d added to the control error, published on /amb/excitation
@@ -340,17 +341,17 @@ class ControllerNode(ros_io.ManagedNode):
                 name=key, value=ros_parameters.to_parameter(field, value)))
             for key, field in self.fields.items()
             if switchable(key) and (value := ros_parameters.config_value(config, key)) is not None]
-        self._switching_by_service = True
+        self._showing.add(threading.get_ident())  # its own set is no switch request
         try:
             self.set_parameters(values)
         finally:
-            self._switching_by_service = False
+            self._showing.discard(threading.get_ident())
 
     def on_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         """``controller`` and the switchable config keys: one strict switch (as the service,
         refused with the reason; nothing changes then); ``status_period`` takes effect at
         once; every other parameter is read-only."""
-        if self._switching_by_service:
+        if threading.get_ident() in self._showing:
             return SetParametersResult(successful=True)
         name, changes = self.host.name, {}
         for parameter in parameters:
