@@ -194,7 +194,8 @@ def test_a_stalled_sample_callback_trips_the_watchdog_within_its_time(plugin_pat
           f"{delays[stalled + 1]:.3f} s, when the callback returned")
     assert dog.timeout < delays[stalled] <= dog.timeout + 0.2
     assert np.array_equal(trajectory.currents[stalled], dog.safe_current)
-    assert sorted(delays, key=delays.get)[-2:] == [stalled, stalled + 1]
+    # the callback was really held: the next sample waited for the rest of the 1.5 s
+    assert delays[stalled + 1] >= 1.5 - delays[stalled] - 0.05
     assert "computing sample 299 for more than 0.25 s (stalled)" in graph.logs["controller_node"]
     assert np.all(np.isfinite(trajectory.state)) and not np.any(trajectory.touchdown)
     assert np.max(np.abs(trajectory.bearing_position[-200:])) < 1e-4
