@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from plugin_distribution import write_distribution
 
 pytestmark = pytest.mark.graph
 
@@ -53,18 +54,13 @@ class StallingPD(DecentralizedPD):
 @pytest.fixture
 def plugin_path(tmp_path, monkeypatch) -> None:
     """The plug-in on PYTHONPATH of the node processes started from here."""
-    (tmp_path / "amb_slow_plugin.py").write_text(PLUGIN)
-    info = tmp_path / "amb_slow_plugin-0.1.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: amb-slow-plugin\n"
-                                   "Version: 0.1\n")
-    (info / "entry_points.txt").write_text("[amb_controller.controllers]\n"
-                                           "slow_pd = amb_slow_plugin:SlowPD\n"
-                                           "stalling_pd = amb_slow_plugin:StallingPD\n")
+    folder = write_distribution(tmp_path, "amb_slow_plugin", PLUGIN, {
+        "amb_controller.controllers": {"slow_pd": "amb_slow_plugin:SlowPD",
+                                       "stalling_pd": "amb_slow_plugin:StallingPD"}})
     import os
 
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join(
-        p for p in [str(tmp_path), os.environ.get("PYTHONPATH")] if p))
+        p for p in [folder, os.environ.get("PYTHONPATH")] if p))
 
 
 class Graph:

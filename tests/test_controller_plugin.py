@@ -23,6 +23,7 @@ import textwrap
 
 import numpy as np
 import pytest
+from plugin_distribution import write_distribution
 
 pytestmark = pytest.mark.graph
 
@@ -149,18 +150,12 @@ def run_probe(extra_path: str | None, probe: str = PROBE) -> subprocess.Complete
 def test_controller_of_another_package_is_one_class_and_one_entry_point(tmp_path):
     from amb_plant.config import load_config
 
-    (tmp_path / "amb_test_plugin.py").write_text(PLUGIN)
-    info = tmp_path / "amb_test_plugin-0.1.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: amb-test-plugin\n"
-                                   "Version: 0.1\n")
-    (info / "entry_points.txt").write_text("[amb_controller.controllers]\n"
-                                           "stiff_pd = amb_test_plugin:StiffPD\n"
-                                           "static_pd = amb_test_plugin:StaticPD\n"
-                                           "bare = amb_test_plugin:Bare\n"
-                                           "broken_pd = amb_no_such_module:PD\n"
-                                           "[amb_plant.config_keys]\n"
-                                           "amb_test_plugin = amb_test_plugin:KEYS\n")
+    write_distribution(tmp_path, "amb_test_plugin", PLUGIN, {
+        "amb_controller.controllers": {"stiff_pd": "amb_test_plugin:StiffPD",
+                                       "static_pd": "amb_test_plugin:StaticPD",
+                                       "bare": "amb_test_plugin:Bare",
+                                       "broken_pd": "amb_no_such_module:PD"},
+        "amb_plant.config_keys": {"amb_test_plugin": "amb_test_plugin:KEYS"}})
     result = run_probe(str(tmp_path))
     assert result.returncode == 0, result.stderr[-3000:]
     got = json.loads(result.stdout.strip().splitlines()[-1])

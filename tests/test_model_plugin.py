@@ -18,6 +18,7 @@ import sys
 
 import numpy as np
 import pytest
+from plugin_distribution import write_distribution
 
 from amb_plant.spectra import same_spectrum
 
@@ -78,13 +79,8 @@ def amb(args: list[str], extra_path: str | None, timeout: float = 300
 
 
 def plugin(tmp_path) -> tuple[str, str]:
-    (tmp_path / "amb_test_model.py").write_text(PLUGIN)
-    info = tmp_path / "amb_test_model-0.1.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: amb-test-model\n"
-                                   "Version: 0.1\n")
-    (info / "entry_points.txt").write_text("[amb_plant.models]\n"
-                                           "point_masses = amb_test_model:PointMasses\n")
+    write_distribution(tmp_path, "amb_test_model", PLUGIN,
+                       {"amb_plant.models": {"point_masses": "amb_test_model:PointMasses"}})
     config = tmp_path / "point_masses.yaml"
     config.write_text(CONFIG)
     return str(tmp_path), str(config)
