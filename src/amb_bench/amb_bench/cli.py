@@ -262,12 +262,15 @@ def cmd_run(args: argparse.Namespace, config) -> int:
     if args.mode == "realtime" and run.timing is None:
         print("amb run: the plant's closing /diagnostics (answer timing) did not arrive",
               file=sys.stderr)
+    summary["failures"] = run.failures  # e.g. the recorder died: the run itself is complete
     if args.json:
         print(json.dumps(summary))
     else:
         print_summary(summary)
     bag_commands.report_recording(args, run.logs)
-    return 0
+    for failure in run.failures:
+        print(f"amb run: {failure}", file=sys.stderr)
+    return 1 if run.failures else 0
 
 
 def cmd_switch(args: argparse.Namespace) -> int:

@@ -61,6 +61,7 @@ class GraphRun:
     scheduled_refused: list[dict] = field(default_factory=list)  # controller_node diagnostics
     timing: dict[str, float | int | None] | None = None  # realtime: closing_timing
     ignored: dict[str, int] = field(default_factory=dict)  # foreign messages per topic
+    failures: list[str] = field(default_factory=list)  # what failed after the loop completed
 
 
 COLLECTOR = "amb_run_collector"  # node names the plant waits for (plant_node state_readers)
@@ -270,7 +271,9 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
     called with the executor and the collector node once the run is in, while the nodes
     still run (e.g. to read their parameters).
 
-    ``record``: bag folder; the recorder runs as a fourth process (amb_bench.bag).
+    ``record``: bag folder; the recorder runs as a fourth process (amb_bench.bag).  A
+    recorder that fails once the loop has completed does not void the run: it is named in
+    ``GraphRun.failures``.
 
     ``extra_parameters``: more parameters per node name, e.g. a scenario's
     (``amb_bench.scenario.Scenario.node_parameters``).
@@ -325,9 +328,10 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
             nodes_only = {k: v for k, v in children.items() if k != "recorder_node"}
             spin_until_complete(executor, collector, last_sample, nodes_only, timeout,
                                 need_currents=mode == "lockstep")
+            failures = []  # the loop completed: what fails from here is reported beside it
             if record is not None and (problem := wait_for_recorder(
                     children.get("recorder_node"))):
-                raise GraphError(problem)
+                failures.append(problem)
             trajectory = collector.trajectory(config, last_sample,
                                               hold_missing_currents=mode == "realtime")
             timing = closing_timing(executor, collector, last_sample) \
@@ -353,7 +357,7 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
     return GraphRun(trajectory, wall, domain_id, rig_namespace(namespace),
                     {name: values for name, (_, values) in collector.diagnostics.items()},
                     logs, collector.controller_status, collector.scheduled_refused, timing,
-                    collector.ignored)
+                    collector.ignored, failures)
 
 
 def bring_up(executor: EventsExecutor, collector: Node, names: Sequence[str],

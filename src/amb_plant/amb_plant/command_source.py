@@ -288,6 +288,10 @@ class SourceCheck:
                          f"second source (taking {self.active or '(anonymous)'})")
         return False
 
+    def silent_for(self, now: float) -> float | None:
+        """[s] since the applied source was last heard; None before any was applied."""
+        return None if self.active is None else now - self.last_heard
+
     @property
     def conflict(self) -> bool:
         """Another source has published (ever: the history)."""
@@ -362,3 +366,11 @@ def own_claim(node: Any, topic: str) -> str | None:
         if fully_qualified(info) == name:
             return claim(name, info.endpoint_gid)
     return None
+
+
+def watchdog_time(config: Any) -> float:
+    """[s] wall time after which a silent peer of the loop is lost: ``watchdog.periods``
+    sample periods, at least ``watchdog.min_timeout`` (the controller's watchdog, and the
+    plant's check of its command source)."""
+    w = config.section("watchdog")
+    return max(w["periods"] * config.sample_time, w["min_timeout"])
