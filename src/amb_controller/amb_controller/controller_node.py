@@ -93,7 +93,8 @@ class ControllerNode(ros_io.ManagedNode):
         self.fields = {key: field for key, field in schema().items()
                        if self.has_parameter(key)}
         self.rejections = ros_io.RejectionLog(self)
-        self.last_answer: CoilCurrents | None = None
+        self.last_answer = None  # the CoilCurrents of the last answer (decoded form)
+        self.last_answer_data = b""  # and its bytes
         self.status = ControllerStatus(active_controller=self.host.name, input_topic=self.topic)
         self.duplicates = 0
         self.saturated_samples = 0
@@ -102,6 +103,7 @@ class ControllerNode(ros_io.ManagedNode):
         self._announce = False  # a scheduled switch: status after the sample it computed
         self._switching_by_service = False
         self.pub = self.create_publisher(CoilCurrents, ros_io.TOPIC_CURRENTS, ros_io.BENCH_QOS)
+        self.currents_out = ros_io.CurrentsOut(self.pub)
         self._source = own_claim(self, self.pub.topic_name)  # name#gid (command_source)
         # excitation d added to the control error, published on /amb/excitation
         self.excitation = build_excitation(config, self.axes)
@@ -109,11 +111,15 @@ class ControllerNode(ros_io.ManagedNode):
             Displacement, TOPIC_EXCITATION, ros_io.BENCH_QOS) if self.excitation else None
         self.excitation_source = ros_io.OwnClaim(self, self.pub_excitation) \
             if self.excitation else None
+        self.excitation_out = ros_io.DisplacementOut(self.pub_excitation, self.axes) \
+            if self.excitation else None
         self.pub_status = self.create_publisher(
             ControllerStatus, ros_io.TOPIC_CONTROLLER_STATUS, 10)
         self.pub_diag = self.create_publisher(
             ros_io.DiagnosticArray, ros_io.TOPIC_DIAGNOSTICS, 10)
-        self.create_subscription(Displacement, self.topic, self.on_displacement, ros_io.BENCH_QOS)
+        self.decode = ros_io.displacement_codec(self.axes).decode
+        self.create_subscription(Displacement, self.topic, self.on_displacement, ros_io.BENCH_QOS,
+                                 raw=True)
         self.create_service(SelectController, ros_io.SERVICE_SELECT_CONTROLLER, self.on_select)
         duration = ros_io.declare(
             self, "duration", 0.0, "sim seconds [s] of the run (0: until stopped); after its "
@@ -151,7 +157,7 @@ class ControllerNode(ros_io.ManagedNode):
             self.host.hold(self.host.last_current)
             self.get_logger().info(f"activated: {self.host.name} takes the rotor up")
 
-    def land(self, msg: Displacement, position: np.ndarray, velocity) -> None:
+    def land(self, msg, position: np.ndarray, velocity) -> None:
         """One landing sample: the ramped current, no controller update."""
         first, start = self.landing
         if first is None:
@@ -161,13 +167,21 @@ class ControllerNode(ros_io.ManagedNode):
         fraction = max(0.0, 1.0 - elapsed / self.landing_time) if self.landing_time > 0 else 0.0
         currents = start * fraction
         self.host.observe(position, velocity, currents)
-        self.last_answer = ros_io.currents_msg(msg.sample, msg.header.stamp, BEARING_AXES,
-                                               currents, self.source)
-        self.pub.publish(self.last_answer)
+        self.answer(msg, currents)
+
+    def answer(self, msg, currents: np.ndarray) -> None:
+        """Publish the currents answering the decoded displacement ``msg``."""
+        sec, nanosec = msg.header.stamp
+        self.last_answer_data = self.currents_out(msg.sample, sec, nanosec, currents,
+                                                  self.source)
+        self.last_answer = ros_io.CURRENTS.value(msg.header, msg.sample, BEARING_AXES,
+                                                 currents, self.currents_out.source)
 
     # --- samples ------------------------------------------------------------------------
-    def on_displacement(self, msg: Displacement) -> None:
+    def on_displacement(self, data: bytes) -> None:
+        """One measurement (CDR bytes, decoded by amb_plant.wire), answered with currents."""
         try:
+            msg = self.decode(data)
             position, velocity = ros_io.read_displacement(msg, self.axes)
             kind = self.sequencer.classify(msg.sample)
         except InputRejected as error:
@@ -176,7 +190,7 @@ class ControllerNode(ros_io.ManagedNode):
             return
         if kind == "duplicate" and self.last_answer is not None:
             self.duplicates += 1
-            self.pub.publish(self.last_answer)
+            self.pub.publish(self.last_answer_data)
             return
         if not self.running:
             if self.landing is not None:
@@ -187,31 +201,31 @@ class ControllerNode(ros_io.ManagedNode):
         self.host.sample = msg.sample  # the interlock's rotor speed (speed_ramp.*)
         while self.schedule and self.schedule[0][0] <= msg.sample:
             self.scheduled_switch(*self.schedule.pop(0))
+        stamp = msg.header.stamp
         if self.excitation is not None:  # the controller sees y - d, i.e. the error d - y
             d = self.excitation.value(msg.sample)
             position = position - d
-            self.pub_excitation.publish(ros_io.displacement_msg(
-                msg.sample, msg.header.stamp, self.axes, d, None, str(self.excitation_source)))
+            self.excitation_out(msg.sample, stamp.sec, stamp.nanosec, d, None,
+                                str(self.excitation_source))
         try:
             output = self.host.update(position, velocity)
         except InputRejected as error:  # e.g. no velocities for an estimator that needs them
             self.rejections.reject(self.topic, error)
             self.status.rejected = self.rejections.total
             return
-        self.last_answer = ros_io.currents_msg(msg.sample, msg.header.stamp, BEARING_AXES,
-                                               output.currents, self.source)
-        self.pub.publish(self.last_answer)
+        self.answer(msg, output.currents)
         if self.last_sample is not None and msg.sample >= self.last_sample and not self.done:
             self.done = True
             self.get_logger().info(f"run complete at sample {msg.sample}: idle")
         self.saturated_samples += output.saturated
-        self.status.header.stamp = msg.header.stamp
-        self.status.sample = msg.sample
-        self.status.saturated = output.saturated
-        self.status.processed += 1
+        status = self.status
+        status.header.stamp.sec, status.header.stamp.nanosec = stamp
+        status.sample = msg.sample
+        status.saturated = output.saturated
+        status.processed += 1
         if msg.sample % self.status_every == 0 or output.saturated or self._announce:
             self._announce = False
-            self.pub_status.publish(self.status)
+            self.pub_status.publish(status)
 
     # --- watchdog -----------------------------------------------------------------------
     def watch(self) -> None:

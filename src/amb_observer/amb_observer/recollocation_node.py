@@ -15,7 +15,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
 
-from amb_interfaces.msg import CoilCurrents, Displacement
+from amb_interfaces.msg import Displacement
 from amb_observer.recollocation import build_recollocation
 from amb_plant import ros_io
 from amb_plant.lti import BEARING_AXES
@@ -38,7 +38,7 @@ class RecollocationNode(ros_io.ManagedNode):
         self.recollocation = build_recollocation(self.config)
         self.currents = np.zeros(len(BEARING_AXES))  # observer input u, last heard
         self.currents_sample = -1
-        self.pending: Displacement | None = None
+        self.pending = None  # a decoded Displacement held for its input u
         self.wait_for_currents = ros_io.declare(
             self, "wait_for_currents", True,
             "observer in lockstep: hold sample k until the currents of sample k-1 are heard")
@@ -50,10 +50,12 @@ class RecollocationNode(ros_io.ManagedNode):
         self.processed = 0
         self.pub = self.create_publisher(Displacement, ros_io.TOPIC_COLLOCATED, ros_io.BENCH_QOS)
         self.source = ros_io.OwnClaim(self, self.pub)
+        self.out = ros_io.DisplacementOut(self.pub, self.recollocation.output_axes)
+        self.decode = ros_io.displacement_codec(self.recollocation.input_axes).decode
         self.pub_diag = self.create_publisher(
             ros_io.DiagnosticArray, ros_io.TOPIC_DIAGNOSTICS, 10)
         self.create_subscription(Displacement, ros_io.TOPIC_DISPLACEMENT, self.on_displacement,
-                                 ros_io.BENCH_QOS)
+                                 ros_io.BENCH_QOS, raw=True)
         self.currents_input = ros_io.CurrentsInput(  # the static mapping needs no input u
             self, self.config, self.on_currents, self.rejections,
             "the controller node whose currents the observer uses",
@@ -71,7 +73,17 @@ class RecollocationNode(ros_io.ManagedNode):
                 self.wait_for_currents = parameter.value
         return SetParametersResult(successful=True)
 
-    def on_displacement(self, msg: Displacement) -> None:
+    def on_displacement(self, data: bytes) -> None:
+        """One measurement as CDR bytes (decoded by amb_plant.wire)."""
+        try:
+            msg = self.decode(data)
+        except InputRejected as error:
+            self.rejections.reject(ros_io.TOPIC_DISPLACEMENT, error)
+            return
+        self.recollocate(msg)
+
+    def recollocate(self, msg) -> None:
+        """One decoded measurement -> the bearing-plane displacements of its sample."""
         if not self.running:
             return
         if (self.recollocation.dynamic and self.wait_for_currents
@@ -84,14 +96,14 @@ class RecollocationNode(ros_io.ManagedNode):
             self.rejections.reject(ros_io.TOPIC_DISPLACEMENT, error)
             return
         z, dz = self.recollocation.apply(position, velocity, self.currents)
-        self.pub.publish(ros_io.displacement_msg(
-            msg.sample, msg.header.stamp, self.recollocation.output_axes, z, dz,
-            str(self.source)))
+        sec, nanosec = msg.header.stamp
+        self.out(msg.sample, sec, nanosec, z, dz, str(self.source))
         self.processed += 1
         if msg.sample == self.last_sample:
             self.get_logger().info(f"run complete at sample {msg.sample}: idle")
 
-    def on_currents(self, msg: CoilCurrents) -> None:
+    def on_currents(self, msg) -> None:
+        """Decoded CoilCurrents (ros_io.CurrentsInput: the command source's, checked)."""
         currents = self.currents_input.read(msg, BEARING_AXES)
         if currents is None or not self.running:
             return  # rejected, or not the plant's command source (counted either way)
@@ -99,7 +111,7 @@ class RecollocationNode(ros_io.ManagedNode):
         self.currents_sample = msg.sample
         if self.pending is not None and self.pending.sample == msg.sample + 1:
             pending, self.pending = self.pending, None
-            self.on_displacement(pending)
+            self.recollocate(pending)
 
     def publish_diagnostics(self) -> None:
         level = ros_io.WARN if self.rejections.total or self.command_source.conflict \

@@ -18,7 +18,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from amb_interfaces.msg import CoilCurrents, PlantState
+from amb_interfaces.msg import PlantState
 from amb_plant import ros_io
 from amb_plant.lti import BEARING_AXES, SENSOR_AXES
 from amb_plant.simulator import PlantDiverged, PlantSimulator
@@ -131,6 +131,9 @@ class PlantNode(ros_io.ManagedNode):
         self.pub_state = self.create_publisher(PlantState, ros_io.TOPIC_STATE, ros_io.BENCH_QOS)
         self.displacement_source = ros_io.OwnClaim(self, self.pub_displacement)
         self.state_source = ros_io.OwnClaim(self, self.pub_state)
+        self.displacement_out = ros_io.DisplacementOut(self.pub_displacement, SENSOR_AXES)
+        self.state_out = ros_io.StateOut(self.pub_state, self.coordinates)
+        self.velocity_measured = self.config.sensors.velocity
         self.pub_clock = self.create_publisher(ClockMsg, ros_io.TOPIC_CLOCK, 10)
         self.pub_diag = self.create_publisher(
             ros_io.DiagnosticArray, ros_io.TOPIC_DIAGNOSTICS, 10)
@@ -228,7 +231,8 @@ class PlantNode(ros_io.ManagedNode):
         elif self.answered < 0 and now - self.sent_at > 0.1:
             self.publish_sample()  # start-up: a late-joining hop may have missed sample 0
 
-    def on_currents(self, msg: CoilCurrents) -> None:
+    def on_currents(self, msg) -> None:
+        """Decoded CoilCurrents (ros_io.CurrentsInput: the command source's, checked)."""
         currents = self.currents_input.read(msg, BEARING_AXES)
         if currents is None or not self.running:
             return
@@ -284,17 +288,17 @@ class PlantNode(ros_io.ManagedNode):
     # --- output ---------------------------------------------------------------------------
     def publish_sample(self) -> None:
         """Sensor signals first (the lockstep critical path), then truth state and /clock."""
-        k = self.sim.sample
-        stamp = ros_io.stamp(k, self.dt_ns)
-        velocity = self.sim.sensor_velocities() if self.config.sensors.velocity else None
-        self.pub_displacement.publish(ros_io.displacement_msg(
-            k, stamp, SENSOR_AXES, self.sim.sensor_positions(), velocity,
-            str(self.displacement_source)))
+        sim = self.sim
+        k = sim.sample
+        sec, nanosec = divmod(k * self.dt_ns, 1_000_000_000)
+        self.displacement_out(k, sec, nanosec, sim.sensor_positions(),
+                              sim.sensor_velocities() if self.velocity_measured else None,
+                              str(self.displacement_source))
         self.sent_at = time.monotonic()
         if self.pub_state.get_subscription_count() > 0:  # nobody to tell: skip building it
-            self.publish_state(stamp)
+            self.publish_state(sec, nanosec)
         if k % self.clock_every == 0:
-            self.pub_clock.publish(ClockMsg(clock=stamp))
+            self.pub_clock.publish(ClockMsg(clock=Time(sec=sec, nanosec=nanosec)))
         if k == 0:
             self.started_at = self.sent_at
         if self.last_samples is not None and k >= self.last_samples:
@@ -306,14 +310,10 @@ class PlantNode(ros_io.ManagedNode):
                 f"{self.late_samples} late samples, {self.lockstep_timeouts} lockstep timeouts")
             self.publish_diagnostics()  # the closing counts at once
 
-    def publish_state(self, stamp: Time) -> None:
+    def publish_state(self, sec: int, nanosec: int) -> None:
         sim = self.sim
-        state = PlantState(sample=sim.sample, coordinates=self.coordinates, q=sim.q.tolist(),
-                           dq=sim.dq.tolist(), rotor_speed=sim.speed, touchdown=sim.touchdown,
-                           touchdown_events=sim.touchdown_events,
-                           source=str(self.state_source))
-        state.header.stamp = stamp
-        self.pub_state.publish(state)
+        self.state_out(sim.sample, sec, nanosec, sim.q, sim.dq, sim.speed, sim.touchdown,
+                       sim.touchdown_events, str(self.state_source))
 
     def publish_diagnostics(self) -> None:
         diverged = self.sim.diverged

@@ -25,8 +25,8 @@ from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from amb_interfaces.msg import CoilCurrents, Displacement
-from amb_plant import ros_parameters
+from amb_interfaces.msg import CoilCurrents, Displacement, PlantState
+from amb_plant import ros_parameters, wire
 from amb_plant.command_source import (
     DEFAULT_NODE,
     CommandSource,
@@ -35,6 +35,7 @@ from amb_plant.command_source import (
     qualified,
 )
 from amb_plant.config import BenchConfig, load_config
+from amb_plant.lti import BEARING_AXES
 from amb_plant.validation import InputRejected, check_axis_signal, check_vector
 
 # Relative names: a node's namespace (``--ros-args -r __ns:=/rig2``) moves the whole rig.
@@ -121,7 +122,8 @@ def displacement_msg(sample: int, time: Time, axes: Sequence[str], position: np.
     """``source``: the publisher's identity (amb_plant.command_source)."""
     msg = Displacement()
     msg.source = source
-    msg.header.stamp = time
+    msg.header.stamp = time if isinstance(time, Time) else Time(sec=time.sec,
+                                                                nanosec=time.nanosec)
     msg.sample = sample
     msg.axes = list(axes)
     msg.position = position.tolist()
@@ -131,7 +133,8 @@ def displacement_msg(sample: int, time: Time, axes: Sequence[str], position: np.
 
 def read_displacement(msg: Displacement,
                       axes: Sequence[str]) -> tuple[np.ndarray, np.ndarray | None]:
-    """Checked (position, velocity or None) of a Displacement message; raises InputRejected."""
+    """Checked (position, velocity or None) of a Displacement message or its decoded bytes
+    (``displacement_codec``); raises InputRejected."""
     position = check_axis_signal(msg.axes, msg.position, axes, "displacement.position")
     if len(msg.velocity) == 0:
         return position, None
@@ -142,12 +145,93 @@ def currents_msg(sample: int, time: Time, axes: Sequence[str],
                  currents: np.ndarray, source: str = "") -> CoilCurrents:
     """``source``: the publisher's command-source identity (amb_plant.command_source)."""
     msg = CoilCurrents()
-    msg.header.stamp = time
+    msg.header.stamp = time if isinstance(time, Time) else Time(sec=time.sec,
+                                                                nanosec=time.nanosec)
     msg.source = source
     msg.sample = sample
     msg.axes = list(axes)
     msg.current = currents.tolist()
     return msg
+
+
+# --- the per-sample fast path: CDR bytes in and out (amb_plant.wire) ----------------------
+DISPLACEMENT = wire.Codec(Displacement)
+CURRENTS = wire.Codec(CoilCurrents)
+STATE = wire.Codec(PlantState)
+#: the fields a sample rewrites in every per-sample message
+SAMPLE_FIELDS = ("header.stamp.sec", "header.stamp.nanosec", "sample")
+
+
+def displacement_codec(axes: Sequence[str]) -> wire.Codec:
+    """Decodes the Displacement bytes of a raw subscription; the node's ``axes`` compared
+    as one block of bytes (other axes decoded, for read_displacement to reject)."""
+    return wire.Codec(Displacement, expect={"axes": tuple(axes)})
+
+
+class DisplacementOut:
+    """One publisher's Displacement messages as bytes: axis names, array lengths and source
+    encoded once (wire.Frame), again only when the source or the velocity length changes."""
+
+    def __init__(self, publisher, axes: Sequence[str]) -> None:
+        self.publisher, self.axes = publisher, tuple(axes)
+        self.source: str | None = None
+        self.velocities = 0
+        self.frame: wire.Frame | None = None
+
+    def __call__(self, sample: int, sec: int, nanosec: int, position: np.ndarray,
+                 velocity: np.ndarray | None, source: str) -> bytes:
+        """Publish sample ``sample`` (stamp ``sec``, ``nanosec``); its bytes."""
+        velocity = () if velocity is None else velocity
+        if source != self.source or len(velocity) != self.velocities:
+            self.source, self.velocities = source, len(velocity)
+            zeros = (0.0,) * len(self.axes)
+            self.frame = wire.Frame(DISPLACEMENT, DISPLACEMENT.make(
+                axes=self.axes, position=zeros, velocity=zeros[:len(velocity)], source=source),
+                SAMPLE_FIELDS + ("position", "velocity"))
+        data = self.frame.pack(sec, nanosec, sample, position, velocity)
+        self.publisher.publish(data)
+        return data
+
+
+class CurrentsOut:
+    """One publisher's CoilCurrents messages as bytes (as DisplacementOut)."""
+
+    def __init__(self, publisher, axes: Sequence[str] = BEARING_AXES) -> None:
+        self.publisher, self.axes = publisher, tuple(axes)
+        self.source: str | None = None
+        self.frame: wire.Frame | None = None
+
+    def __call__(self, sample: int, sec: int, nanosec: int, currents: np.ndarray,
+                 source: str) -> bytes:
+        if source != self.source:
+            self.source = source
+            self.frame = wire.Frame(CURRENTS, CURRENTS.make(
+                axes=self.axes, current=(0.0,) * len(self.axes), source=source),
+                SAMPLE_FIELDS + ("current",))
+        data = self.frame.pack(sec, nanosec, sample, currents)
+        self.publisher.publish(data)
+        return data
+
+
+class StateOut:
+    """One publisher's PlantState messages as bytes (as DisplacementOut)."""
+
+    def __init__(self, publisher, coordinates: Sequence[str]) -> None:
+        self.publisher, self.coordinates = publisher, tuple(coordinates)
+        self.source: str | None = None
+        self.frame: wire.Frame | None = None
+
+    def __call__(self, sample: int, sec: int, nanosec: int, q: np.ndarray, dq: np.ndarray,
+                 rotor_speed: float, touchdown: bool, touchdown_events: int,
+                 source: str) -> None:
+        if source != self.source:
+            self.source = source
+            zeros = (0.0,) * len(self.coordinates)
+            self.frame = wire.Frame(STATE, STATE.make(
+                coordinates=self.coordinates, q=zeros, dq=zeros, source=source),
+                SAMPLE_FIELDS + ("q", "dq", "rotor_speed", "touchdown", "touchdown_events"))
+        self.publisher.publish(self.frame.pack(sec, nanosec, sample, q, dq, rotor_speed,
+                                               touchdown, touchdown_events))
 
 
 class OwnClaim:
@@ -186,7 +270,9 @@ class CurrentsInput:
 
     ``source`` (amb_plant.command_source.CommandSource, parameter ``command_source.node``)
     decides among the topic's publishers, ``publishers`` lists them from the graph; a
-    malformed message is rejected into ``rejections``.  ``subscribe=False``: the parameter
+    malformed message is rejected into ``rejections``.  The subscription takes the CDR
+    bytes (``raw``); ``callback`` gets them decoded (amb_plant.wire), bytes that are no
+    CoilCurrents are rejected (reason ``decode``).  ``subscribe=False``: the parameter
     and the (idle) source only, for a node that needs no currents in its present mode.
     """
 
@@ -194,6 +280,8 @@ class CurrentsInput:
                  node_description: str, log_ignored: bool = False,
                  subscribe: bool = True) -> None:
         self.node, self.rejections, self.log_ignored = node, rejections, log_ignored
+        self.callback = callback
+        self.decode = wire.Codec(CoilCurrents, expect={"axes": BEARING_AXES}).decode
         self.source = CommandSource(
             config.section("command_source")["release_after"],
             qualified(declare(node, "command_source.node", DEFAULT_NODE, node_description,
@@ -201,10 +289,18 @@ class CurrentsInput:
         if not subscribe:
             return
         self.subscription = node.create_subscription(
-            CoilCurrents, TOPIC_CURRENTS, callback, BENCH_QOS)
+            CoilCurrents, TOPIC_CURRENTS, self.on_bytes, BENCH_QOS, raw=True)
         self.publishers = PublisherNodes(
             self.subscription.get_publisher_count,
             lambda: node.get_publishers_info_by_topic(self.subscription.topic_name))
+
+    def on_bytes(self, data: bytes) -> None:
+        try:
+            msg = self.decode(data)
+        except InputRejected as error:
+            self.rejections.reject(TOPIC_CURRENTS, error)
+            return
+        self.callback(msg)
 
     def read(self, msg: CoilCurrents, axes: Sequence[str]) -> np.ndarray | None:
         """The message's currents, or None (rejected, or not from the command source)."""
