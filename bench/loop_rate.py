@@ -6,13 +6,16 @@ plant, three hops a step; rate as the plant measures it, nothing else in the gra
 a ping-pong between two processes (two hops), and loops/s of a lean ring of three relay
 processes (three hops, no work), all with the same message (Displacement, 4 axes with
 positions and velocities) and the same executor as the nodes (rclpy's EventsExecutor),
-measured in the same run, and their ratios.  Target: loop / ping-pong >= 0.6.
+measured in the same run, and their ratios.
 
 The raw ring is the lean ring with relays that pass the serialized bytes on (``raw=True``:
 no conversion to and from Python messages): the fastest any three-process loop of rclpy
 can go here, so ``raw ring / ping-pong`` bounds what the bench loop can reach.  The work
 ring's relays do the least a bench node must: read positions and velocities out of the CDR
 bytes (numpy views at their offsets), check them finite, two 4x4 products, write the bytes.
+Target: bench loop / work ring >= 0.85 in the same round.  Beside the rates: CPU time
+(utime + stime of /proc/<pid>/stat) per sample of each bench node and per loop of each
+relay.
 
     python bench/loop_rate.py [--steps 3000] [--round-trips 3000]
 """
@@ -93,9 +96,20 @@ def relay(domain_id: int, source: str, target: str, mode: str = "lean") -> None:
         pass
 
 
+CLOCK_TICK = os.sysconf("SC_CLK_TCK")
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time [s] of process ``pid`` so far (/proc/<pid>/stat)."""
+    with open(f"/proc/{pid}/stat") as stat:
+        fields = stat.read().rpartition(")")[2].split()
+    return (int(fields[11]) + int(fields[12])) / CLOCK_TICK  # utime, stime: fields 14, 15
+
+
 def relay_ring(processes: int, round_trips: int, domain_id: int,
-               mode: str = "lean") -> tuple[float, float]:
-    """Loops per second and median loop time [s] through a ring of ``processes`` processes.
+               mode: str = "lean") -> tuple[float, float, float]:
+    """Loops per second, median loop time [s] and CPU time per loop [s] of a relay (the
+    mean over the relays) through a ring of ``processes`` processes.
 
     This process publishes on /bench/t0; processes - 1 relay processes pass each message on
     (/bench/t0 -> /bench/t1 -> ...), and the last topic comes back here.  Two processes is
@@ -127,6 +141,7 @@ def relay_ring(processes: int, round_trips: int, domain_id: int,
                 executor.spin_once(timeout_sec=1.0)
         gc.freeze()  # this process has imported the bench too: same treatment as the nodes
         times = []
+        cpu_start = [cpu_seconds(child.pid) for child in children]
         start = time.perf_counter()
         for k in range(round_trips):
             sent = time.perf_counter()
@@ -135,6 +150,8 @@ def relay_ring(processes: int, round_trips: int, domain_id: int,
                 executor.spin_once(timeout_sec=1.0)
             times.append(time.perf_counter() - sent)
         elapsed = time.perf_counter() - start
+        cpu = statistics.mean(cpu_seconds(child.pid) - begin
+                              for child, begin in zip(children, cpu_start, strict=True))
     finally:
         for child in children:
             child.send_signal(signal.SIGINT)
@@ -145,7 +162,7 @@ def relay_ring(processes: int, round_trips: int, domain_id: int,
                 child.kill()
         node.destroy_node()
         context.try_shutdown()
-    return round_trips / elapsed, statistics.median(times)
+    return round_trips / elapsed, statistics.median(times), cpu / round_trips
 
 
 def closed_loop(steps: int, domain_id: int) -> float:
@@ -159,10 +176,17 @@ def closed_loop(steps: int, domain_id: int) -> float:
 RUN_COMPLETE = re.compile(r"run complete at sample (\d+) .* after ([0-9.]+) s wall")
 
 
-def bare_loop(steps: int, domain_id: int, timeout: float = 600.0) -> float:
-    """Steps/s of the three node processes alone, as the plant measures it (no collector).
+NODES = ("plant_node", "recollocation_node", "controller_node")
+
+
+def bare_loop(steps: int, domain_id: int,
+              timeout: float = 600.0) -> tuple[float, dict[str, float]]:
+    """Steps/s of the three node processes alone, as the plant measures it (no collector),
+    and each node's CPU time per sample [s] over the run.
 
     The plant publishes every sample on /amb/state as in ``amb run``; nothing reads it.
+    CPU times are polled every 10 ms; the run's start is its end less the wall time the
+    plant reports (the nodes idle for the plant's start delay before it).
     """
     config = load_config("rigid_seed000")
     params = node_parameters(config, [], steps * config.sample_time, {"x_a": 0.01}, "lockstep")
@@ -171,14 +195,22 @@ def bare_loop(steps: int, domain_id: int, timeout: float = 600.0) -> float:
         children = start_processes(params, Path(tmp), domain_id)
         log = Path(tmp) / "plant_node.log"
         deadline = time.monotonic() + timeout
+        polled: list[tuple[float, dict[str, float]]] = []
         try:
             while not (match := RUN_COMPLETE.search(log.read_text(errors="replace"))):
                 if time.monotonic() > deadline or children["plant_node"].poll() is not None:
                     raise RuntimeError("bare loop did not complete:\n" + log.read_text())
-                time.sleep(0.05)
+                polled.append((time.monotonic(), {name: cpu_seconds(children[name].pid)
+                                                  for name in NODES}))
+                time.sleep(0.01)
+            end = {name: cpu_seconds(children[name].pid) for name in NODES}
+            started = time.monotonic() - float(match.group(2))
         finally:
             stop_processes(children, Path(tmp))
-    return int(match.group(1)) / float(match.group(2))
+    samples = int(match.group(1))
+    begin = next((cpu for at, cpu in reversed(polled) if at <= started), polled[0][1])
+    return samples / float(match.group(2)), {name: (end[name] - begin[name]) / samples
+                                             for name in NODES}
 
 
 def main() -> None:
@@ -193,26 +225,29 @@ def main() -> None:
     args = parser.parse_args()
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     domain = 201 + isolated_domain_id() % 25  # away from the tests' 101-200 and amb run's 1-100
-    rows = []
+    rows, cpus = [], []
     for r in range(args.rounds):
-        rate_pp, median_pp = relay_ring(2, args.round_trips, domain)
-        rate_ring, median_ring = relay_ring(3, args.round_trips, domain + 1)
-        rate_raw, _ = relay_ring(3, args.round_trips, domain + 4, mode="raw")
-        rate_work, _ = relay_ring(3, args.round_trips, domain + 5, mode="work")
-        rate_loop = bare_loop(args.steps, domain + 2)
+        rate_pp, median_pp, _ = relay_ring(2, args.round_trips, domain)
+        rate_ring, median_ring, cpu_lean = relay_ring(3, args.round_trips, domain + 1)
+        rate_raw, _, cpu_raw = relay_ring(3, args.round_trips, domain + 4, mode="raw")
+        rate_work, _, cpu_work = relay_ring(3, args.round_trips, domain + 5, mode="work")
+        rate_loop, cpu_nodes = bare_loop(args.steps, domain + 2)
         rows.append((rate_pp, rate_ring, rate_loop, rate_raw, rate_work))
+        cpus.append({"lean relay": cpu_lean, "raw relay": cpu_raw, "work relay": cpu_work,
+                     **cpu_nodes})
         print(f"round {r + 1}: ping-pong {rate_pp:6.0f} round trips/s (median {median_pp * 1e6:.0f}"
               f" us), lean ring {rate_ring:6.0f} loops/s (median {median_ring * 1e6:.0f} us), "
               f"raw ring {rate_raw:6.0f}, work ring {rate_work:6.0f} loops/s, bench loop "
-              f"{rate_loop:6.0f} steps/s: loop / ping-pong {rate_loop / rate_pp:.2f}")
+              f"{rate_loop:6.0f} steps/s: loop / work ring {rate_loop / rate_work:.2f}, "
+              f"loop / ping-pong {rate_loop / rate_pp:.2f}; CPU us per sample: "
+              + ", ".join(f"{name} {cpu * 1e6:.0f}" for name, cpu in cpus[-1].items()))
     rate_run = closed_loop(args.steps, domain + 3)
     rate_pp, rate_ring, rate_loop, rate_raw, rate_work = (statistics.median(c)
                                                           for c in zip(*rows, strict=True))
 
-    def ratio_of(index: int) -> float:
-        return statistics.median(row[index] / row[0] for row in rows)
+    def ratio_of(index: int, to: int = 0) -> float:
+        return statistics.median(row[index] / row[to] for row in rows)
 
-    ratio = ratio_of(2)
     print(f"median of {args.rounds} interleaved rounds:")
     print(f"ping-pong (2 processes, 2 hops):          {rate_pp:8.0f} round trips/s")
     print(f"lean relay ring (3 processes, 3 hops):    {rate_ring:8.0f} loops/s")
@@ -220,13 +255,16 @@ def main() -> None:
     print(f"work ring (3 processes, least node work): {rate_work:8.0f} loops/s")
     print(f"lockstep bench loop (3 processes, 3 hops): {rate_loop:7.0f} steps/s")
     print(f"amb run (3 processes + collector):        {rate_run:8.0f} steps/s (one run)")
-    print(f"ratio loop / ping-pong:                   {ratio:8.2f} (target >= 0.6)")
+    print(f"ratio loop / work ring:                   {ratio_of(2, 4):8.2f} (target >= 0.85)")
+    print(f"ratio loop / ping-pong:                   {ratio_of(2):8.2f}")
     print(f"ratio lean ring / ping-pong:              {ratio_of(1):8.2f}")
     print(f"ratio raw ring / ping-pong (the bound):   {ratio_of(3):8.2f}")
     print(f"ratio work ring / ping-pong:              {ratio_of(4):8.2f}")
-    print(f"ratio loop / lean ring:                   "
-          f"{statistics.median(row[2] / row[1] for row in rows):8.2f}")
+    print(f"ratio loop / lean ring:                   {ratio_of(2, 1):8.2f}")
     print(f"ratio amb run / ping-pong:                {rate_run / rate_pp:8.2f}")
+    print("CPU per sample (median of the rounds; a relay: the mean of its ring's two):")
+    for name in cpus[0]:
+        print(f"  {name + ':':<40} {statistics.median(c[name] for c in cpus) * 1e6:6.0f} us")
 
 
 if __name__ == "__main__":
