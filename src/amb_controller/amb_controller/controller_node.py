@@ -103,7 +103,8 @@ class ControllerNode(ros_io.ManagedNode):
         self.fields = {key: field for key, field in schema().items()
                        if self.has_parameter(key)}
         self.rejections = ros_io.RejectionLog(self)
-        self.last_answer: CoilCurrents | None = None
+        self.last_answer = None  # the CoilCurrents of the last answer (decoded form)
+        self.last_answer_data = b""  # and its bytes
         self.status = ControllerStatus(active_controller=self.host.name, input_topic=self.topic)
         self.duplicates = 0
         self.saturated_samples = 0
@@ -113,11 +114,15 @@ class ControllerNode(ros_io.ManagedNode):
         self._showing: set[int] = set()  # threads showing a switch's parameters
         self.pub = self.create_publisher(CoilCurrents, ros_io.TOPIC_CURRENTS, ros_io.BENCH_QOS)
         self.source = ros_io.OwnClaim(self, self.pub)  # name#gid[#MAC] (command_source)
+        self.currents_out = ros_io.CurrentsOut(self.pub, self.source)
         # excitation d added to the control error, published on /amb/excitation
         self.excitation = build_excitation(config, self.axes)
         self.pub_excitation = self.create_publisher(
             Displacement, TOPIC_EXCITATION, ros_io.BENCH_QOS) if self.excitation else None
         self.excitation_source = ros_io.OwnClaim(self, self.pub_excitation) \
+            if self.excitation else None
+        self.excitation_out = ros_io.DisplacementOut(self.pub_excitation, self.axes,
+                                                     self.excitation_source) \
             if self.excitation else None
         self.pub_status = self.create_publisher(
             ControllerStatus, ros_io.TOPIC_CONTROLLER_STATUS, 10)
@@ -125,7 +130,7 @@ class ControllerNode(ros_io.ManagedNode):
             ros_io.DiagnosticArray, ros_io.TOPIC_DIAGNOSTICS, 10)
         self.measurement_input = ros_io.MeasurementInput(  # the plant's or recollocation's only
             self, self.config, self.topic, self.on_sample, self.rejections,
-            "recollocation_node" if self.input == "collocated" else "plant_node")
+            "recollocation_node" if self.input == "collocated" else "plant_node", self.axes)
         self.stall_monitor = StallMonitor(self.watchdog.timeout, self.on_stall)
         self.stall_monitor.start(f"{self.get_name()} stall monitor")
         self.requests.create_service(SelectController, ros_io.SERVICE_SELECT_CONTROLLER,
@@ -166,7 +171,7 @@ class ControllerNode(ros_io.ManagedNode):
             self.host.hold(self.host.last_current)
             self.get_logger().info(f"activated: {self.host.name} takes the rotor up")
 
-    def land(self, msg: Displacement, position: np.ndarray, velocity) -> None:
+    def land(self, msg, position: np.ndarray, velocity) -> None:
         """One landing sample: the ramped current, no controller update."""
         first, start = self.landing
         if first is None:
@@ -176,9 +181,14 @@ class ControllerNode(ros_io.ManagedNode):
         fraction = max(0.0, 1.0 - elapsed / self.landing_time) if self.landing_time > 0 else 0.0
         currents = start * fraction
         self.host.observe(position, velocity, currents)
-        self.last_answer = ros_io.currents_msg(msg.sample, msg.header.stamp, BEARING_AXES,
-                                               currents, self.source)
-        self.pub.publish(self.last_answer)
+        self.answer(msg, currents)
+
+    def answer(self, msg, currents: np.ndarray) -> None:
+        """Publish the currents answering the decoded displacement ``msg``."""
+        sec, nanosec = msg.header.stamp
+        self.last_answer_data = self.currents_out(msg.sample, sec, nanosec, currents)
+        self.last_answer = ros_io.CURRENTS.value(msg.header, msg.sample, BEARING_AXES,
+                                                 currents, self.currents_out.source)
 
     def release(self) -> None:
         if getattr(self, "stall_monitor", None) is not None:
@@ -187,7 +197,7 @@ class ControllerNode(ros_io.ManagedNode):
         super().release()
 
     # --- samples ------------------------------------------------------------------------
-    def on_sample(self, msg: Displacement) -> None:
+    def on_sample(self, msg) -> None:
         """One measurement, with the heartbeat the stall monitor watches around it."""
         self.stall_monitor.begin(msg)
         try:
@@ -195,7 +205,7 @@ class ControllerNode(ros_io.ManagedNode):
         finally:
             self.stall_monitor.end()
 
-    def on_displacement(self, msg: Displacement) -> None:
+    def on_displacement(self, msg) -> None:
         measured = self.measurement_input.read(msg, self.axes)  # source, content, range
         if measured is None:
             self.status.rejected = self.rejections.total
@@ -209,7 +219,7 @@ class ControllerNode(ros_io.ManagedNode):
             return
         if kind == "duplicate" and self.last_answer is not None:
             self.duplicates += 1
-            self.pub.publish(self.last_answer)
+            self.pub.publish(self.last_answer_data)
             return
         if not self.running:
             if self.landing is not None:
@@ -220,31 +230,30 @@ class ControllerNode(ros_io.ManagedNode):
         self.host.sample = msg.sample  # the interlock's rotor speed (speed_ramp.*)
         while self.schedule and self.schedule[0][0] <= msg.sample:
             self.scheduled_switch(*self.schedule.pop(0))
+        stamp = msg.header.stamp
         if self.excitation is not None:  # the controller sees y - d, i.e. the error d - y
             d = self.excitation.value(msg.sample)
             position = position - d
-            self.pub_excitation.publish(ros_io.displacement_msg(
-                msg.sample, msg.header.stamp, self.axes, d, None, self.excitation_source))
+            self.excitation_out(msg.sample, stamp.sec, stamp.nanosec, d, None)
         try:
             output = self.host.update(position, velocity)
         except InputRejected as error:  # e.g. no velocities for an estimator that needs them
             self.rejections.reject(self.topic, error)
             self.status.rejected = self.rejections.total
             return
-        self.last_answer = ros_io.currents_msg(msg.sample, msg.header.stamp, BEARING_AXES,
-                                               output.currents, self.source)
-        self.pub.publish(self.last_answer)
+        self.answer(msg, output.currents)
         if self.last_sample is not None and msg.sample >= self.last_sample and not self.done:
             self.done = True
             self.get_logger().info(f"run complete at sample {msg.sample}: idle")
         self.saturated_samples += output.saturated
-        self.status.header.stamp = msg.header.stamp
-        self.status.sample = msg.sample
-        self.status.saturated = output.saturated
-        self.status.processed += 1
+        status = self.status
+        status.header.stamp.sec, status.header.stamp.nanosec = stamp
+        status.sample = msg.sample
+        status.saturated = output.saturated
+        status.processed += 1
         if msg.sample % self.status_every == 0 or output.saturated or self._announce:
             self._announce = False
-            self.pub_status.publish(self.status)
+            self.pub_status.publish(status)
 
     # --- watchdog -----------------------------------------------------------------------
     def watch(self) -> None:

@@ -16,7 +16,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
 
-from amb_interfaces.msg import CoilCurrents, Displacement
+from amb_interfaces.msg import Displacement
 from amb_observer.recollocation import build_recollocation
 from amb_plant import ros_io
 from amb_plant.lti import BEARING_AXES
@@ -38,7 +38,7 @@ class RecollocationNode(ros_io.ManagedNode):
         self.recollocation = build_recollocation(self.config)
         self.currents = np.zeros(len(BEARING_AXES))  # observer input u, last heard
         self.currents_sample = -1
-        self.pending: tuple[Displacement, np.ndarray, np.ndarray | None] | None = None
+        self.pending: tuple[object, np.ndarray, np.ndarray | None] | None = None
         self.wait_for_currents = ros_io.declare(
             self, "wait_for_currents", True,
             "observer in lockstep: hold sample k until the currents of sample k-1 are heard")
@@ -50,11 +50,12 @@ class RecollocationNode(ros_io.ManagedNode):
         self.processed = 0
         self.pub = self.create_publisher(Displacement, ros_io.TOPIC_COLLOCATED, ros_io.BENCH_QOS)
         self.source = ros_io.OwnClaim(self, self.pub)
+        self.out = ros_io.DisplacementOut(self.pub, self.recollocation.output_axes, self.source)
         self.pub_diag = self.create_publisher(
             ros_io.DiagnosticArray, ros_io.TOPIC_DIAGNOSTICS, 10)
         self.measurement_input = ros_io.MeasurementInput(
             self, self.config, ros_io.TOPIC_DISPLACEMENT, self.on_displacement,
-            self.rejections, "plant_node")
+            self.rejections, "plant_node", self.recollocation.input_axes)
         self.currents_input = ros_io.CurrentsInput(  # the static mapping needs no input u
             self, self.config, self.on_currents, self.rejections,
             "the controller node whose currents the observer uses",
@@ -72,28 +73,30 @@ class RecollocationNode(ros_io.ManagedNode):
                 self.wait_for_currents = parameter.value
         return SetParametersResult(successful=True)
 
-    def on_displacement(self, msg: Displacement) -> None:
+    def on_displacement(self, msg) -> None:
+        """One decoded measurement (ros_io.MeasurementInput) -> the bearing-plane
+        displacements of its sample."""
         if not self.running:
             return
         measured = self.measurement_input.read(msg, self.recollocation.input_axes)
         if measured is not None:  # else rejected, or not the plant's (counted either way)
             self.process(msg, *measured)
 
-    def process(self, msg: Displacement, position: np.ndarray, velocity) -> None:
+    def process(self, msg, position: np.ndarray, velocity) -> None:
         """One accepted measurement: held for its input u (observer), or recollocated."""
         if (self.recollocation.dynamic and self.wait_for_currents
                 and msg.sample > 0 and self.currents_sample != msg.sample - 1):
             self.pending = (msg, position, velocity)  # its input u (currents of k-1) is late
             return
         z, dz = self.recollocation.apply(position, velocity, self.currents)
-        self.pub.publish(ros_io.displacement_msg(
-            msg.sample, msg.header.stamp, self.recollocation.output_axes, z, dz,
-            self.source))
+        sec, nanosec = msg.header.stamp
+        self.out(msg.sample, sec, nanosec, z, dz)
         self.processed += 1
         if msg.sample == self.last_sample:
             self.get_logger().info(f"run complete at sample {msg.sample}: idle")
 
-    def on_currents(self, msg: CoilCurrents) -> None:
+    def on_currents(self, msg) -> None:
+        """Decoded CoilCurrents (ros_io.CurrentsInput: the command source's, checked)."""
         currents = self.currents_input.read(msg, BEARING_AXES)
         if currents is None or not self.running:
             return  # rejected, or not the plant's command source (counted either way)

@@ -23,7 +23,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from amb_interfaces.msg import CoilCurrents, PlantState
+from amb_interfaces.msg import PlantState
 from amb_plant import ros_io
 from amb_plant.command_source import watchdog_time
 from amb_plant.lti import BEARING_AXES
@@ -144,6 +144,10 @@ class PlantNode(ros_io.ManagedNode):
         self.pub_state = self.create_publisher(PlantState, ros_io.TOPIC_STATE, ros_io.BENCH_QOS)
         self.displacement_source = ros_io.OwnClaim(self, self.pub_displacement)
         self.state_source = ros_io.OwnClaim(self, self.pub_state)
+        self.displacement_out = ros_io.DisplacementOut(
+            self.pub_displacement, self.config.sensor_axes, self.displacement_source)
+        self.state_out = ros_io.StateOut(self.pub_state, self.coordinates, self.state_source)
+        self.velocity_measured = self.config.sensors.velocity
         self.pub_clock = self.create_publisher(ClockMsg, ros_io.TOPIC_CLOCK, 10)
         self.pub_diag = self.create_publisher(
             ros_io.DiagnosticArray, ros_io.TOPIC_DIAGNOSTICS, 10)
@@ -254,7 +258,8 @@ class PlantNode(ros_io.ManagedNode):
             # controller whose sequencer is ahead resynchronizes on the re-sent samples
             self.publish_sample()
 
-    def on_currents(self, msg: CoilCurrents) -> None:
+    def on_currents(self, msg) -> None:
+        """Decoded CoilCurrents (ros_io.CurrentsInput: the command source's, checked)."""
         currents = self.currents_input.read(msg, BEARING_AXES)
         if currents is None or not self.running:
             return
@@ -336,17 +341,16 @@ class PlantNode(ros_io.ManagedNode):
     # --- output ---------------------------------------------------------------------------
     def publish_sample(self) -> None:
         """Sensor signals first (the lockstep critical path), then truth state and /clock."""
-        k = self.sim.sample
-        stamp = ros_io.stamp(k, self.dt_ns)
-        velocity = self.sim.sensor_velocities() if self.config.sensors.velocity else None
-        self.pub_displacement.publish(ros_io.displacement_msg(
-            k, stamp, self.config.sensor_axes, self.sim.sensor_positions(), velocity,
-            self.displacement_source))
+        sim = self.sim
+        k = sim.sample
+        sec, nanosec = divmod(k * self.dt_ns, 1_000_000_000)
+        self.displacement_out(k, sec, nanosec, sim.sensor_positions(),
+                              sim.sensor_velocities() if self.velocity_measured else None)
         self.sent_at = time.monotonic()
         if self.pub_state.get_subscription_count() > 0:  # nobody to tell: skip building it
-            self.publish_state(stamp)
+            self.publish_state(sec, nanosec)
         if k % self.clock_every == 0:
-            self.pub_clock.publish(ClockMsg(clock=stamp))
+            self.pub_clock.publish(ClockMsg(clock=Time(sec=sec, nanosec=nanosec)))
         if k == 0:
             self.started_at = self.sent_at
         if self.last_samples is not None and k >= self.last_samples:
@@ -358,14 +362,10 @@ class PlantNode(ros_io.ManagedNode):
                 f"{self.late_samples} late samples, {self.lockstep_timeouts} lockstep timeouts")
             self.publish_diagnostics()  # the closing counts at once
 
-    def publish_state(self, stamp: Time) -> None:
+    def publish_state(self, sec: int, nanosec: int) -> None:
         sim = self.sim
-        state = PlantState(sample=sim.sample, coordinates=self.coordinates, q=sim.q.tolist(),
-                           dq=sim.dq.tolist(), rotor_speed=sim.speed, touchdown=sim.touchdown,
-                           touchdown_events=sim.touchdown_events)
-        state.header.stamp = stamp
-        state.source = self.state_source.sign(sim.sample, lambda: ros_io.state_payload(state))
-        self.pub_state.publish(state)
+        self.state_out(sim.sample, sec, nanosec, sim.q, sim.dq, sim.speed, sim.touchdown,
+                       sim.touchdown_events)
 
     def watch_command_source(self) -> None:
         """A command source silent for the watchdog time while the run goes on is lost:

@@ -27,10 +27,11 @@ from rclpy.parameter_service import ParameterService
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from amb_interfaces.msg import CoilCurrents, Displacement
-from amb_plant import ros_parameters
+from amb_interfaces.msg import CoilCurrents, Displacement, PlantState
+from amb_plant import ros_parameters, wire
 from amb_plant.command_source import (
     DEFAULT_NODE,
+    MAC_BYTES,
     PublisherNodes,
     RigKey,
     SourceCheck,
@@ -39,6 +40,7 @@ from amb_plant.command_source import (
     signed_payload,
 )
 from amb_plant.config import BenchConfig, load_config
+from amb_plant.lti import BEARING_AXES
 from amb_plant.validation import (
     InputRejected,
     PlausibleLimits,
@@ -129,7 +131,8 @@ def displacement_msg(sample: int, time: Time, axes: Sequence[str], position: np.
                      velocity: np.ndarray | None, source: OwnClaim | str = "") -> Displacement:
     """``source``: the publisher's identity (amb_plant.command_source; an OwnClaim signs)."""
     msg = Displacement()
-    msg.header.stamp = time
+    msg.header.stamp = time if isinstance(time, Time) else Time(sec=time.sec,
+                                                                nanosec=time.nanosec)
     msg.sample = sample
     msg.axes = list(axes)
     msg.position = position.tolist()
@@ -156,7 +159,8 @@ def state_payload(msg) -> bytes:
 
 def read_displacement(msg: Displacement,
                       axes: Sequence[str]) -> tuple[np.ndarray, np.ndarray | None]:
-    """Checked (position, velocity or None) of a Displacement message; raises InputRejected."""
+    """Checked (position, velocity or None) of a Displacement message or its decoded bytes
+    (``CheckedInput``); raises InputRejected."""
     position = check_axis_signal(msg.axes, msg.position, axes, "displacement.position")
     if len(msg.velocity) == 0:
         return position, None
@@ -168,13 +172,140 @@ def currents_msg(sample: int, time: Time, axes: Sequence[str],
     """``source``: the publisher's command-source identity (amb_plant.command_source; an
     OwnClaim signs)."""
     msg = CoilCurrents()
-    msg.header.stamp = time
+    msg.header.stamp = time if isinstance(time, Time) else Time(sec=time.sec,
+                                                                nanosec=time.nanosec)
     msg.sample = sample
     msg.axes = list(axes)
     msg.current = currents.tolist()
     msg.source = source if isinstance(source, str) else source.sign(
         sample, lambda: signed_payload(msg.current))
     return msg
+
+
+# --- the per-sample fast path: CDR bytes in and out (amb_plant.wire) ----------------------
+DISPLACEMENT = wire.Codec(Displacement)
+CURRENTS = wire.Codec(CoilCurrents)
+STATE = wire.Codec(PlantState)
+#: the fields a sample rewrites in every per-sample message
+SAMPLE_FIELDS = ("header.stamp.sec", "header.stamp.nanosec", "sample")
+
+
+class SampleOut:
+    """One publisher's per-sample messages as bytes (wire.Frame): the fixed fields (names,
+    array lengths, the claim) encoded once, again only when the claim or a length changes;
+    per sample the stamp, the index and the values are rewritten in place and, under a rig
+    key, the MAC in the field ``source`` (its length is fixed)."""
+
+    variable: tuple[str, ...] = ()  # the value fields, in the order of ``__call__``
+
+    def __init__(self, publisher, claim: OwnClaim) -> None:
+        self.publisher, self.claim = publisher, claim
+        self.layout: tuple | None = None  # (claim, lengths) of the frame
+        self.frame: wire.Frame | None = None
+        self.mac_at = 0  # offset of the MAC in the frame
+        self.source = ""  # the field ``source`` of the last message
+
+    def template(self, source: str, lengths: tuple[int, ...]):
+        """The message with zero values, ``source`` and the arrays' ``lengths``."""
+        raise NotImplementedError
+
+    def payload(self, *values) -> bytes:
+        """The bytes the MAC covers (the readers' ``*_payload`` of the decoded message)."""
+        raise NotImplementedError
+
+    def send(self, lengths: tuple[int, ...], sample: int, sec: int, nanosec: int,
+             *values) -> bytes:
+        """Publish one sample; its bytes."""
+        claim, key = str(self.claim), self.claim.key
+        if (claim, lengths) != self.layout:
+            self.build(claim, lengths)
+        frame = self.frame
+        frame.fill(sec, nanosec, sample, *values)
+        if key is not None:
+            identity = claim or "#"
+            mac = key.mac(identity, sample, self.payload(*values))
+            frame.buffer[self.mac_at:self.mac_at + len(mac)] = mac.encode()
+            self.source = f"{identity}#{mac}"
+        data = bytes(frame.buffer)
+        self.publisher.publish(data)
+        return data
+
+    def build(self, claim: str, lengths: tuple[int, ...]) -> None:
+        placeholder = "0" * 2 * MAC_BYTES
+        key = self.claim.key
+        source = claim if key is None else f"{claim or '#'}#{placeholder}"
+        self.layout, self.source = (claim, lengths), source
+        self.frame = wire.Frame(self.codec, self.template(source, lengths),
+                                SAMPLE_FIELDS + self.variable)
+        if key is not None:
+            self.mac_at = bytes(self.frame.buffer).rfind(placeholder.encode())
+
+
+class DisplacementOut(SampleOut):
+    """A publisher's Displacement messages (position, velocity or None)."""
+
+    codec = DISPLACEMENT
+    variable = ("position", "velocity")
+
+    def __init__(self, publisher, axes: Sequence[str], claim: OwnClaim) -> None:
+        super().__init__(publisher, claim)
+        self.axes = tuple(axes)
+
+    def __call__(self, sample: int, sec: int, nanosec: int, position: np.ndarray,
+                 velocity: np.ndarray | None) -> bytes:
+        velocity = () if velocity is None else velocity
+        return self.send((len(velocity),), sample, sec, nanosec, position, velocity)
+
+    def template(self, source: str, lengths: tuple[int, ...]):
+        zeros = (0.0,) * len(self.axes)
+        return self.codec.make(axes=self.axes, position=zeros, velocity=zeros[:lengths[0]],
+                               source=source)
+
+    def payload(self, position, velocity) -> bytes:
+        return signed_payload(position, velocity)
+
+
+class CurrentsOut(SampleOut):
+    """A publisher's CoilCurrents messages."""
+
+    codec = CURRENTS
+    variable = ("current",)
+
+    def __init__(self, publisher, claim: OwnClaim, axes: Sequence[str] = BEARING_AXES) -> None:
+        super().__init__(publisher, claim)
+        self.axes = tuple(axes)
+
+    def __call__(self, sample: int, sec: int, nanosec: int, currents: np.ndarray) -> bytes:
+        return self.send((), sample, sec, nanosec, currents)
+
+    def template(self, source: str, lengths: tuple[int, ...]):
+        return self.codec.make(axes=self.axes, current=(0.0,) * len(self.axes), source=source)
+
+    def payload(self, currents) -> bytes:
+        return signed_payload(currents)
+
+
+class StateOut(SampleOut):
+    """A publisher's PlantState messages."""
+
+    codec = STATE
+    variable = ("q", "dq", "rotor_speed", "touchdown", "touchdown_events")
+
+    def __init__(self, publisher, coordinates: Sequence[str], claim: OwnClaim) -> None:
+        super().__init__(publisher, claim)
+        self.coordinates = tuple(coordinates)
+
+    def __call__(self, sample: int, sec: int, nanosec: int, q: np.ndarray, dq: np.ndarray,
+                 rotor_speed: float, touchdown: bool, touchdown_events: int) -> bytes:
+        return self.send((), sample, sec, nanosec, q, dq, rotor_speed, touchdown,
+                         touchdown_events)
+
+    def template(self, source: str, lengths: tuple[int, ...]):
+        zeros = (0.0,) * len(self.coordinates)
+        return self.codec.make(coordinates=self.coordinates, q=zeros, dq=zeros, source=source)
+
+    def payload(self, q, dq, rotor_speed, touchdown, touchdown_events) -> bytes:
+        return signed_payload(q, dq, [rotor_speed, float(touchdown), float(touchdown_events)])
 
 
 class OwnClaim:
@@ -236,15 +367,28 @@ class CheckedInput:
 
     def __init__(self, node: Node, msg_type, topic: str, callback, check: SourceCheck,
                  payload: Callable[[object], bytes], log_ignored: bool = False,
-                 subscribe: bool = True) -> None:
+                 subscribe: bool = True, axes: Sequence[str] = ()) -> None:
         self.node, self.topic, self.check = node, topic, check
         self.payload, self.log_ignored = payload, log_ignored
+        self.callback = callback
+        self.decode = wire.Codec(msg_type, expect={"axes": tuple(axes)}).decode
         if not subscribe:
             return
-        self.subscription = node.create_subscription(msg_type, topic, callback, BENCH_QOS)
+        self.subscription = node.create_subscription(msg_type, topic, self.on_bytes,
+                                                     BENCH_QOS, raw=True)
         self.publishers = PublisherNodes(
             self.subscription.get_publisher_count,
             lambda: node.get_publishers_info_by_topic(self.subscription.topic_name))
+
+    def on_bytes(self, data: bytes) -> None:
+        """The subscription's CDR bytes, decoded (amb_plant.wire) for the callback; bytes
+        that are no such message are rejected (reason ``decode``)."""
+        try:
+            msg = self.decode(data)
+        except InputRejected as error:
+            self.rejections.reject(self.topic, error)
+            return
+        self.callback(msg)
 
     def accept(self, msg) -> bool:
         """The message comes from the expected publisher (graph claim; MAC with a key)."""
@@ -281,7 +425,7 @@ class CurrentsInput(CheckedInput):
         self.source = source_check(node, config, "command_source.node", DEFAULT_NODE,
                                    node_description)
         super().__init__(node, CoilCurrents, TOPIC_CURRENTS, callback, self.source,
-                         currents_payload, log_ignored, subscribe)
+                         currents_payload, log_ignored, subscribe, BEARING_AXES)
 
     def read(self, msg: CoilCurrents, axes: Sequence[str]) -> np.ndarray | None:
         """The message's currents, or None (rejected, or not from the command source)."""
@@ -300,14 +444,14 @@ class MeasurementInput(CheckedInput):
     ``measurement_source.node``), so a foreign sample index never reaches the sequencer."""
 
     def __init__(self, node: Node, config: BenchConfig, topic: str, callback,
-                 rejections: RejectionLog, expected: str) -> None:
+                 rejections: RejectionLog, expected: str, axes: Sequence[str]) -> None:
         self.rejections = rejections
         self.limits = PlausibleLimits.from_config(config)
         check = source_check(node, config, "measurement_source.node", expected,
                              f"the node whose {topic} the node takes (bare name: in this "
                              "node's namespace; empty: any node)")
         super().__init__(node, Displacement, topic, callback, check, displacement_payload,
-                         log_ignored=True)
+                         log_ignored=True, axes=axes)
 
     def read(self, msg: Displacement, axes: Sequence[str]
              ) -> tuple[np.ndarray, np.ndarray | None] | None:

@@ -4,7 +4,8 @@ A rejected input raises :class:`InputRejected` with a short ``reason`` code that
 nodes count per kind: ``nan`` (NaN or inf), ``length`` (wrong number of
 values), ``axes`` (unknown or misordered axis names), ``sample`` (stale,
 duplicate or absurd sample index), ``range`` (finite, but physically impossible:
-``PlausibleLimits``).
+``PlausibleLimits``), ``decode`` (bytes that are no message of the topic's type:
+``amb_plant.wire``).
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-REASONS = ("nan", "length", "axes", "sample", "range")
+REASONS = ("nan", "length", "axes", "sample", "range", "decode")
 
 #: positions are plausible up to this multiple of the larger of air gap and touchdown
 #: clearance: the sensor planes lie outside the bearing planes (a tilted rotor shows more
