@@ -367,11 +367,13 @@ class CheckedInput:
 
     def __init__(self, node: Node, msg_type, topic: str, callback, check: SourceCheck,
                  payload: Callable[[object], bytes], log_ignored: bool = False,
-                 subscribe: bool = True, axes: Sequence[str] = ()) -> None:
+                 subscribe: bool = True, axes: Sequence[str] = (),
+                 rejections: RejectionLog | None = None) -> None:
         self.node, self.topic, self.check = node, topic, check
         self.payload, self.log_ignored = payload, log_ignored
         self.callback = callback
-        self.decode = wire.Codec(msg_type, expect={"axes": tuple(axes)}).decode
+        self.rejections = rejections or RejectionLog(node)
+        self.decode = wire.Codec(msg_type, expect={"axes": tuple(axes)} if axes else {}).decode
         if not subscribe:
             return
         self.subscription = node.create_subscription(msg_type, topic, self.on_bytes,
@@ -420,12 +422,11 @@ class CurrentsInput(CheckedInput):
     def __init__(self, node: Node, config: BenchConfig, callback, rejections: RejectionLog,
                  node_description: str, log_ignored: bool = False,
                  subscribe: bool = True) -> None:
-        self.rejections = rejections
         self.limits = PlausibleLimits.from_config(config)
         self.source = source_check(node, config, "command_source.node", DEFAULT_NODE,
                                    node_description)
         super().__init__(node, CoilCurrents, TOPIC_CURRENTS, callback, self.source,
-                         currents_payload, log_ignored, subscribe, BEARING_AXES)
+                         currents_payload, log_ignored, subscribe, BEARING_AXES, rejections)
 
     def read(self, msg: CoilCurrents, axes: Sequence[str]) -> np.ndarray | None:
         """The message's currents, or None (rejected, or not from the command source)."""
@@ -445,13 +446,12 @@ class MeasurementInput(CheckedInput):
 
     def __init__(self, node: Node, config: BenchConfig, topic: str, callback,
                  rejections: RejectionLog, expected: str, axes: Sequence[str]) -> None:
-        self.rejections = rejections
         self.limits = PlausibleLimits.from_config(config)
         check = source_check(node, config, "measurement_source.node", expected,
                              f"the node whose {topic} the node takes (bare name: in this "
                              "node's namespace; empty: any node)")
         super().__init__(node, Displacement, topic, callback, check, displacement_payload,
-                         log_ignored=True, axes=axes)
+                         log_ignored=True, axes=axes, rejections=rejections)
 
     def read(self, msg: Displacement, axes: Sequence[str]
              ) -> tuple[np.ndarray, np.ndarray | None] | None:
