@@ -179,7 +179,8 @@ def test_plant_node_publishes_touchdown_on_amb_state(domain_id):
 
 @pytest.mark.graph
 def test_plant_node_stops_on_divergence_without_publishing_nan(domain_id):
-    """No rings, 1e3 A answers: plant_node catches PlantDiverged, reports ERROR on
+    """No rings, 1e3 A answers (plausible: ``bearings.current_limit`` raised to 1e3 A, which
+    the plant does not clip at): plant_node catches PlantDiverged, reports ERROR on
     /diagnostics (key ``diverged``), stops stepping and every published value stays finite."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -192,7 +193,8 @@ def test_plant_node_stops_on_divergence_without_publishing_nan(domain_id):
     with RosGraph(domain_id) as graph:
         context, executor = graph.context, graph.executor
         plant = PlantNode(context=context, parameter_overrides=[
-            Parameter("overrides", value=["touchdown.clearance=null"])])
+            Parameter("overrides", value=["touchdown.clearance=null",
+                                          "bearings.current_limit=1e3"])])
         probe = rclpy.create_node("probe", context=context)
         samples: list[Displacement] = []
         diagnostics: list[DiagnosticArray] = []
