@@ -59,3 +59,19 @@ def spin_until(executor, condition: Callable[[], bool], timeout: float = 10.0) -
     while not condition() and time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.02)
     return condition()
+
+
+def assert_same_trajectory(graph, library,
+                           names: tuple[str, ...] = ("state", "sensor_position", "currents")
+                           ) -> None:
+    """The node graph's trajectory equals the library simulation's, signal by signal, to
+    1e-9 of each signal's peak."""
+    import numpy as np
+
+    for name in names:
+        got, want = getattr(graph, name), getattr(library, name)
+        assert got.shape == want.shape
+        scale = np.max(np.abs(want))
+        error = np.max(np.abs(got - want))
+        print(f"{name}: max deviation {error:.3e} of scale {scale:.3e}")
+        assert error <= 1e-9 * scale

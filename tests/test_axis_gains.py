@@ -159,6 +159,8 @@ def test_per_axis_gains_as_ros_parameters():
 def test_node_graph_runs_the_per_axis_gains_of_the_library(domain_id):
     """Three processes with the gains as node parameters (a DOUBLE_ARRAY): the trajectory of
     the library simulation with the same per-axis gains."""
+    from ros_graph import assert_same_trajectory
+
     from amb_bench.graph import run_graph
 
     overrides = ["rotor.speed=0", "controller.k_p=[24000, 30000, 36000, 42000]"]
@@ -167,8 +169,5 @@ def test_node_graph_runs_the_per_axis_gains_of_the_library(domain_id):
     run = run_graph(config, overrides, 0.02, impulses, processes=True, domain_id=domain_id,
                     timeout=120)
     library = simulate(config, 0.02, impulses)
-    for name in ("state", "currents"):
-        got, want = getattr(run.trajectory, name), getattr(library, name)
-        assert got.shape == want.shape
-        assert np.max(np.abs(got - want)) <= 1e-9 * np.max(np.abs(want))
+    assert_same_trajectory(run.trajectory, library, ("state", "currents"))
     assert not np.allclose(library.currents[:, 0], library.currents[:, 2])

@@ -15,16 +15,6 @@ IMPULSE = {"x_a": 0.01, "y_b": -0.005}
 OVERRIDES = ["rotor.speed=1500"]
 
 
-def assert_same_trajectory(graph, library) -> None:
-    for name in ("state", "sensor_position", "currents"):
-        got, want = getattr(graph, name), getattr(library, name)
-        assert got.shape == want.shape
-        scale = np.max(np.abs(want))
-        error = np.max(np.abs(got - want))
-        print(f"{name}: max deviation {error:.3e} of scale {scale:.3e}")
-        assert error <= 1e-9 * scale
-
-
 @pytest.mark.parametrize("processes", [False, True], ids=["one_executor", "three_processes"])
 def test_graph_equals_library_simulation(processes, domain_id):
     from amb_plant.config import load_config
@@ -36,6 +26,8 @@ def test_graph_equals_library_simulation(processes, domain_id):
     steps = len(library.time) - 1
     print(f"{'processes' if processes else 'executor'}: {steps} steps in {run.wall_time:.2f} s "
           f"= {steps / run.wall_time:.0f} steps/s")
+    from ros_graph import assert_same_trajectory
+
     assert_same_trajectory(run.trajectory, library)
 
 
@@ -122,6 +114,8 @@ def test_observer_in_the_loop_stabilizes_a_sensor_across_the_nodal_point(process
     run = run_graph(config, overrides, 0.05, {"x_a": 0.01}, processes=processes,
                     domain_id=domain_id, timeout=120)
     library = simulate(config, 0.05, {"x_a": 0.01})
+    from ros_graph import assert_same_trajectory
+
     assert_same_trajectory(run.trajectory, library)
     x_a = run.trajectory.bearing_position[:, 0]
     peak, tail = np.max(np.abs(x_a)), np.max(np.abs(x_a[-100:]))

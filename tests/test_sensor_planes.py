@@ -116,6 +116,8 @@ def test_observer_needs_two_planes():
 def test_node_graph_levitates_on_three_sensor_planes(domain_id):
     """plant, recollocation and controller as three processes with six sensor axes: the
     trajectory of the library simulation."""
+    from ros_graph import assert_same_trajectory
+
     from amb_bench.graph import run_graph
 
     overrides = [f"sensors.positions={THREE}", "rotor.speed=1500"]
@@ -123,10 +125,7 @@ def test_node_graph_levitates_on_three_sensor_planes(domain_id):
     run = run_graph(config, overrides, 0.03, IMPULSE, processes=True, domain_id=domain_id,
                     timeout=120)
     library = simulate(config, 0.03, IMPULSE)
-    for name in ("state", "sensor_position", "currents"):
-        got, want = getattr(run.trajectory, name), getattr(library, name)
-        assert got.shape == want.shape
-        assert np.max(np.abs(got - want)) <= 1e-9 * np.max(np.abs(want))
+    assert_same_trajectory(run.trajectory, library)
     assert summarize(run.trajectory)["stable"]
 
 

@@ -302,6 +302,8 @@ def test_ross_rotor_through_the_matrix_path_equals_the_shaft_model():
 def test_ross_rotor_levitated_in_the_node_graph_equals_the_library(domain_id):
     """The imported ROSS rotor in plant_node, recollocation_node and controller_node (one
     executor, lockstep) follows the library simulation of the same config."""
+    from ros_graph import assert_same_trajectory
+
     from amb_bench.graph import run_graph
 
     overrides = ["rotor.speed=1500"]
@@ -310,10 +312,7 @@ def test_ross_rotor_levitated_in_the_node_graph_equals_the_library(domain_id):
     run = run_graph(config, overrides, 0.01, impulse, processes=False, domain_id=domain_id,
                     timeout=120)
     library = simulate(config, 0.01, impulse)
-    for name in ("state", "sensor_position", "currents"):
-        got, want = getattr(run.trajectory, name), getattr(library, name)
-        assert got.shape == want.shape
-        assert np.max(np.abs(got - want)) <= 1e-9 * np.max(np.abs(want))
+    assert_same_trajectory(run.trajectory, library)
 
 
 @pytest.mark.slow
