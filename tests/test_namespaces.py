@@ -6,7 +6,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
-from test_graph import assert_same_trajectory
+from ros_graph import assert_same_trajectory
 
 from amb_bench.graph import rig_arguments, run_graph
 from amb_bench.simulation import simulate

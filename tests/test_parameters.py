@@ -8,7 +8,7 @@ import time
 import numpy as np
 import pytest
 import yaml
-from test_graph import assert_same_trajectory
+from ros_graph import assert_same_trajectory
 
 pytestmark = pytest.mark.graph
 RCLPY_OWN = ("use_sim_time", "start_type_description_service")  # declared by rclpy
