@@ -310,7 +310,7 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
     with tempfile.TemporaryDirectory(prefix="amb_run_") as tmp:
         key = RigKey.generate()  # this run's: the nodes read it from a file only they can read
         key_file = str(key.write(Path(tmp) / "rig.key"))
-        for _, name in NODES:
+        for name in [n for _, n in NODES] + (["recorder_node"] if record is not None else []):
             params[name]["rig_key_file"] = key_file
         try:
             collector = RunCollector(namespace, key, config.section("command_source")[

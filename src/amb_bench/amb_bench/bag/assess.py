@@ -19,6 +19,7 @@ Everything is computed from the bag alone (messages and the config stored in it)
 
 from __future__ import annotations
 
+import json
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -27,6 +28,7 @@ import numpy as np
 from amb_bench.bag import sensitivity
 from amb_bench.bag.reader import Bag
 from amb_bench.bag.runinfo import config_of
+from amb_bench.bag.writer import AMB_RECORDING
 from amb_controller.excitation import build_excitation
 from amb_plant.config import BenchConfig
 
@@ -227,7 +229,8 @@ def assess(bag: Bag, keep_curves: bool = False, config: BenchConfig | None = Non
         "bag": str(bag.folder or bag.path), "config": config.source,
         "git_revision": info.get("git_revision"), "scenario": info.get("scenario"),
         "integrity": {"notes": list(bag.notes), "warnings": list(bag.warnings)},
-        "messages": bag.counts, "sample_time": config.sample_time,
+        "messages": bag.counts, "refused_at_record": refused_at_record(bag),
+        "sample_time": config.sample_time,
         "duration": float(all_series["/amb/displacement"].stamp[-1]
                           - all_series["/amb/displacement"].stamp[0]),
         "clearance": clearance, "zone_limits": zones.tolist(),
@@ -268,12 +271,22 @@ def touchdown_figures(bag: Bag) -> dict | None:
             "samples_in_contact": int(sum(bool(m.touchdown) for m in states))}
 
 
+def refused_at_record(bag: Bag) -> dict[str, dict[str, int]]:
+    """Messages the recorder's source check did not record, per topic and reason (empty:
+    none, or a bag of a recorder without the check)."""
+    return json.loads(bag.metadata_records.get(AMB_RECORDING, {}).get("refused") or "{}")
+
+
 def print_assessment(result: dict) -> None:
     print(f"amb assess {result['bag']}: {result['config']} at {result['git_revision']}, "
           f"{result['duration']:.4g} s, clearance {result['clearance']:.3g} m "
           f"(zone limits {', '.join(f'{z:.3g}' for z in result['zone_limits'])} m)")
     for note in result["integrity"]["notes"]:
         print(f"note: {note}")
+    if refused := result.get("refused_at_record"):
+        total = sum(sum(reasons.values()) for reasons in refused.values())
+        print(f"note: {total} foreign messages refused at record time ("
+              + "; ".join(f"{t}: {json.dumps(r)}" for t, r in refused.items()) + ")")
     for warning in result["integrity"]["warnings"]:
         print(f"warning: {warning}")
     print(f"{'axis':<6}{'peak [m]':>12}{'rms [m]':>12}{'zone':>6}{'settling [s]':>14}"

@@ -30,7 +30,9 @@ topic are logged and published on ``/diagnostics``.
 from __future__ import annotations
 
 import importlib
+import json
 import time
+from collections import Counter
 
 import rclpy
 from rclpy.clock import Clock, ClockType
@@ -43,9 +45,63 @@ from amb_bench.bag.runinfo import run_info
 from amb_bench.bag.topics import TOPIC_TYPES
 from amb_bench.bag.writer import DEFAULT_CHUNK_PERIOD, DEFAULT_CHUNK_SIZE, BagError, BagWriter
 from amb_plant import ros_io
+from amb_plant.command_source import PublisherNodes, SourceCheck, qualified
+from amb_plant.validation import InputRejected
 
 DEFAULT_TOPICS = list(TOPIC_TYPES)
 DRAIN_MAX = 2.0  # [s] the drain after until_sample ends after this long at most
+#: per-sample bench topics with a ``source``: the rig node that publishes each (as its
+#: readers expect it), the codec of its bytes and what its MAC covers (amb_plant.ros_io)
+RIG_SOURCES = {
+    "/amb/displacement": ("plant_node", ros_io.DISPLACEMENT, ros_io.displacement_payload),
+    "/amb/displacement_collocated": ("recollocation_node", ros_io.DISPLACEMENT,
+                                     ros_io.displacement_payload),
+    "/amb/excitation": ("controller_node", ros_io.DISPLACEMENT, ros_io.displacement_payload),
+    "/amb/currents": ("controller_node", ros_io.CURRENTS, ros_io.currents_payload),
+    "/amb/state": ("plant_node", ros_io.STATE, ros_io.state_payload),
+}
+
+
+class RecordedSource:
+    """The source check of one recorded topic: the message's bytes are decoded
+    (amb_plant.wire) and taken only from the rig's node (``SourceCheck``: graph claim, MAC
+    with the rig key; the graph verdict is cached); refused messages are counted by reason
+    (``decode`` and ``unverified`` besides the check's kinds)."""
+
+    def __init__(self, node: Node, topic: str, check: SourceCheck, codec, payload) -> None:
+        self.node, self.topic, self.check = node, topic, check
+        self.decode, self.payload = codec.decode, payload
+        self.other = Counter()  # decode failures, claims the graph does not list yet
+        self.publishers = PublisherNodes(
+            lambda: node.count_publishers(topic),
+            lambda: node.get_publishers_info_by_topic(topic))
+
+    def take(self, data: bytes):
+        """The decoded message when it is the rig's, else None (counted, logged)."""
+        try:
+            msg = self.decode(data)
+        except InputRejected as error:
+            self.other["decode"] += 1
+            self.log(f"undecodable: {error}")
+            return None
+        unverified = self.check.unverified
+        if self.publishers.accept(self.check, msg.source, time.monotonic(), msg.sample,
+                                  lambda: self.payload(msg)):
+            return msg
+        if self.check.unverified != unverified:
+            self.other["unverified"] += 1
+        self.log(f"{self.check.ignored.cut(msg.source) or '(anonymous)'}: "
+                 f"{self.check.ignored.examples[-1][1] if self.check.ignored else 'unverified'}")
+        return None
+
+    def log(self, why: str) -> None:
+        self.node.get_logger().warning(f"source check on {self.topic}: not recorded: {why}",
+                                       throttle_duration_sec=1.0)
+
+    @property
+    def refused(self) -> dict[str, int]:
+        """Refused messages by reason."""
+        return dict(self.check.ignored.by_reason + self.other)
 
 
 def message_class(type_name: str):
@@ -102,6 +158,12 @@ class RecorderNode(Node):
                 ros_io.TOPIC_DISPLACEMENT, ros_io.TOPIC_CURRENTS, ros_io.TOPIC_STATE)],
             "topics with every sample: the gate waits for their publishers, until_sample "
             "watches them"))
+        self.source_check = d(self, "source_check", True,
+                              "record only the rig's own messages on the bench per-sample "
+                              "topics (false: record every publisher)", read_only=True)
+        self.rig_key = ros_io.rig_key(self)
+        self.release_after = config.section("command_source")["release_after"]
+        self.sources: dict[str, RecordedSource] = {}
         self.discovery_timeout = d(self, "discovery_timeout", 10.0,
                                    "wall seconds to wait for the type of an unknown topic")
         # below the controller watchdog's 0.25 s, whose safe output would keep a drain busy
@@ -188,18 +250,36 @@ class RecorderNode(Node):
         self.types[topic] = type_name
         cls = message_class(type_name)
         watch = self.until_sample >= 0 and topic in self.sample_topics
+        source = self.source_of(topic)
 
         def on_message(data: bytes, info: dict) -> None:  # two arguments: rclpy passes info
+            msg = None if source is None else source.take(data)
+            if source is not None and msg is None:
+                return  # not the rig's: not recorded
             received = info.get("received_timestamp") or time.time_ns()
             self.writer.write(topic, data, received, info.get("source_timestamp") or received)
             if watch:
-                sample = deserialize_message(data, cls).sample
+                sample = (msg or deserialize_message(data, cls)).sample
                 self.last_sample[topic] = max(self.last_sample.get(topic, -1), sample)
                 if sample >= self.until_sample:  # only then can every topic be done
                     self.check_done()
 
         self.subscriptions_by_topic[topic] = self.create_subscription(
             cls, topic, on_message, qos, raw=True)
+
+    def source_of(self, topic: str) -> RecordedSource | None:
+        """The source check of a bench per-sample topic (None: recorded as it comes)."""
+        if not self.source_check or topic not in RIG_SOURCES:
+            return None
+        node, codec, payload = RIG_SOURCES[topic]
+        check = SourceCheck(self.release_after, qualified(node, self.get_namespace()),
+                            self.rig_key)
+        self.sources[topic] = RecordedSource(self, topic, check, codec, payload)
+        return self.sources[topic]
+
+    def refused(self) -> dict[str, dict[str, int]]:
+        """Messages not recorded, per topic and reason."""
+        return {t: r for t, s in self.sources.items() if (r := s.refused)}
 
     def check_done(self) -> None:
         if all(self.last_sample.get(t, -1) >= self.until_sample
@@ -212,13 +292,24 @@ class RecorderNode(Node):
     def publish_diagnostics(self) -> None:
         self.pub_diag.publish(ros_io.diagnostics_msg(
             self, ros_io.OK, f"{self.writer.message_count} messages",
-            {"output": self.output, **{f"count {t}": n for t, n in self.counts().items()}}))
+            {"output": self.output, **{f"count {t}": n for t, n in self.counts().items()},
+             "identity": self.identity(),
+             **{f"refused {t}": json.dumps(r) for t, r in self.refused().items()}}))
+
+    def identity(self) -> str:
+        if not self.source_check:
+            return "not checked (source_check false)"
+        return "authenticated (rig key)" if self.rig_key is not None else \
+            "unauthenticated (graph claim only)"
 
     def close(self) -> dict:
-        info = self.writer.close()
+        refused = self.refused()
+        info = self.writer.close({"identity": self.identity(),
+                                  "refused": json.dumps(refused, sort_keys=True)})
         counts = ", ".join(f"{t}: {n}" for t, n in self.counts().items())
+        total = sum(sum(r.values()) for r in refused.values())
         print(f"recorder_node: {self.writer.message_count} messages in {self.output} "
-              f"({counts})", flush=True)
+              f"({counts}); {total} foreign messages refused", flush=True)
         return info
 
     def destroy_node(self) -> None:

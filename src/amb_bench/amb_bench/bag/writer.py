@@ -41,6 +41,9 @@ ROS_DISTRO = "jazzy"
 DEFAULT_CHUNK_SIZE = 768 * 1024  # mcap::McapWriterOptions default, as rosbag2 uses it
 DEFAULT_CHUNK_PERIOD = 0.5  # [s] of log time: a killed recorder loses at most this much
 AMB_METADATA = "amb_bench"  # name of the MCAP metadata record with config and revision
+#: name of the MCAP metadata record of what the recorder learned while recording (written at
+#: close: e.g. ``refused``, the messages its source check refused, JSON)
+AMB_RECORDING = "amb_bench_recording"
 #: chunk compressions by the name the MCAP Chunk record stores ("" for none)
 COMPRESSIONS = {"": CompressionType.NONE, "none": CompressionType.NONE,
                 "zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4}
@@ -193,12 +196,16 @@ class BagWriter:
         return bag_metadata(self.path.name, list(self.topics.values()),
                             self.start_time or 0, self.end_time, self.custom_data)
 
-    def close(self) -> dict:
-        """Finish the MCAP file (summary, metadata records) and write metadata.yaml."""
+    def close(self, recording: Mapping[str, str] | None = None) -> dict:
+        """Finish the MCAP file (summary, metadata records) and write metadata.yaml;
+        ``recording``: stored as the ``amb_bench_recording`` metadata record."""
         if self.closed:
             return self.metadata()
         self.closed = True
         self.writer.flush()  # the last chunk before the closing metadata record
+        if recording:
+            self.writer.add_metadata(AMB_RECORDING, {str(k): str(v)
+                                                     for k, v in recording.items()})
         info = self.metadata()
         self.writer.add_metadata("rosbag2", {"serialized_metadata": dump_yaml(
             info["rosbag2_bagfile_information"])})

@@ -1,0 +1,90 @@
+"""``amb run --record`` with a foreign participant on the bench topics: the bag holds the
+rig's messages only, its assessment is that of a run without the intruder, and the refused
+messages are counted in the bag."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+
+import pytest
+from test_source_check import BEARING, ForeignParticipant
+
+from amb_bench.bag.assess import assess
+from amb_bench.bag.reader import open_bag
+
+DURATION, LAST = 0.05, 500
+#: what depends on the bag itself, not on the recorded samples
+NOT_FIGURES = ("bag", "integrity", "refused_at_record")
+
+
+def amb_run_record(domain_id: int, folder) -> dict:
+    result = subprocess.run(
+        [shutil.which("amb") or "amb", "run", "rigid_seed000", "--duration", str(DURATION),
+         "--impulse", "x_a=0.01", "--json", "--domain-id", str(domain_id),
+         "--record", str(folder)], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-3000:]
+    return json.loads(result.stdout.strip().splitlines()[-1])
+
+
+def intruder(foreign: ForeignParticipant) -> list[int]:
+    """Forged amb/currents (1.797e308, the intruder's own valid claim as a controller_node)
+    and amb/state (q 1.797e308 under the copied claim of the rig's plant_node) at 200 Hz;
+    returns the count of forged messages sent (a one-element list)."""
+    from amb_interfaces.msg import CoilCurrents, PlantState
+    from amb_plant.command_source import own_claim
+    from amb_plant.ros_io import BENCH_QOS
+
+    state = foreign.node.create_publisher(PlantState, "/amb/state", BENCH_QOS)
+    currents = foreign.node.create_publisher(CoilCurrents, "/amb/currents", BENCH_QOS)
+    plant_claim = {"source": ""}
+
+    def copy(msg) -> None:
+        if msg.source.startswith("/plant_node#"):
+            plant_claim["source"] = msg.source
+
+    foreign.node.create_subscription(PlantState, "/amb/state", copy, BENCH_QOS)
+    sent = [0]
+
+    def spam() -> None:
+        k = sent[0] % (LAST + 1)
+        state.publish(PlantState(sample=k, q=[1.797e308] * 4, dq=[0.0] * 4,
+                                 coordinates=["x", "beta", "y", "minus_alpha"],
+                                 source=plant_claim["source"]))
+        currents.publish(CoilCurrents(sample=k, axes=BEARING, current=[1.797e308] * 4,
+                                      source=own_claim(foreign.node, "/amb/currents") or ""))
+        sent[0] += 2
+
+    foreign.node.create_timer(0.005, spam)
+    return sent
+
+
+def figures(folder) -> dict:
+    result = assess(open_bag(folder))
+    return {k: v for k, v in result.items() if k not in NOT_FIGURES}, result
+
+
+@pytest.mark.graph
+def test_foreign_messages_are_not_recorded(domain_id, tmp_path):
+    clean_summary = amb_run_record(domain_id, tmp_path / "clean")
+    with ForeignParticipant(domain_id, "controller_node") as foreign:
+        sent = intruder(foreign)
+        summary = amb_run_record(domain_id, tmp_path / "intruded")
+    clean, clean_result = figures(tmp_path / "clean")
+    intruded, result = figures(tmp_path / "intruded")
+    refused = result["refused_at_record"]
+    print(f"forged messages sent {sent[0]}; refused at record time {refused}; "
+          f"bag counts {result['messages']}")
+    assert summary["samples"] == clean_summary["samples"] == LAST + 1
+    bag = open_bag(tmp_path / "intruded")
+    for topic in ("/amb/state", "/amb/currents", "/amb/displacement"):
+        assert result["messages"][topic] == clean_result["messages"][topic] == LAST + 1
+        assert sorted(m.sample for m in bag.iter_topic(topic)) == list(range(LAST + 1))
+    assert max(abs(v) for m in bag.iter_topic("/amb/state") for v in m.q) < 1.0
+    assert max(abs(v) for m in bag.iter_topic("/amb/currents") for v in m.current) < 1e3
+    assert sum(refused["/amb/state"].values()) > 10
+    assert sum(refused["/amb/currents"].values()) > 10
+    assert set(refused["/amb/currents"]) <= {"unauthenticated", "not_selected", "ambiguous"}
+    assert clean_result["refused_at_record"] == {}
+    assert intruded == clean
