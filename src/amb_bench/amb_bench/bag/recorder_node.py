@@ -25,6 +25,15 @@ delivered that sample index, after ``drain_quiet`` [s, 0.1] without a message, 2
 -1: run until SIGINT), ``discovery_timeout`` [s].  SIGINT (or
 reaching ``until_sample``) closes the bag: summary, metadata.yaml; the message counts per
 topic are logged and published on ``/diagnostics``.
+
+Source check (``source_check``, default true; false: every publisher is recorded): on the
+per-sample bench topics with a ``source`` (``RIG_SOURCES``) only the messages of the rig's
+node in the recorder's namespace are recorded, checked as the rig's readers check them
+(amb_plant.command_source.SourceCheck on the bytes decoded by amb_plant.wire: graph claim,
+and the MAC with the rig key of ``rig_key_file``, which ``amb run --record`` passes).
+Refused messages are counted per topic and reason, logged (throttled), published on
+``/diagnostics`` and stored at close in the bag's ``amb_bench_recording`` metadata record
+(``refused``, JSON), which ``amb assess`` reports.
 """
 
 from __future__ import annotations
