@@ -229,3 +229,36 @@ def test_a_killed_controller_is_an_error_on_the_plant_within_the_watchdog_time(d
     assert at - killed <= timeout + 0.25  # the check period and the transport
     assert timeout < silent <= timeout + 0.25
     assert "lost its command source" in graph.logs["plant_node"]
+
+
+def test_a_yaml_bomb_request_does_not_hold_the_samples(domain_id):
+    """A 378-byte YAML alias bomb and a 3e6-digit value sent to the select service while
+    lockstep runs: each is refused naming the key, the samples go on meanwhile, every answer
+    of the request's time comes within the watchdog time and the watchdog never trips."""
+    from amb_controller.watchdog import Watchdog
+
+    bomb = "a: &a [x, x, x, x, x, x, x, x, x]\n" + "".join(
+        f"{c}: &{c} [*{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}]\n"
+        for p, c in zip("abcdefgh", "bcdefghi", strict=True))
+    graph = Graph(domain_id, [], 0.5)
+    try:
+        timeout = Watchdog.from_config(graph.config).timeout
+        assert graph.spin_until(lambda: len(graph.collector.states) > 300, 90)
+        replies = []
+        for value in (bomb, "1" * 3_000_000):
+            started = time.monotonic()
+            reply, advanced = select(graph, "pd", {"k_p": value})
+            replies.append((reply, advanced, started, time.monotonic()))
+        assert graph.spin_until(lambda: graph.collector.complete(graph.last), 120)
+        controller = graph.collector.diagnostics["controller_node"][1]
+    finally:
+        graph.close()
+    for (reply, advanced, started, ended), reason in zip(
+            replies, ("controller.k_p.b: aliases", "controller.k_p: longer than"), strict=True):
+        during = [k for k, at in graph.sent_at.items() if started <= at <= ended + 0.05]
+        latency = max(graph.answered_at[k] - graph.sent_at[k] for k in during)
+        print(f"{reason}: refused in {ended - started:.3f} s, {advanced} samples meanwhile, "
+              f"slowest answer {latency * 1e3:.1f} ms (watchdog {timeout} s)")
+        assert not reply.ok and reason in reply.message
+        assert latency < timeout
+    assert controller["watchdog_trips"] == "0"
