@@ -209,7 +209,10 @@ def test_a_killed_controller_is_an_error_on_the_plant_within_the_watchdog_time(d
                  "controller.k_d=1.0"] if mode == "realtime" else []  # 200 Hz: soft bearings
     graph = Graph(domain_id, overrides, 100.0, mode)
     try:
-        assert graph.spin_until(lambda: len(graph.collector.states) > 100, 90)
+        # killed while it commands: a realtime plant runs on before the controller has
+        # verified its first measurement's claim in the graph (node names come late)
+        assert graph.spin_until(lambda: len(graph.collector.states) > 100
+                                and len(graph.answered_at) > 50, 90)
         killed = time.monotonic()
         graph.children["controller_node"].send_signal(signal.SIGKILL)
         graph.children["controller_node"].wait()

@@ -393,13 +393,15 @@ class CheckedInput:
         self.callback(msg)
 
     def accept(self, msg) -> bool:
-        """The message comes from the expected publisher (graph claim; MAC with a key)."""
+        """The message comes from the expected publisher (graph claim; MAC with a key).  A
+        claim the graph cannot check yet (its node not listed: start-up) is held back
+        silently (``check.unverified``); a refusal is logged."""
+        unverified = self.check.unverified
         if self.publishers.accept(self.check, msg.source, time.monotonic(), msg.sample,
                                   lambda: self.payload(msg)):
             return True
-        if self.log_ignored:
-            last = self.check.ignored.examples[-1][1] if self.check.ignored.examples \
-                else "unverified claim"
+        if self.log_ignored and self.check.unverified == unverified:
+            last = self.check.ignored.examples[-1][1]
             self.node.get_logger().error(
                 f"source check on {self.topic}: ignoring "
                 f"{self.check.ignored.cut(msg.source) or '(anonymous)'} ({last}), taking "
@@ -482,6 +484,9 @@ class _ParameterHost:
         return getattr(self._node, name)
 
 
+SPIN_PERIOD = 0.05  # [s] the request thread's longest wait in one spin_once
+
+
 class RequestThread:
     """Requests beside the sample callbacks: a helper node ``<name>_requests`` in the node's
     namespace, spun by its own EventsExecutor in a thread of its own.
@@ -501,43 +506,73 @@ class RequestThread:
         self._parameter_host = _ParameterHost(node, self.node)  # kept: held by a weakref
         ParameterService(self._parameter_host)
         self._base = {kind: set(getattr(self.node, kind)) for kind in ENTITIES}
-        self.executor = EventsExecutor(context=node.context)
+        self.executor: EventsExecutor | None = None
+        self._stop = threading.Event()
+        self.thread: threading.Thread | None = None
+        self.name = f"{node.get_name()} requests"
+        self.start()
+
+    def start(self) -> None:
+        """A spin thread with an executor of its own (an executor is spun by one thread)."""
+        self.executor = EventsExecutor(context=self.node.context)
         self.executor.add_node(self.node)
         self._stop = threading.Event()
-        self.thread = threading.Thread(target=self._spin, name=f"{node.get_name()} requests",
-                                       daemon=True)
+        self.thread = threading.Thread(target=self._spin, args=(self.executor, self._stop),
+                                       name=self.name, daemon=True)
         self.thread.start()
 
-    def _spin(self) -> None:
-        while not self._stop.is_set() and self.node.context.ok():
+    def stop(self) -> None:
+        """The spin thread ends (after its present ``spin_once``) and its executor with it."""
+        self._stop.set()
+        if self.thread is not None and threading.current_thread() is not self.thread:
+            self.thread.join(timeout=5.0)
+        if self.executor is not None:
+            self.executor.remove_node(self.node)
+            self.executor.shutdown()
+        self.thread, self.executor = None, None
+
+    @contextlib.contextmanager
+    def paused(self):
+        """The spin thread stopped while entities are added or removed: the executor is
+        not told of them from another thread while it spins."""
+        running = self.thread is not None
+        if running:
+            self.stop()
+        try:
+            yield
+        finally:
+            if running:
+                self.start()
+
+    def _spin(self, executor: EventsExecutor, stop: threading.Event) -> None:
+        while not stop.is_set() and self.node.context.ok():
             try:
-                self.executor.spin_once(timeout_sec=0.1)
+                executor.spin_once(timeout_sec=SPIN_PERIOD)
             except ExternalShutdownException:
                 return
             except Exception:
-                if self._stop.is_set() or not self.node.context.ok():
+                if stop.is_set() or not self.node.context.ok():
                     return  # closing: the node or the context went away under the spin
                 raise
 
     def create_service(self, *args, **kwargs):
-        return self.node.create_service(*args, **kwargs)
+        with self.paused():
+            return self.node.create_service(*args, **kwargs)
 
     def create_timer(self, *args, **kwargs):
-        return self.node.create_timer(*args, **kwargs)
+        with self.paused():
+            return self.node.create_timer(*args, **kwargs)
 
     def release(self) -> None:
         """Destroy the services and timers created since (the parameter services stay)."""
-        for kind, base in self._base.items():
-            for entity in set(getattr(self.node, kind)) - base:
-                getattr(self.node, f"destroy_{kind[:-1]}")(entity)
+        with self.paused():
+            for kind, base in self._base.items():
+                for entity in set(getattr(self.node, kind)) - base:
+                    getattr(self.node, f"destroy_{kind[:-1]}")(entity)
 
     def close(self) -> None:
-        self._stop.set()
-        if threading.current_thread() is not self.thread:
-            self.thread.join(timeout=5.0)
-        self.executor.remove_node(self.node)
+        self.stop()
         self.node.destroy_node()
-        self.executor.shutdown()
 
 
 class ManagedNode(LifecycleNode):
