@@ -312,6 +312,8 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
         key_file = str(key.write(Path(tmp) / "rig.key"))
         for name in [n for _, n in NODES] + (["recorder_node"] if record is not None else []):
             params[name]["rig_key_file"] = key_file
+        if record is not None:  # the rig's recorder: the rig's own messages only
+            params["recorder_node"]["source_check"] = True
         try:
             collector = RunCollector(namespace, key, config.section("command_source")[
                 "release_after"], context=context)

@@ -26,7 +26,8 @@ delivered that sample index, after ``drain_quiet`` [s, 0.1] without a message, 2
 reaching ``until_sample``) closes the bag: summary, metadata.yaml; the message counts per
 topic are logged and published on ``/diagnostics``.
 
-Source check (``source_check``, default true; false: every publisher is recorded): on the
+Source check (``source_check``, default false: every publisher is recorded, as rosbag2
+does; true for the recorder of ``amb run --record``, a part of the rig): on the
 per-sample bench topics with a ``source`` (``RIG_SOURCES``) only the messages of the rig's
 node in the recorder's namespace are recorded, checked as the rig's readers check them
 (amb_plant.command_source.SourceCheck on the bytes decoded by amb_plant.wire: graph claim,
@@ -167,9 +168,10 @@ class RecorderNode(Node):
                 ros_io.TOPIC_DISPLACEMENT, ros_io.TOPIC_CURRENTS, ros_io.TOPIC_STATE)],
             "topics with every sample: the gate waits for their publishers, until_sample "
             "watches them"))
-        self.source_check = d(self, "source_check", True,
+        self.source_check = d(self, "source_check", False,
                               "record only the rig's own messages on the bench per-sample "
-                              "topics (false: record every publisher)", read_only=True)
+                              "topics (amb run --record; false: every publisher)",
+                              read_only=True)
         self.rig_key = ros_io.rig_key(self)
         self.release_after = config.section("command_source")["release_after"]
         self.sources: dict[str, RecordedSource] = {}
