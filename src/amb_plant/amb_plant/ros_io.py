@@ -509,8 +509,7 @@ class RequestThread:
         self.executor: EventsExecutor | None = None
         self._stop = threading.Event()
         self.thread: threading.Thread | None = None
-        self.name = f"{node.get_name()} requests"
-        self.start()
+        self.name = f"{node.get_name()} requests"  # started by ManagedNode after configure
 
     def start(self) -> None:
         """A spin thread with an executor of its own (an executor is spun by one thread)."""
@@ -638,9 +637,17 @@ class ManagedNode(LifecycleNode):
                 if not isinstance(error, ValueError) else str(error)
             self.get_logger().error(f"configure failed: {self.configure_error}")
             self.release()
+            self.start_requests()
             return TransitionCallbackReturn.FAILURE
         self.configured, self.configure_error = True, ""
+        self.start_requests()
         return super().on_configure(state)
+
+    def start_requests(self) -> None:
+        """The request thread spins from the end of the first configure on: nothing else
+        runs in the node while it is configured."""
+        if getattr(self, "requests", None) is not None and self.requests.thread is None:
+            self.requests.start()
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self.running = True
