@@ -15,8 +15,16 @@ from amb_bench.bag.assess import assess
 from amb_bench.bag.reader import open_bag
 
 DURATION, LAST = 0.05, 500
-#: what depends on the bag itself, not on the recorded samples
-NOT_FIGURES = ("bag", "integrity", "refused_at_record")
+#: what depends on the bag itself, not on the recorded samples (a lockstep re-send, which
+#: the intruder's load can cause, repeats a sample: message counts differ, samples do not)
+NOT_FIGURES = ("bag", "integrity", "refused_at_record", "messages")
+
+
+def without_resends(samples: dict) -> dict:
+    """The per-topic sample figures without the counts a re-send changes."""
+    per_topic = {topic: {"unique": v["unique"], "lost": v["lost"]}
+                 for topic, v in samples["per_topic"].items()}
+    return {**samples, "per_topic": per_topic}
 
 
 def amb_run_record(domain_id: int, folder) -> dict:
@@ -62,7 +70,8 @@ def intruder(foreign: ForeignParticipant) -> list[int]:
 
 def figures(folder) -> dict:
     result = assess(open_bag(folder))
-    return {k: v for k, v in result.items() if k not in NOT_FIGURES}, result
+    kept = {k: v for k, v in result.items() if k not in NOT_FIGURES}
+    return {**kept, "samples": without_resends(kept["samples"])}, result
 
 
 @pytest.mark.graph
