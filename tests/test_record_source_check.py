@@ -37,15 +37,17 @@ def amb_run_record(domain_id: int, folder) -> dict:
 
 
 def intruder(foreign: ForeignParticipant) -> list[int]:
-    """Forged amb/currents (1.797e308, the intruder's own valid claim as a controller_node)
-    and amb/state (q 1.797e308 under the copied claim of the rig's plant_node) at 200 Hz;
+    """Forged amb/currents (1.797e308, the intruder's own valid claim as a controller_node),
+    amb/state (q 1.797e308 under the copied claim of the rig's plant_node) and
+    amb/controller_status (active controller ``forged``, under its own claim) at 200 Hz;
     returns the count of forged messages sent (a one-element list)."""
-    from amb_interfaces.msg import CoilCurrents, PlantState
+    from amb_interfaces.msg import CoilCurrents, ControllerStatus, PlantState
     from amb_plant.command_source import own_claim
     from amb_plant.ros_io import BENCH_QOS
 
     state = foreign.node.create_publisher(PlantState, "/amb/state", BENCH_QOS)
     currents = foreign.node.create_publisher(CoilCurrents, "/amb/currents", BENCH_QOS)
+    status = foreign.node.create_publisher(ControllerStatus, "/amb/controller_status", 10)
     plant_claim = {"source": ""}
 
     def copy(msg) -> None:
@@ -62,7 +64,10 @@ def intruder(foreign: ForeignParticipant) -> list[int]:
                                  source=plant_claim["source"]))
         currents.publish(CoilCurrents(sample=k, axes=BEARING, current=[1.797e308] * 4,
                                       source=own_claim(foreign.node, "/amb/currents") or ""))
-        sent[0] += 2
+        status.publish(ControllerStatus(
+            sample=k, active_controller="forged", input_topic="/amb/displacement",
+            source=own_claim(foreign.node, "/amb/controller_status") or ""))
+        sent[0] += 3
 
     foreign.node.create_timer(0.005, spam)
     return sent
@@ -86,6 +91,8 @@ def test_foreign_messages_are_not_recorded(domain_id, tmp_path):
     print(f"forged messages sent {sent[0]}; refused at record time {refused}; "
           f"bag counts {result['messages']}")
     assert summary["samples"] == clean_summary["samples"] == LAST + 1
+    assert summary["controllers"] == clean_summary["controllers"]
+    assert summary["ignored"]["amb/controller_status"] > 10
     bag = open_bag(tmp_path / "intruded")
     for topic in ("/amb/state", "/amb/currents", "/amb/displacement"):
         samples = [m.sample for m in bag.iter_topic(topic)]  # a lockstep re-send repeats one
@@ -95,6 +102,8 @@ def test_foreign_messages_are_not_recorded(domain_id, tmp_path):
     assert max(abs(v) for m in bag.iter_topic("/amb/currents") for v in m.current) < 1e3
     assert sum(refused["/amb/state"].values()) > 10
     assert sum(refused["/amb/currents"].values()) > 10
+    assert sum(refused["/amb/controller_status"].values()) > 10
+    assert {m.active_controller for m in bag.iter_topic("/amb/controller_status")} == {"pd"}
     assert set(refused["/amb/currents"]) <= {"unauthenticated", "not_selected", "ambiguous"}
     assert clean_result["refused_at_record"] == {}
     assert intruded == clean

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 
-from amb_interfaces.msg import CoilCurrents, Displacement, PlantState
+from amb_interfaces.msg import CoilCurrents, ControllerStatus, Displacement, PlantState
 from amb_plant import wire
 
-TYPES = (Displacement, CoilCurrents, PlantState)
+TYPES = (Displacement, CoilCurrents, PlantState, ControllerStatus)
 SPECIAL = (math.nan, math.inf, -math.inf, 0.0, -0.0, 5e-324, 1.7976931348623157e308)
 TEXTS = ("", "x", "x_c", "abcd", "/rig2/controller_node#0102abcdef", "Δ-ü-漢字-🙂",
          "s" * 1000)

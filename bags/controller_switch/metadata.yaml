@@ -91,7 +91,7 @@ rosbag2_bagfile_information:
         liveliness: automatic
         liveliness_lease_duration: *id003
         avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_57e0e90c29cfd98ebc8699029a7820165e5e71bf01074b48ac60fe7b1a916666
+      type_description_hash: RIHS01_a0c981017afbaa3e4b7b4d656cdb64789bbc439110f54386a15dde71faa5bad8
     message_count: 6
   compression_format: ''
   compression_mode: ''
@@ -144,10 +144,10 @@ rosbag2_bagfile_information:
       null\n  disk_inertia_polar: null\n  bearing_k_s: null\n  bearing_k_i: null\n
       \ unbalanced_disk: null\n"
     config_source: rigid_seed000
-    git_revision: ee3bdfb00bbc9d471ba269188f46ce79a8142b62-dirty
+    git_revision: e1a42b6fa19af88fc547e233ebffc7a15bfe3590-dirty
     scenario: controller_switch
-    command: amb bag scenario controller_switch -o /tmp/newbags/controller_switch
+    command: amb bag scenario controller_switch -o bags/controller_switch
     config_sha256: c1578015308f28a8b03039ab1e38e6506f60160a85dca94d01aaa1fe588f995d
-    bag_id: 0c1b5adaebce4276b5f7648a52c809da
-    run_sha256: 797d4f8e29d54dc06852b5c57bf0b992a68a6a88f004735cd454a72b5a2f28df
+    bag_id: 6bc9b836668947dea9721fb54d7c4c90
+    run_sha256: 1c5eab5b1e9a2d7ed81dddac8547704b65dcdd210504153ec886e8c52403099b
   ros_distro: jazzy

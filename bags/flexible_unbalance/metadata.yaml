@@ -91,7 +91,7 @@ rosbag2_bagfile_information:
         liveliness: automatic
         liveliness_lease_duration: *id003
         avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_57e0e90c29cfd98ebc8699029a7820165e5e71bf01074b48ac60fe7b1a916666
+      type_description_hash: RIHS01_a0c981017afbaa3e4b7b4d656cdb64789bbc439110f54386a15dde71faa5bad8
     message_count: 6
   compression_format: ''
   compression_mode: ''
@@ -146,10 +146,10 @@ rosbag2_bagfile_information:
       null\n  disk_inertia_polar: null\n  bearing_k_s: null\n  bearing_k_i: null\n
       \ unbalanced_disk: null\n"
     config_source: flexible_seed002
-    git_revision: ee3bdfb00bbc9d471ba269188f46ce79a8142b62-dirty
+    git_revision: e1a42b6fa19af88fc547e233ebffc7a15bfe3590-dirty
     scenario: flexible_unbalance
-    command: amb bag scenario flexible_unbalance -o /tmp/newbags/flexible_unbalance
+    command: amb bag scenario flexible_unbalance -o bags/flexible_unbalance
     config_sha256: 96414b578c3543c92c2642ffca29d345ff562298d21ffd6fb250dd7bca26680d
-    bag_id: f8b8bd933b514b899f8b6cfd47946575
-    run_sha256: 7ab5f97cdd8778e3b05fa4970d5f9ca7ee25013afadd4992b4ac10433660118d
+    bag_id: fc2b5f06b309459db8ff1fc857ca726c
+    run_sha256: 507501b0b25b846d1443d1efddd09f9b78dcf134a4c2f5bee70f9552a9b9066e
   ros_distro: jazzy

@@ -91,7 +91,7 @@ rosbag2_bagfile_information:
         liveliness: automatic
         liveliness_lease_duration: *id003
         avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_57e0e90c29cfd98ebc8699029a7820165e5e71bf01074b48ac60fe7b1a916666
+      type_description_hash: RIHS01_a0c981017afbaa3e4b7b4d656cdb64789bbc439110f54386a15dde71faa5bad8
     message_count: 6
   compression_format: ''
   compression_mode: ''
@@ -144,10 +144,10 @@ rosbag2_bagfile_information:
       null\n  disk_inertia_polar: null\n  bearing_k_s: null\n  bearing_k_i: null\n
       \ unbalanced_disk: null\n"
     config_source: rigid_seed000
-    git_revision: ee3bdfb00bbc9d471ba269188f46ce79a8142b62-dirty
+    git_revision: e1a42b6fa19af88fc547e233ebffc7a15bfe3590-dirty
     scenario: impulse_standstill
-    command: amb bag scenario impulse_standstill -o /tmp/newbags/impulse_standstill
+    command: amb bag scenario impulse_standstill -o bags/impulse_standstill
     config_sha256: c1578015308f28a8b03039ab1e38e6506f60160a85dca94d01aaa1fe588f995d
-    bag_id: 0be8f2a066e44e8ba125a4609ff402f1
-    run_sha256: cc5ce802166bd18a738546ef3127b29755ad049497706e3f5e53f8ae9068322c
+    bag_id: 92a12dac774f4ba2b0c1779ce476127f
+    run_sha256: ee53fc0d4d2678f3089eabf0a92135f02100eebe66e1d02089a886b48317598a
   ros_distro: jazzy

@@ -107,7 +107,7 @@ rosbag2_bagfile_information:
         liveliness: automatic
         liveliness_lease_duration: *id003
         avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_57e0e90c29cfd98ebc8699029a7820165e5e71bf01074b48ac60fe7b1a916666
+      type_description_hash: RIHS01_a0c981017afbaa3e4b7b4d656cdb64789bbc439110f54386a15dde71faa5bad8
     message_count: 31
   compression_format: ''
   compression_mode: ''
@@ -159,10 +159,10 @@ rosbag2_bagfile_information:
       null\n  disk_masses: null\n  disk_inertia_transverse: null\n  disk_inertia_polar:
       null\n  bearing_k_s: null\n  bearing_k_i: null\n  unbalanced_disk: null\n"
     config_source: rigid_seed000
-    git_revision: ee3bdfb00bbc9d471ba269188f46ce79a8142b62-dirty
+    git_revision: e1a42b6fa19af88fc547e233ebffc7a15bfe3590-dirty
     scenario: sensitivity_x_a
-    command: amb bag scenario sensitivity_x_a -o /tmp/newbags/sensitivity_x_a
+    command: amb bag scenario sensitivity_x_a -o bags/sensitivity_x_a
     config_sha256: 68e062535be842f0950f1df19fb26d5ce557dad0c780d5422f725c2dad2366ca
-    bag_id: cbcf9af78c034c568001ee023e1f253b
-    run_sha256: a1fffe1bf331ae7c50040f5d0a538f0fc7e75deb5676e7bc838df0354d927495
+    bag_id: 0e1fc158fa5b45da91f4c8377f158d24
+    run_sha256: f0ca8d2c4c4f54c63cec854523cd056e78412463753519d670def724bda12df6
   ros_distro: jazzy

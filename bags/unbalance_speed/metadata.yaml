@@ -91,7 +91,7 @@ rosbag2_bagfile_information:
         liveliness: automatic
         liveliness_lease_duration: *id003
         avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_57e0e90c29cfd98ebc8699029a7820165e5e71bf01074b48ac60fe7b1a916666
+      type_description_hash: RIHS01_a0c981017afbaa3e4b7b4d656cdb64789bbc439110f54386a15dde71faa5bad8
     message_count: 11
   compression_format: ''
   compression_mode: ''
@@ -144,10 +144,10 @@ rosbag2_bagfile_information:
       null\n  disk_inertia_polar: null\n  bearing_k_s: null\n  bearing_k_i: null\n
       \ unbalanced_disk: null\n"
     config_source: rigid_seed000
-    git_revision: ee3bdfb00bbc9d471ba269188f46ce79a8142b62-dirty
+    git_revision: e1a42b6fa19af88fc547e233ebffc7a15bfe3590-dirty
     scenario: unbalance_speed
-    command: amb bag scenario unbalance_speed -o /tmp/newbags/unbalance_speed
+    command: amb bag scenario unbalance_speed -o bags/unbalance_speed
     config_sha256: d9b509522f9beb6e8d4a282d95f029c908be1b9050fdd7c3aa361ed491d68490
-    bag_id: ae7f69ca333b49ffa10acde5f4c7b49c
-    run_sha256: eaeb6e8c2e2e288d8d3c86e79bdff5e826121aa9451bbbc4e13da504c4f7f030
+    bag_id: b10aff3a201c482aa8b5299e1bd23bc8
+    run_sha256: 7c6ba8ad9de9b02eb317db625fdae9665d81f041cb5786990772c0f01f5381f6
   ros_distro: jazzy

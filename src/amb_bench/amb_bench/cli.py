@@ -258,6 +258,7 @@ def cmd_run(args: argparse.Namespace, config) -> int:
                    if run.wall_time > 0 else None)
     summary["controllers"] = controller_changes(run.controller_status)
     summary["scheduled_refused"] = run.scheduled_refused
+    summary["ignored"] = run.ignored  # messages of foreign publishers, per topic
     summary.update(run.timing or {})
     if args.mode == "realtime" and run.timing is None:
         print("amb run: the plant's closing /diagnostics (answer timing) did not arrive",
@@ -303,6 +304,9 @@ def print_summary(summary: dict) -> None:
         print_timing(summary)
     for refusal in summary.get("scheduled_refused", []):
         print(f"scheduled switch refused at sample {refusal['sample']}: {refusal['message']}")
+    foreign = {topic: n for topic, n in summary.get("ignored", {}).items() if n}
+    if foreign:
+        print(f"ignored (not the rig's nodes): {foreign}")
 
 
 def print_timing(summary: dict) -> None:

@@ -69,8 +69,8 @@ RUN_RECORDER = "amb_run_recorder"  # the recorder of amb run --record (remapped 
 
 
 class RunCollector(Node):
-    """Records every sample of the run, keyed by sample index: state, displacements, currents
-    and diagnostics of the rig's own nodes only (a source check per input,
+    """Records every sample of the run, keyed by sample index: state, displacements, currents,
+    controller status and diagnostics of the rig's own nodes only (a source check per input,
     amb_plant.command_source; ``key``: the run's rig key, so a foreign publisher, even one
     named as a rig node, is ignored and counted in ``ignored``)."""
 
@@ -94,10 +94,10 @@ class RunCollector(Node):
         self.state_input: ros_io.CheckedInput | None = None
         self.matched_at: float | None = None
         self.controller_status: list[tuple[int, str]] = []
-        self.create_subscription(
+        self.status_input = self.checked(
             ControllerStatus, ros_io.TOPIC_CONTROLLER_STATUS,
             lambda m: self.controller_status.append((m.sample, m.active_controller)),
-            ros_io.BENCH_QOS)
+            "controller_node", ros_io.status_payload)
         self.scheduled_refused: list[dict] = []  # refused scheduled switches (sent at once)
         self.plant_stopped: str | None = None  # plant_node's PlantDiverged message
         self.diagnostics_checks = {name: self.check(name) for _, name in NODES}
@@ -120,7 +120,8 @@ class RunCollector(Node):
     @property
     def ignored(self) -> dict[str, int]:
         """Messages of other sources ignored, per input."""
-        inputs = [*self.inputs, *([self.state_input] if self.state_input else [])]
+        inputs = [*self.inputs, self.status_input,
+                  *([self.state_input] if self.state_input else [])]
         counts = {i.topic: i.check.ignored_total for i in inputs}
         counts[ros_io.TOPIC_DIAGNOSTICS] = sum(
             c.ignored_total for c in self.diagnostics_checks.values())

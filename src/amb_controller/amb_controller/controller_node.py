@@ -126,6 +126,7 @@ class ControllerNode(ros_io.ManagedNode):
             if self.excitation else None
         self.pub_status = self.create_publisher(
             ControllerStatus, ros_io.TOPIC_CONTROLLER_STATUS, 10)
+        self.status_source = ros_io.OwnClaim(self, self.pub_status)
         self.pub_diag = self.create_publisher(
             ros_io.DiagnosticArray, ros_io.TOPIC_DIAGNOSTICS, 10)
         self.measurement_input = ros_io.MeasurementInput(  # the plant's or recollocation's only
@@ -253,7 +254,14 @@ class ControllerNode(ros_io.ManagedNode):
         status.processed += 1
         if msg.sample % self.status_every == 0 or output.saturated or self._announce:
             self._announce = False
-            self.pub_status.publish(status)
+            self.publish_status()
+
+    def publish_status(self) -> None:
+        """``amb/controller_status``, signed as the currents are (``source``)."""
+        status = self.status
+        status.source = self.status_source.sign(status.sample,
+                                                lambda: ros_io.status_payload(status))
+        self.pub_status.publish(status)
 
     # --- watchdog -----------------------------------------------------------------------
     def watch(self) -> None:
@@ -265,7 +273,7 @@ class ControllerNode(ros_io.ManagedNode):
                 f"watchdog: no valid measurement on {self.topic} for "
                 f"{self.watchdog.timeout:g} s; output {self.watchdog.safe_current.tolist()} A")
             self.status.watchdog_tripped = True
-            self.pub_status.publish(self.status)
+            self.publish_status()
             self.publish_diagnostics()
         if self.watchdog.tripped and self.last_answer is not None:
             # the answered sample again: a lockstep plant ignores it, a realtime one holds it
@@ -286,7 +294,7 @@ class ControllerNode(ros_io.ManagedNode):
                 f"more than {self.watchdog.timeout:g} s (stalled); output "
                 f"{self.watchdog.safe_current.tolist()} A")
             self.status.watchdog_tripped = True
-            self.pub_status.publish(self.status)
+            self.publish_status()
             self.publish_diagnostics()
 
     def recover(self, sample: int) -> None:
@@ -391,7 +399,7 @@ class ControllerNode(ros_io.ManagedNode):
         self.get_logger().info(f"{message}; {self.describe()}")
         self.status.active_controller = self.host.name
         if announce:
-            self.pub_status.publish(self.status)
+            self.publish_status()
 
     # --- diagnostics --------------------------------------------------------------------
     def publish_diagnostics(self) -> None:

@@ -6,6 +6,7 @@ This is the thin rclpy layer; the models and algorithms live in the core modules
 from __future__ import annotations
 
 import contextlib
+import functools
 import gc
 import signal
 import threading
@@ -27,7 +28,7 @@ from rclpy.parameter_service import ParameterService
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from amb_interfaces.msg import CoilCurrents, Displacement, PlantState
+from amb_interfaces.msg import CoilCurrents, ControllerStatus, Displacement, PlantState
 from amb_plant import ros_parameters, wire
 from amb_plant.command_source import (
     DEFAULT_NODE,
@@ -157,6 +158,13 @@ def state_payload(msg) -> bytes:
                                           float(msg.touchdown_events)])
 
 
+def status_payload(msg) -> bytes:
+    """ControllerStatus: the active controller, the input topic, the flags and counts."""
+    names = "\0".join([msg.active_controller, msg.input_topic]).encode()
+    return names + signed_payload([float(msg.saturated), float(msg.processed),
+                                   float(msg.rejected), float(msg.watchdog_tripped)])
+
+
 def read_displacement(msg: Displacement,
                       axes: Sequence[str]) -> tuple[np.ndarray, np.ndarray | None]:
     """Checked (position, velocity or None) of a Displacement message or its decoded bytes
@@ -186,6 +194,7 @@ def currents_msg(sample: int, time: Time, axes: Sequence[str],
 DISPLACEMENT = wire.Codec(Displacement)
 CURRENTS = wire.Codec(CoilCurrents)
 STATE = wire.Codec(PlantState)
+STATUS = wire.Codec(ControllerStatus)
 #: the fields a sample rewrites in every per-sample message
 SAMPLE_FIELDS = ("header.stamp.sec", "header.stamp.nanosec", "sample")
 
@@ -362,7 +371,8 @@ class CheckedInput:
     ``check`` (amb_plant.command_source.SourceCheck) decides among the topic's publishers,
     ``publishers`` lists them from the graph (cached), ``payload`` gives the bytes a message's
     MAC covers.  ``accept(msg)`` is all a callback calls before it reads the content; a
-    refused message is counted in ``check.ignored``.  ``subscribe=False``: the check only.
+    refused message is counted in ``check.ignored``.  ``subscribe=False``: the check only, for
+    a node that subscribes itself and calls ``take(data)`` (the recorder).
     """
 
     def __init__(self, node: Node, msg_type, topic: str, callback, check: SourceCheck,
@@ -374,23 +384,42 @@ class CheckedInput:
         self.callback = callback
         self.rejections = rejections or RejectionLog(node)
         self.decode = wire.Codec(msg_type, expect={"axes": tuple(axes)} if axes else {}).decode
-        if not subscribe:
-            return
-        self.subscription = node.create_subscription(msg_type, topic, self.on_bytes,
-                                                     BENCH_QOS, raw=True)
-        self.publishers = PublisherNodes(
-            self.subscription.get_publisher_count,
-            lambda: node.get_publishers_info_by_topic(self.subscription.topic_name))
+        resolved = node.resolve_topic_name(topic)
+        if subscribe:
+            self.subscription = node.create_subscription(msg_type, topic, self.on_bytes,
+                                                         BENCH_QOS, raw=True)
+        count = self.subscription.get_publisher_count if subscribe \
+            else functools.partial(node.count_publishers, resolved)  # the matched count: cheap
+        self.publishers = PublisherNodes(count,
+                                         lambda: node.get_publishers_info_by_topic(resolved))
 
     def on_bytes(self, data: bytes) -> None:
         """The subscription's CDR bytes, decoded (amb_plant.wire) for the callback; bytes
         that are no such message are rejected (reason ``decode``)."""
+        msg = self.decoded(data)
+        if msg is not None:
+            self.callback(msg)
+
+    def decoded(self, data: bytes):
+        """The message of CDR bytes, or None (rejected as ``decode``)."""
         try:
-            msg = self.decode(data)
+            return self.decode(data)
         except InputRejected as error:
             self.rejections.reject(self.topic, error)
-            return
-        self.callback(msg)
+            return None
+
+    def take(self, data: bytes):
+        """The decoded message when it is the expected publisher's, else None (rejected or
+        ignored: counted)."""
+        msg = self.decoded(data)
+        return msg if msg is not None and self.accept(msg) else None
+
+    @property
+    def refused(self) -> dict[str, int]:
+        """Messages not taken, by reason: the check's kinds, rejections such as ``decode``,
+        and ``unverified`` (claims the graph did not list yet)."""
+        unverified = Counter(unverified=self.check.unverified)
+        return dict(self.check.ignored.by_reason + self.rejections.counts + unverified)
 
     def accept(self, msg) -> bool:
         """The message comes from the expected publisher (graph claim; MAC with a key).  A

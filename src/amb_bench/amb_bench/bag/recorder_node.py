@@ -28,7 +28,8 @@ topic are logged and published on ``/diagnostics``.
 
 Source check (``source_check``, default false: every publisher is recorded, as rosbag2
 does; true for the recorder of ``amb run --record``, a part of the rig): on the
-per-sample bench topics with a ``source`` (``RIG_SOURCES``) only the messages of the rig's
+bench topics with a ``source`` (``RIG_SOURCES``: the per-sample topics and
+``/amb/controller_status``) only the messages of the rig's
 node in the recorder's namespace are recorded, checked as the rig's readers check them
 (amb_plant.command_source.SourceCheck on the bytes decoded by amb_plant.wire: graph claim,
 and the MAC with the rig key of ``rig_key_file``, which ``amb run --record`` passes).
@@ -42,7 +43,6 @@ from __future__ import annotations
 import importlib
 import json
 import time
-from collections import Counter
 
 import rclpy
 from rclpy.clock import Clock, ClockType
@@ -55,63 +55,20 @@ from amb_bench.bag.runinfo import run_info
 from amb_bench.bag.topics import TOPIC_TYPES
 from amb_bench.bag.writer import DEFAULT_CHUNK_PERIOD, DEFAULT_CHUNK_SIZE, BagError, BagWriter
 from amb_plant import ros_io
-from amb_plant.command_source import PublisherNodes, SourceCheck, qualified
-from amb_plant.validation import InputRejected
+from amb_plant.command_source import SourceCheck, qualified
 
 DEFAULT_TOPICS = list(TOPIC_TYPES)
 DRAIN_MAX = 2.0  # [s] the drain after until_sample ends after this long at most
-#: per-sample bench topics with a ``source``: the rig node that publishes each (as its
-#: readers expect it), the codec of its bytes and what its MAC covers (amb_plant.ros_io)
+#: bench topics with a ``source``: the rig node that publishes each (as its readers expect
+#: it) and what its MAC covers (amb_plant.ros_io)
 RIG_SOURCES = {
-    "/amb/displacement": ("plant_node", ros_io.DISPLACEMENT, ros_io.displacement_payload),
-    "/amb/displacement_collocated": ("recollocation_node", ros_io.DISPLACEMENT,
-                                     ros_io.displacement_payload),
-    "/amb/excitation": ("controller_node", ros_io.DISPLACEMENT, ros_io.displacement_payload),
-    "/amb/currents": ("controller_node", ros_io.CURRENTS, ros_io.currents_payload),
-    "/amb/state": ("plant_node", ros_io.STATE, ros_io.state_payload),
+    "/amb/displacement": ("plant_node", ros_io.displacement_payload),
+    "/amb/displacement_collocated": ("recollocation_node", ros_io.displacement_payload),
+    "/amb/excitation": ("controller_node", ros_io.displacement_payload),
+    "/amb/currents": ("controller_node", ros_io.currents_payload),
+    "/amb/state": ("plant_node", ros_io.state_payload),
+    "/amb/controller_status": ("controller_node", ros_io.status_payload),
 }
-
-
-class RecordedSource:
-    """The source check of one recorded topic: the message's bytes are decoded
-    (amb_plant.wire) and taken only from the rig's node (``SourceCheck``: graph claim, MAC
-    with the rig key; the graph verdict is cached); refused messages are counted by reason
-    (``decode`` and ``unverified`` besides the check's kinds)."""
-
-    def __init__(self, node: Node, topic: str, check: SourceCheck, codec, payload) -> None:
-        self.node, self.topic, self.check = node, topic, check
-        self.decode, self.payload = codec.decode, payload
-        self.other = Counter()  # decode failures, claims the graph does not list yet
-        self.publishers = PublisherNodes(
-            lambda: node.count_publishers(topic),
-            lambda: node.get_publishers_info_by_topic(topic))
-
-    def take(self, data: bytes):
-        """The decoded message when it is the rig's, else None (counted, logged)."""
-        try:
-            msg = self.decode(data)
-        except InputRejected as error:
-            self.other["decode"] += 1
-            self.log(f"undecodable: {error}")
-            return None
-        unverified = self.check.unverified
-        if self.publishers.accept(self.check, msg.source, time.monotonic(), msg.sample,
-                                  lambda: self.payload(msg)):
-            return msg
-        if self.check.unverified != unverified:
-            self.other["unverified"] += 1
-        self.log(f"{self.check.ignored.cut(msg.source) or '(anonymous)'}: "
-                 f"{self.check.ignored.examples[-1][1] if self.check.ignored else 'unverified'}")
-        return None
-
-    def log(self, why: str) -> None:
-        self.node.get_logger().warning(f"source check on {self.topic}: not recorded: {why}",
-                                       throttle_duration_sec=1.0)
-
-    @property
-    def refused(self) -> dict[str, int]:
-        """Refused messages by reason."""
-        return dict(self.check.ignored.by_reason + self.other)
 
 
 def message_class(type_name: str):
@@ -174,7 +131,7 @@ class RecorderNode(Node):
                               read_only=True)
         self.rig_key = ros_io.rig_key(self)
         self.release_after = config.section("command_source")["release_after"]
-        self.sources: dict[str, RecordedSource] = {}
+        self.sources: dict[str, ros_io.CheckedInput] = {}
         self.discovery_timeout = d(self, "discovery_timeout", 10.0,
                                    "wall seconds to wait for the type of an unknown topic")
         # below the controller watchdog's 0.25 s, whose safe output would keep a drain busy
@@ -261,7 +218,7 @@ class RecorderNode(Node):
         self.types[topic] = type_name
         cls = message_class(type_name)
         watch = self.until_sample >= 0 and topic in self.sample_topics
-        source = self.source_of(topic)
+        source = self.source_of(topic, cls)
 
         def on_message(data: bytes, info: dict) -> None:  # two arguments: rclpy passes info
             msg = None if source is None else source.take(data)
@@ -278,14 +235,17 @@ class RecorderNode(Node):
         self.subscriptions_by_topic[topic] = self.create_subscription(
             cls, topic, on_message, qos, raw=True)
 
-    def source_of(self, topic: str) -> RecordedSource | None:
-        """The source check of a bench per-sample topic (None: recorded as it comes)."""
+    def source_of(self, topic: str, cls) -> ros_io.CheckedInput | None:
+        """The source check of a bench topic with a ``source`` (None: recorded as it comes):
+        the bytes decoded (amb_plant.wire) and taken from the rig's node only, checked as
+        the rig's readers check them (``take``); refusals counted by reason."""
         if not self.source_check or topic not in RIG_SOURCES:
             return None
-        node, codec, payload = RIG_SOURCES[topic]
+        node, payload = RIG_SOURCES[topic]
         check = SourceCheck(self.release_after, qualified(node, self.get_namespace()),
                             self.rig_key)
-        self.sources[topic] = RecordedSource(self, topic, check, codec, payload)
+        self.sources[topic] = ros_io.CheckedInput(self, cls, topic, None, check, payload,
+                                                  log_ignored=True, subscribe=False)
         return self.sources[topic]
 
     def refused(self) -> dict[str, dict[str, int]]:

@@ -109,7 +109,8 @@ def run_controller(bag: Bag, config, writer: BagWriter, encode: Encoder) -> None
                 TOPIC_TYPES["/amb/controller_status"], {
                     "header": h, "sample": k, "active_controller": controller.name,
                     "input_topic": topic, "saturated": bool(output.saturated),
-                    "processed": k + 1, "rejected": 0, "watchdog_tripped": False}),
+                    "processed": k + 1, "rejected": 0, "watchdog_tripped": False,
+                    "source": ""}),
                 *times)
 
 

@@ -164,7 +164,7 @@ def run_to_bag(config: BenchConfig, folder: str | os.PathLike, duration: float,
                 "input_topic": "/amb/displacement_collocated" if collocated
                 else "/amb/displacement",
                 "saturated": parts["saturated"], "processed": k + 1, "rejected": 0,
-                "watchdog_tripped": False}, ns)
+                "watchdog_tripped": False, "source": ""}, ns)
     return writer.close()
 
 
