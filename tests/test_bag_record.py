@@ -258,7 +258,9 @@ def test_killed_recorder_leaves_the_run_json_with_the_failure(tmp_path):
         deadline = time.monotonic() + 120
         while max(samples, default=-1) < 500 and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
-        assert max(samples, default=-1) >= 500, "the run did not start"
+        if max(samples, default=-1) < 500:
+            ended = run.poll() is not None
+            pytest.fail(f"the run did not start: {run.stderr.read()[-3000:] if ended else ''}")
         recorders = [pid for pid in descendants(run.pid)
                      if b"recorder_node" in Path(f"/proc/{pid}/cmdline").read_bytes()]
         assert len(recorders) == 1

@@ -15,6 +15,7 @@ from amb_bench.bag.assess import assess
 from amb_bench.bag.reader import open_bag
 
 DURATION, LAST = 0.05, 500
+FORGED = "forged by a foreign participant"
 #: what depends on the bag itself, not on the recorded samples (a lockstep re-send, which
 #: the intruder's load can cause, repeats a sample: message counts differ, samples do not)
 NOT_FIGURES = ("bag", "integrity", "refused_at_record", "messages")
@@ -39,8 +40,11 @@ def amb_run_record(domain_id: int, folder) -> dict:
 def intruder(foreign: ForeignParticipant) -> list[int]:
     """Forged amb/currents (1.797e308, the intruder's own valid claim as a controller_node),
     amb/state (q 1.797e308 under the copied claim of the rig's plant_node) and
-    amb/controller_status (active controller ``forged``, under its own claim) at 200 Hz;
+    amb/controller_status (active controller ``forged``, under its own claim) and a
+    /diagnostics status named as the rig's plant_node at 200 Hz;
     returns the count of forged messages sent (a one-element list)."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
     from amb_interfaces.msg import CoilCurrents, ControllerStatus, PlantState
     from amb_plant.command_source import own_claim
     from amb_plant.ros_io import BENCH_QOS
@@ -48,6 +52,7 @@ def intruder(foreign: ForeignParticipant) -> list[int]:
     state = foreign.node.create_publisher(PlantState, "/amb/state", BENCH_QOS)
     currents = foreign.node.create_publisher(CoilCurrents, "/amb/currents", BENCH_QOS)
     status = foreign.node.create_publisher(ControllerStatus, "/amb/controller_status", 10)
+    diagnostics = foreign.node.create_publisher(DiagnosticArray, "/diagnostics", 10)
     plant_claim = {"source": ""}
 
     def copy(msg) -> None:
@@ -67,7 +72,11 @@ def intruder(foreign: ForeignParticipant) -> list[int]:
         status.publish(ControllerStatus(
             sample=k, active_controller="forged", input_topic="/amb/displacement",
             source=own_claim(foreign.node, "/amb/controller_status") or ""))
-        sent[0] += 3
+        diagnostics.publish(DiagnosticArray(status=[DiagnosticStatus(
+            level=DiagnosticStatus.ERROR, name="/plant_node", message=FORGED,
+            values=[KeyValue(key="source",
+                             value=own_claim(foreign.node, "/diagnostics") or "")])]))
+        sent[0] += 4
 
     foreign.node.create_timer(0.005, spam)
     return sent
@@ -93,6 +102,8 @@ def test_foreign_messages_are_not_recorded(domain_id, tmp_path):
     assert summary["samples"] == clean_summary["samples"] == LAST + 1
     assert summary["controllers"] == clean_summary["controllers"]
     assert summary["ignored"]["amb/controller_status"] > 10
+    assert summary["ignored"]["/diagnostics"] > 0  # the collector's: not in the bag
+    assert summary["failures"] == []  # the forged plant ERROR did not stop the run
     bag = open_bag(tmp_path / "intruded")
     for topic in ("/amb/state", "/amb/currents", "/amb/displacement"):
         samples = [m.sample for m in bag.iter_topic(topic)]  # a lockstep re-send repeats one

@@ -4,6 +4,7 @@ positions and foreign traffic during amb run."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import stat
@@ -221,6 +222,24 @@ def rig(domain_id, tmp_path, duration: float, keyed: bool):
     return config, round(duration / config.sample_time), params, key
 
 
+@contextlib.contextmanager
+def in_process_rig(domain_id, tmp_path, duration: float, keyed: bool):
+    """The three rig nodes and amb run's collector in this process on one EventsExecutor,
+    with rig()'s parameters: (graph, config, last sample, collector, plant, recollocation,
+    controller)."""
+    from rclpy.experimental import EventsExecutor
+    from ros_graph import RosGraph
+
+    from amb_bench.graph import RunCollector, in_process_nodes
+
+    config, last, params, key = rig(domain_id, tmp_path, duration, keyed)
+    with RosGraph(domain_id, EventsExecutor) as graph:
+        collector = graph.add(RunCollector(key=key, context=graph.context))
+        plant, recollocation, controller = (graph.add(n) for n in
+                                            in_process_nodes(params, graph.context))
+        yield graph, config, last, collector, plant, recollocation, controller
+
+
 def run_to_end(executor, collector, last: int, timeout: float = 90.0) -> bool:
     deadline = time.monotonic() + timeout
     while not collector.complete(last) and time.monotonic() < deadline:
@@ -285,17 +304,11 @@ def test_forged_sample_indices_do_not_stall_lockstep(domain_id, tmp_path):
     """A foreign participant publishes valid content with sample = last + 1 at 20 Hz on
     amb/displacement_collocated (anonymous, a copied genuine claim, a made-up one): the
     lockstep loop runs to its end on the library trajectory, every forgery is counted."""
-    from rclpy.experimental import EventsExecutor
-    from ros_graph import RosGraph, spin_until
-
-    from amb_bench.graph import RunCollector, in_process_nodes
+    from ros_graph import spin_until
 
     duration = 0.1
-    config, last, params, key = rig(domain_id, tmp_path, duration, keyed=True)
-    with RosGraph(domain_id, EventsExecutor) as graph:
-        collector = graph.add(RunCollector(key=key, context=graph.context))
-        plant, recollocation, controller = (graph.add(n) for n in
-                                            in_process_nodes(params, graph.context))
+    with in_process_rig(domain_id, tmp_path, duration, keyed=True) as (
+            graph, config, last, collector, plant, _, controller):
         with ForeignParticipant(domain_id, "intruder") as foreign:
             topic = "/amb/displacement_collocated"
             latest = copied_claims(foreign, topic)
@@ -389,17 +402,11 @@ def test_impossible_positions_are_rejected_as_range(domain_id, tmp_path):
     """Positions of 1e308 on amb/displacement_collocated at 20 Hz from a foreign participant,
     anonymous and with a copied genuine claim (which passes the source check: no rig key):
     each is rejected as ``range`` before it reaches the controller; the rotor stays up."""
-    from rclpy.experimental import EventsExecutor
-    from ros_graph import RosGraph, spin_until
-
-    from amb_bench.graph import RunCollector, in_process_nodes
+    from ros_graph import spin_until
 
     duration = 0.1
-    config, last, params, _ = rig(domain_id, tmp_path, duration, keyed=False)
-    with RosGraph(domain_id, EventsExecutor) as graph:
-        collector = graph.add(RunCollector(context=graph.context))
-        plant, recollocation, controller = (graph.add(n) for n in
-                                            in_process_nodes(params, graph.context))
+    with in_process_rig(domain_id, tmp_path, duration, keyed=False) as (
+            graph, config, last, collector, _, _, controller):
         with ForeignParticipant(domain_id, "intruder") as foreign:
             topic = "/amb/displacement_collocated"
             latest = copied_claims(foreign, topic)
@@ -484,17 +491,9 @@ def test_lockstep_resynchronizes_a_controller_ahead(domain_id, tmp_path):
     forged index did before the source checks): the plant re-sends after its timeout and then
     every 0.1 s, the controller resynchronizes after its resync_after stale samples, and the
     run ends on the library trajectory (lockstep: the plant waited)."""
-    from rclpy.experimental import EventsExecutor
-    from ros_graph import RosGraph
-
-    from amb_bench.graph import RunCollector, in_process_nodes
-
     duration = 0.05
-    config, last, params, _ = rig(domain_id, tmp_path, duration, keyed=False)
-    with RosGraph(domain_id, EventsExecutor) as graph:
-        collector = graph.add(RunCollector(context=graph.context))
-        plant, recollocation, controller = (graph.add(n) for n in
-                                            in_process_nodes(params, graph.context))
+    with in_process_rig(domain_id, tmp_path, duration, keyed=False) as (
+            graph, config, last, collector, plant, _, controller):
         deadline = time.monotonic() + 60
         while plant.sim.sample < 200 and time.monotonic() < deadline:
             collector.connect()

@@ -10,6 +10,7 @@ sample, stops the processes with SIGINT, and returns the trajectory.
 from __future__ import annotations
 
 import ctypes
+import functools
 import json
 import math
 import os
@@ -35,7 +36,7 @@ from amb_bench.rig import RIG_NODES, clock_remapping, rig_namespace
 from amb_bench.simulation import Trajectory
 from amb_interfaces.msg import CoilCurrents, ControllerStatus, Displacement, PlantState
 from amb_plant import ros_io
-from amb_plant.command_source import PublisherNodes, RigKey, SourceCheck, qualified
+from amb_plant.command_source import RigKey, SourceCheck, qualified
 from amb_plant.config import BenchConfig
 from amb_plant.models import plant_model
 from amb_plant.timing import REALTIME_KEYS
@@ -100,12 +101,11 @@ class RunCollector(Node):
             "controller_node", ros_io.status_payload)
         self.scheduled_refused: list[dict] = []  # refused scheduled switches (sent at once)
         self.plant_stopped: str | None = None  # plant_node's PlantDiverged message
-        self.diagnostics_checks = {name: self.check(name) for _, name in NODES}
         subscription = self.create_subscription(
             ros_io.DiagnosticArray, ros_io.TOPIC_DIAGNOSTICS, self.on_diagnostics, 10)
-        self.diagnostics_publishers = PublisherNodes(
-            subscription.get_publisher_count,
-            lambda: self.get_publishers_info_by_topic(ros_io.TOPIC_DIAGNOSTICS))
+        self.diagnostics_input = ros_io.DiagnosticsInput(
+            self, self.rig, [name for _, name in NODES], key, release_after,
+            subscription.get_publisher_count)
 
     def check(self, node: str) -> SourceCheck:
         return SourceCheck(self.release_after, qualified(node, self.rig or "/"), self.key)
@@ -123,21 +123,15 @@ class RunCollector(Node):
         inputs = [*self.inputs, self.status_input,
                   *([self.state_input] if self.state_input else [])]
         counts = {i.topic: i.check.ignored_total for i in inputs}
-        counts[ros_io.TOPIC_DIAGNOSTICS] = sum(
-            c.ignored_total for c in self.diagnostics_checks.values())
+        counts[ros_io.TOPIC_DIAGNOSTICS] = self.diagnostics_input.ignored_total
         return counts
 
     def on_diagnostics(self, msg) -> None:
         for status in msg.status:
-            node = status.name.removeprefix(self.rig + "/")
-            check = self.diagnostics_checks.get(node)
-            if check is None:
-                continue  # another rig's node, or not a rig node
+            node = self.diagnostics_input.node_of(status)
+            if node is None:
+                continue  # another rig's node, not a rig node, or not genuine
             values = {kv.key: kv.value for kv in status.values}
-            if not self.diagnostics_publishers.accept(
-                    check, values.get("source", ""), time.monotonic(), 0,
-                    lambda status=status: ros_io.diagnostics_payload(status)):
-                continue
             self.diagnostics[node] = (time.monotonic(), values)
             if node == "controller_node" and "scheduled_refused" in values:
                 self.scheduled_refused = json.loads(values["scheduled_refused"])
@@ -363,31 +357,59 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
                     collector.ignored, failures)
 
 
+#: [s] without an answer to a transition after this long, the runner asks the node's state:
+#: a service answer is lost when it is sent before the client's response reader is matched
+#: (Fast DDS waits 100 ms for it), which a loaded machine's discovery can outlast
+ANSWER_WAIT = 2.0
+#: a transition's target state (lifecycle_msgs/msg/State)
+TARGET_STATE = {"configure": 2, "activate": 3}  # PRIMARY_STATE_INACTIVE, _ACTIVE
+
+
 def bring_up(executor: EventsExecutor, collector: Node, names: Sequence[str],
              children: Mapping[str, subprocess.Popen], timeout: float = 60.0) -> None:
     """Configure, then activate each managed node through its lifecycle services."""
-    from lifecycle_msgs.srv import ChangeState
+    from lifecycle_msgs.srv import ChangeState, GetState
 
-    clients = {name: collector.create_client(ChangeState, f"{collector.rig}/{name}/change_state")
+    base = f"{collector.rig}/"
+    clients = {name: (collector.create_client(ChangeState, f"{base}{name}/change_state"),
+                      collector.create_client(GetState, f"{base}{name}/get_state"))
                for name in names}
     deadline = time.monotonic() + timeout
     try:
         for label in ("configure", "activate"):
-            for name, client in clients.items():
-                while not client.service_is_ready():
+            for name, (change, get) in clients.items():
+                while not (change.service_is_ready() and get.service_is_ready()):
                     check_alive(children, deadline, f"{name}: no lifecycle service")
                     executor.spin_once(timeout_sec=0.05)
                 request = ChangeState.Request()
                 request.transition.label = label
-                future = client.call_async(request)
-                while not future.done():
-                    check_alive(children, deadline, f"{name}: no answer to {label}")
-                    executor.spin_once(timeout_sec=0.05)
-                if not future.result().success:
+                alive = functools.partial(check_alive, children, deadline,
+                                          f"{name}: no answer to {label}")
+                if not transition(executor, change.call_async(request), get, label, alive):
                     raise GraphError(f"{name}: {label} failed (its log says why)")
     finally:
-        for client in clients.values():
-            collector.destroy_client(client)
+        for change, get in clients.values():
+            collector.destroy_client(change)
+            collector.destroy_client(get)
+
+
+def transition(executor: EventsExecutor, answer, get_state, label: str,
+               alive: Callable[[], None], wait: float = ANSWER_WAIT) -> bool:
+    """The transition's success: its answer, or, when none came within ``wait`` seconds,
+    the node's state (``get_state``, asked again every ``wait``) being its target."""
+    from lifecycle_msgs.srv import GetState
+
+    asked, state = time.monotonic(), None
+    while not answer.done():
+        alive()
+        executor.spin_once(timeout_sec=0.05)
+        if state is not None and state.done():
+            if state.result().current_state.id == TARGET_STATE[label]:
+                return True
+            state = None
+        if time.monotonic() - asked > wait:
+            asked, state = time.monotonic(), get_state.call_async(GetState.Request())
+    return answer.result().success
 
 
 def raise_priority(children: Mapping[str, subprocess.Popen], priority: int) -> None:

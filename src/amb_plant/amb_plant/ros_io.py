@@ -724,6 +724,38 @@ def diagnostics_payload(status: DiagnosticStatus) -> bytes:
         f"{kv.key}={kv.value}" for kv in status.values if kv.key != "source")]).encode()
 
 
+class DiagnosticsInput:
+    """``/diagnostics`` of a rig's nodes only: each status is checked against its node's
+    source check (its value ``source``: the node's claim on /diagnostics, with the MAC of
+    ``key`` over ``diagnostics_payload``).  ``rig``: the rig's namespace ("" the root),
+    ``nodes``: the bare names of its nodes; a status of any other name is not the rig's."""
+
+    def __init__(self, node: Node, rig: str, nodes: Sequence[str], key: RigKey | None,
+                 release_after: float, count: Callable[[], int] | None = None) -> None:
+        self.prefix = rig.rstrip("/") + "/"
+        self.checks = {name: SourceCheck(release_after, qualified(name, rig or "/"), key)
+                       for name in nodes}
+        self.publishers = PublisherNodes(
+            count or functools.partial(node.count_publishers, TOPIC_DIAGNOSTICS),
+            lambda: node.get_publishers_info_by_topic(TOPIC_DIAGNOSTICS))
+
+    def node_of(self, status: DiagnosticStatus) -> str | None:
+        """The rig node of a genuine status, or None (not a rig node's, or refused)."""
+        name = status.name.removeprefix(self.prefix)
+        check = self.checks.get(name) if status.name.startswith(self.prefix) else None
+        if check is None:
+            return None
+        source = next((kv.value for kv in status.values if kv.key == "source"), "")
+        if self.publishers.accept(check, source, time.monotonic(), 0,
+                                  lambda: diagnostics_payload(status)):
+            return name
+        return None
+
+    @property
+    def ignored_total(self) -> int:
+        return sum(c.ignored_total for c in self.checks.values())
+
+
 def rig_key(node: Node) -> RigKey | None:
     """The rig key of the file named by the parameter ``rig_key_file`` (mode 0600; ""
     none: the readers check graph claims only and say ``identity: unauthenticated``)."""

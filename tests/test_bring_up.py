@@ -1,0 +1,78 @@
+"""amb run's bring-up of the managed nodes: a transition whose answer is lost (Fast DDS drops
+a service answer sent before the client's response reader is matched) is read from the
+node's state instead."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+from lifecycle_msgs.msg import State
+from lifecycle_msgs.srv import GetState
+from rclpy.task import Future
+
+from amb_bench.graph import TARGET_STATE, GraphError, transition
+
+
+class Spinner:
+    """An executor stand-in: each spin_once waits a millisecond."""
+
+    def spin_once(self, timeout_sec: float) -> None:
+        time.sleep(0.001)
+
+
+class StateService:
+    """A get_state client whose node reports ``states`` in turn (the last one from then on)."""
+
+    def __init__(self, *states: int) -> None:
+        self.states, self.calls = list(states), 0
+
+    def call_async(self, request: GetState.Request) -> Future:
+        response = GetState.Response()
+        response.current_state.id = self.states[min(self.calls, len(self.states) - 1)]
+        self.calls += 1
+        future = Future()
+        future.set_result(response)
+        return future
+
+
+def answered(success: bool) -> Future:
+    from lifecycle_msgs.srv import ChangeState
+
+    future = Future()
+    future.set_result(ChangeState.Response(success=success))
+    return future
+
+
+def test_target_states_are_the_lifecycle_primary_states():
+    assert TARGET_STATE == {"configure": State.PRIMARY_STATE_INACTIVE,
+                            "activate": State.PRIMARY_STATE_ACTIVE}
+
+
+@pytest.mark.parametrize("success", [True, False])
+def test_an_answer_decides_without_asking_the_state(success):
+    states = StateService(State.PRIMARY_STATE_INACTIVE)
+    assert transition(Spinner(), answered(success), states, "configure", lambda: None,
+                      wait=0.01) is success
+    assert states.calls == 0
+
+
+def test_a_lost_answer_is_read_from_the_state():
+    """No answer ever: the node is still configuring at the first question, configured at
+    the second."""
+    states = StateService(State.TRANSITION_STATE_CONFIGURING, State.PRIMARY_STATE_INACTIVE)
+    assert transition(Spinner(), Future(), states, "configure", lambda: None, wait=0.01)
+    assert states.calls == 2
+
+
+def test_a_node_that_never_gets_there_ends_at_the_start_up_deadline():
+    deadline = time.monotonic() + 0.2
+
+    def alive() -> None:
+        if time.monotonic() > deadline:
+            raise GraphError("controller_node: no answer to activate within the start-up time")
+
+    states = StateService(State.PRIMARY_STATE_INACTIVE)  # configured, never active
+    with pytest.raises(GraphError, match="no answer to activate"):
+        transition(Spinner(), Future(), states, "activate", alive, wait=0.01)
+    assert states.calls > 3
