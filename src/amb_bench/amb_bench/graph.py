@@ -145,7 +145,7 @@ class RunCollector(Node):
         """
         if self.state_input is not None:
             return
-        if not all(i.subscription.get_publisher_count() > 0 for i in self.inputs):
+        if not all(ros_io.writers_matched(self, i.subscription) for i in self.inputs):
             self.matched_at = None
             return
         # the writers match this reader a little after it has matched them: give them 0.5 s

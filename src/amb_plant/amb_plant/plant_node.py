@@ -203,8 +203,11 @@ class PlantNode(ros_io.ManagedNode):
 
     # --- lockstep ---------------------------------------------------------------------------
     def graph_ready(self) -> bool:
-        return (self.pub_displacement.get_subscription_count() > 0
-                and self.currents_input.subscription.get_publisher_count() > 0
+        """Every endpoint the graph lists on the plant's topics is matched (so no listed
+        reader misses the first samples), with the required /amb/state readers among them."""
+        return (ros_io.readers_matched(self, self.pub_displacement)
+                and ros_io.writers_matched(self, self.currents_input.subscription)
+                and ros_io.readers_matched(self, self.pub_state)
                 and self.pub_state.get_subscription_count()
                 >= max(self.min_state_subscribers, len(self.state_readers))
                 and self.named_readers_present())

@@ -25,7 +25,13 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_service import ParameterService
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import (
+    HistoryPolicy,
+    QoSCompatibility,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_check_compatible,
+)
 from rclpy.signals import SignalHandlerOptions
 
 from amb_interfaces.msg import CoilCurrents, ControllerStatus, Displacement, PlantState
@@ -116,6 +122,27 @@ def declare_config(node: Node, sections: Callable[[str], bool] | None = None,
     if sections is None:
         return config
     return ros_parameters.declare_config_keys(node, config, sections, runtime, skip)
+
+
+def compatible(publisher_qos: QoSProfile, subscription_qos: QoSProfile) -> bool:
+    return qos_check_compatible(publisher_qos, subscription_qos)[0] != QoSCompatibility.ERROR
+
+
+def readers_matched(node: Node, publisher) -> bool:
+    """Every reader the graph lists on the publisher's topic, with a QoS it can serve, is
+    matched to it, and there is one: a count against the listing, so a foreign reader
+    cannot stand in for a listed one that discovery has not matched yet."""
+    listed = [info for info in node.get_subscriptions_info_by_topic(publisher.topic_name)
+              if compatible(publisher.qos_profile, info.qos_profile)]
+    return 0 < len(listed) <= publisher.get_subscription_count()
+
+
+def writers_matched(node: Node, subscription) -> bool:
+    """Every writer the graph lists on the subscription's topic, with a QoS it can take, is
+    matched to it, and there is one (as ``readers_matched``)."""
+    listed = [info for info in node.get_publishers_info_by_topic(subscription.topic_name)
+              if compatible(info.qos_profile, subscription.qos_profile)]
+    return 0 < len(listed) <= subscription.get_publisher_count()
 
 
 def stamp(sample: int, sample_time_ns: int) -> Time:

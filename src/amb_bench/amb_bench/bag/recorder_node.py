@@ -184,8 +184,8 @@ class RecorderNode(Node):
         if self.gate_topic in self.wanted and self.gate_topic not in self.subscriptions_by_topic:
             required = [t for t in self.sample_topics if t in self.wanted and t != self.gate_topic]
             ready = all(t in self.subscriptions_by_topic and
-                        self.subscriptions_by_topic[t].get_publisher_count() > 0
-                        for t in required)
+                        ros_io.writers_matched(self, self.subscriptions_by_topic[t])
+                        for t in required)  # every listed writer: a foreign one is no proof
             publishers = self.get_publishers_info_by_topic(self.gate_topic)
             if publishers and (ready or time.monotonic() - self.started >
                                self.discovery_timeout):
