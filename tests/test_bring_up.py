@@ -1,17 +1,20 @@
-"""amb run's bring-up of the managed nodes: a transition whose answer is lost (Fast DDS drops
-a service answer sent before the client's response reader is matched) is read from the
-node's state instead."""
+"""The start of a rig: a transition whose answer is lost (Fast DDS drops a service answer
+sent before the client's response reader is matched) is read from the node's state; the
+plant and the readers start only when every endpoint the graph lists is matched."""
 
 from __future__ import annotations
 
 import time
+from types import SimpleNamespace
 
 import pytest
 from lifecycle_msgs.msg import State
 from lifecycle_msgs.srv import GetState
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 
 from amb_bench.graph import TARGET_STATE, GraphError, transition
+from amb_plant.ros_io import BENCH_QOS, matched_all
 
 
 class Spinner:
@@ -76,3 +79,37 @@ def test_a_node_that_never_gets_there_ends_at_the_start_up_deadline():
     with pytest.raises(GraphError, match="no answer to activate"):
         transition(Spinner(), Future(), states, "activate", alive, wait=0.01)
     assert states.calls > 3
+
+
+def endpoint(name: str, qos) -> SimpleNamespace:
+    return SimpleNamespace(node_namespace="/", node_name=name, qos_profile=qos)
+
+
+def test_the_plant_starts_on_every_listed_reader_matched_not_on_a_count():
+    """A foreign /amb/state reader matched before the recorder's must not let the plant
+    start: every compatible listed reader is waited for; an incompatible one never matches
+    and is not."""
+    plant = SimpleNamespace(get_namespace=lambda: "/", get_name=lambda: "plant_node")
+    own = [endpoint("plant_node", BENCH_QOS)]
+    readers = [endpoint(name, BENCH_QOS)
+               for name in ("amb_run_collector", "amb_run_recorder", "intruder")]
+    assert not matched_all(plant, own, readers, 2, own_writes=True)
+    assert matched_all(plant, own, readers, 3, own_writes=True)
+    late_joiner = QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    assert matched_all(plant, own, [*readers, endpoint("late", late_joiner)], 3,
+                       own_writes=True)
+    assert not matched_all(plant, [], readers, 3, own_writes=True)  # its own not listed yet
+    assert not matched_all(plant, own, [], 0, own_writes=True)  # nobody to start for
+
+
+def test_a_reader_waits_for_every_listed_writer():
+    """The recorder's gate: a foreign writer matched first is no proof that the rig's is; a
+    best-effort writer never matches a reliable reader and is not waited for."""
+    recorder = SimpleNamespace(get_namespace=lambda: "/", get_name=lambda: "recorder")
+    own = [endpoint("recorder", BENCH_QOS)]
+    writers = [endpoint("controller_node", BENCH_QOS), endpoint("intruder", BENCH_QOS)]
+    assert not matched_all(recorder, own, writers, 1, own_writes=False)
+    assert matched_all(recorder, own, writers, 2, own_writes=False)
+    best_effort = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+    assert matched_all(recorder, own, [*writers, endpoint("sensor", best_effort)], 2,
+                       own_writes=False)

@@ -124,25 +124,42 @@ def declare_config(node: Node, sections: Callable[[str], bool] | None = None,
     return ros_parameters.declare_config_keys(node, config, sections, runtime, skip)
 
 
-def compatible(publisher_qos: QoSProfile, subscription_qos: QoSProfile) -> bool:
-    return qos_check_compatible(publisher_qos, subscription_qos)[0] != QoSCompatibility.ERROR
+def matched_all(node: Node, own: Sequence, others: Sequence, matched: int,
+                own_writes: bool) -> bool:
+    """Every endpoint in ``others`` (the graph's listing of the other side of a topic) with
+    a QoS compatible with the node's own endpoint (found in ``own`` by node name) is matched
+    to it, and there is one: a count against the listing, so a foreign endpoint cannot
+    stand in for a listed one that discovery has not matched yet.  The QoS compared are the
+    listed ones (the actual policies; a requested profile leaves some unset)."""
+    name = (node.get_namespace(), node.get_name())
+    mine = [info.qos_profile for info in own if (info.node_namespace, info.node_name) == name]
+    if not mine:
+        return False  # the node's own endpoint is not listed yet
+
+    def fits(info) -> bool:
+        writer, reader = (mine[0], info.qos_profile) if own_writes else (info.qos_profile,
+                                                                          mine[0])
+        return qos_check_compatible(writer, reader)[0] != QoSCompatibility.ERROR
+
+    return 0 < sum(map(fits, others)) <= matched
 
 
 def readers_matched(node: Node, publisher) -> bool:
-    """Every reader the graph lists on the publisher's topic, with a QoS it can serve, is
-    matched to it, and there is one: a count against the listing, so a foreign reader
-    cannot stand in for a listed one that discovery has not matched yet."""
-    listed = [info for info in node.get_subscriptions_info_by_topic(publisher.topic_name)
-              if compatible(publisher.qos_profile, info.qos_profile)]
-    return 0 < len(listed) <= publisher.get_subscription_count()
+    """Every reader the graph lists on the publisher's topic (that its QoS can serve) is
+    matched to it (``matched_all``)."""
+    topic = publisher.topic_name
+    return matched_all(node, node.get_publishers_info_by_topic(topic),
+                       node.get_subscriptions_info_by_topic(topic),
+                       publisher.get_subscription_count(), own_writes=True)
 
 
 def writers_matched(node: Node, subscription) -> bool:
-    """Every writer the graph lists on the subscription's topic, with a QoS it can take, is
-    matched to it, and there is one (as ``readers_matched``)."""
-    listed = [info for info in node.get_publishers_info_by_topic(subscription.topic_name)
-              if compatible(info.qos_profile, subscription.qos_profile)]
-    return 0 < len(listed) <= subscription.get_publisher_count()
+    """Every writer the graph lists on the subscription's topic (that it can take) is
+    matched to it (``matched_all``)."""
+    topic = subscription.topic_name
+    return matched_all(node, node.get_subscriptions_info_by_topic(topic),
+                       node.get_publishers_info_by_topic(topic),
+                       subscription.get_publisher_count(), own_writes=False)
 
 
 def stamp(sample: int, sample_time_ns: int) -> Time:
