@@ -9,6 +9,9 @@ the same message objects for every contender:
   ``PublisherNodes`` caches them): with the key (MAC verified) and without (claim only),
   and a refused message (unauthenticated);
 * plausibility: ``PlausibleLimits.check_position`` of the positions;
+* the log line of a refused message while the last one is less than a second old: rclpy's
+  ``throttle_duration_sec`` (it inspects the caller's frame on every call) against
+  ``ros_io.Throttle`` deciding before the line is built (what a flood costs a reader);
 * baseline: ``amb_plant.validation.check_axis_signal`` of the same message (the content
   check every sample already paid), and building the Displacement message
   (``ros_io.displacement_msg`` without a claim).
@@ -48,6 +51,30 @@ def per_call(function: Callable[[int], object], samples: int, rounds: int) -> fl
     return min(times)
 
 
+def refusal_log_rows(samples: int, rounds: int) -> dict[str, float]:
+    """The log line of a refused message once one was logged this second (suppressed):
+    rclpy's ``throttle_duration_sec`` against ``ros_io.Throttle`` deciding first."""
+    import rclpy.logging
+
+    from amb_plant.ros_io import Throttle
+
+    logger, throttle = rclpy.logging.get_logger("source_check_bench"), Throttle()
+    throttle.due()
+
+    def rclpy_throttle(k: int) -> None:
+        logger.error(f"source check on amb/state: ignoring {k}", throttle_duration_sec=1.0)
+
+    def own_throttle(k: int) -> None:
+        if throttle.due():
+            logger.error(f"source check on amb/state: ignoring {k}")
+
+    rclpy_throttle(0)  # the one line logged
+    return {"refused, log suppressed: rclpy throttle_duration_sec":
+            per_call(rclpy_throttle, samples, rounds),
+            "refused, log suppressed: ros_io.Throttle first": per_call(own_throttle, samples,
+                                                                      rounds)}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=7)
@@ -84,6 +111,7 @@ def main() -> None:
     }
     results = {name: per_call(f, args.samples, args.rounds) for name, f in rows.items()}
     assert keyed.ignored.by_reason["unauthenticated"] == args.samples * args.rounds
+    results.update(refusal_log_rows(max(args.samples // 100, 20), args.rounds))
     width = max(map(len, results))
     for name, micros in results.items():
         print(f"{name:<{width}}  {micros:7.2f} µs")

@@ -8,6 +8,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import gc
+import math
 import signal
 import threading
 import time
@@ -382,17 +383,35 @@ class OwnClaim:
         return claim if self.key is None else self.key.sign(claim, sample, payload())
 
 
+class Throttle:
+    """At most one log line per ``period`` wall seconds, decided before the line is built:
+    rclpy's own ``throttle_duration_sec`` inspects the caller's frame on every call, also
+    the suppressed ones (0.7 ms per call here), which a flood of bad messages would pay."""
+
+    def __init__(self, period: float = 1.0) -> None:
+        self.period, self.last = period, -math.inf
+
+    def due(self) -> bool:
+        now = time.monotonic()
+        if now - self.last < self.period:
+            return False
+        self.last = now
+        return True
+
+
 class RejectionLog:
     """Counts rejected inputs per reason and logs each with its reason (throttled)."""
 
     def __init__(self, node: Node) -> None:
         self.node = node
         self.counts: Counter[str] = Counter()
+        self.throttle = Throttle()
 
     def reject(self, topic: str, error: InputRejected) -> None:
         self.counts[error.reason] += 1
-        self.node.get_logger().error(f"rejected message on {topic} ({error.reason}): {error}",
-                                     throttle_duration_sec=1.0)
+        if self.throttle.due():
+            self.node.get_logger().error(
+                f"rejected message on {topic} ({error.reason}): {error}")
 
     @property
     def total(self) -> int:
@@ -425,6 +444,7 @@ class CheckedInput:
                  rejections: RejectionLog | None = None) -> None:
         self.node, self.topic, self.check = node, topic, check
         self.payload, self.log_ignored = payload, log_ignored
+        self.throttle = Throttle()
         self.callback = callback
         self.rejections = rejections or RejectionLog(node)
         self.decode = wire.Codec(msg_type, expect={"axes": tuple(axes)} if axes else {}).decode
@@ -473,12 +493,12 @@ class CheckedInput:
         if self.publishers.accept(self.check, msg.source, time.monotonic(), msg.sample,
                                   lambda: self.payload(msg)):
             return True
-        if self.log_ignored and self.check.unverified == unverified:
+        if self.log_ignored and self.check.unverified == unverified and self.throttle.due():
             last = self.check.ignored.examples[-1][1]
             self.node.get_logger().error(
                 f"source check on {self.topic}: ignoring "
                 f"{self.check.ignored.cut(msg.source) or '(anonymous)'} ({last}), taking "
-                f"{self.check.active or '(none)'}", throttle_duration_sec=1.0)
+                f"{self.check.active or '(none)'}")
         return False
 
     def diagnostics(self, prefix: str) -> dict[str, object]:
