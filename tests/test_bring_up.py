@@ -13,7 +13,7 @@ from lifecycle_msgs.srv import GetState
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 
-from amb_bench.graph import TARGET_STATE, GraphError, transition
+from amb_bench.graph import TARGET_STATE, GraphError, state_of, transition
 from amb_plant.ros_io import BENCH_QOS, matched_all
 
 
@@ -79,6 +79,30 @@ def test_a_node_that_never_gets_there_ends_at_the_start_up_deadline():
     with pytest.raises(GraphError, match="no answer to activate"):
         transition(Spinner(), Future(), states, "activate", alive, wait=0.01)
     assert states.calls > 3
+
+
+class LosingStateService(StateService):
+    """A get_state client whose first ``lost`` requests are never answered."""
+
+    def __init__(self, lost: int, *states: int) -> None:
+        super().__init__(*states)
+        self.lost = lost
+
+    def call_async(self, request: GetState.Request) -> Future:
+        if self.lost > 0:
+            self.lost -= 1
+            self.calls += 1
+            return Future()
+        return super().call_async(request)
+
+
+def test_a_node_is_asked_its_state_until_it_answers():
+    """Before configure: a first request that reaches the process before its executor
+    serves the node goes unanswered; the runner asks again."""
+    states = LosingStateService(2, State.PRIMARY_STATE_UNCONFIGURED)
+    assert state_of(Spinner(), states, lambda: None, wait=0.01) == \
+        State.PRIMARY_STATE_UNCONFIGURED
+    assert states.calls == 3
 
 
 def endpoint(name: str, qos) -> SimpleNamespace:

@@ -348,7 +348,7 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
             executor.shutdown()
             context.try_shutdown()
     if failure is not None:
-        tails = "".join(f"\n--- {name} (last lines) ---\n" + "\n".join(text.splitlines()[-15:])
+        tails = "".join(f"\n--- {name} (last lines) ---\n" + "\n".join(text.splitlines()[-40:])
                         for name, text in logs.items())
         raise GraphError(f"{failure}{tails}")
     return GraphRun(trajectory, wall, domain_id, rig_namespace(namespace),
@@ -381,16 +381,47 @@ def bring_up(executor: EventsExecutor, collector: Node, names: Sequence[str],
                 while not (change.service_is_ready() and get.service_is_ready()):
                     check_alive(children, deadline, f"{name}: no lifecycle service")
                     executor.spin_once(timeout_sec=0.05)
+                alive = functools.partial(answering, children, name, deadline,
+                                          f"{name}: no answer to {label}")
+                if label == "configure":
+                    state_of(executor, get, alive)  # its executor serves it: it can be asked
                 request = ChangeState.Request()
                 request.transition.label = label
-                alive = functools.partial(check_alive, children, deadline,
-                                          f"{name}: no answer to {label}")
                 if not transition(executor, change.call_async(request), get, label, alive):
                     raise GraphError(f"{name}: {label} failed (its log says why)")
     finally:
         for change, get in clients.values():
             collector.destroy_client(change)
             collector.destroy_client(get)
+
+
+def state_of(executor: EventsExecutor, get_state, alive: Callable[[], None],
+             wait: float = 1.0) -> int:
+    """The node's lifecycle state id, asked again every ``wait`` seconds until it answers
+    (a first request can reach a process before its executor serves the node)."""
+    from lifecycle_msgs.srv import GetState
+
+    while True:
+        future, asked = get_state.call_async(GetState.Request()), time.monotonic()
+        while not future.done() and time.monotonic() - asked < wait:
+            alive()
+            executor.spin_once(timeout_sec=0.05)
+        if future.done():
+            return future.result().current_state.id
+
+
+def answering(children: Mapping[str, subprocess.Popen], name: str, deadline: float,
+              waiting: str) -> None:
+    """check_alive; at the deadline the silent node's threads are dumped into its log
+    (faulthandler on SIGUSR1, ros_io.run_node) before the run ends with ``waiting``."""
+    try:
+        check_alive(children, deadline, waiting)
+    except GraphError:
+        child = children.get(name)
+        if child is not None and child.poll() is None:
+            child.send_signal(signal.SIGUSR1)
+            time.sleep(1.0)
+        raise
 
 
 def transition(executor: EventsExecutor, answer, get_state, label: str,

@@ -6,6 +6,7 @@ This is the thin rclpy layer; the models and algorithms live in the core modules
 from __future__ import annotations
 
 import contextlib
+import faulthandler
 import functools
 import gc
 import math
@@ -885,11 +886,13 @@ def run_node(node_class, args: list[str] | None = None, *, executor_class=Events
     between two callbacks, a managed node goes through its shutdown transition, and the node
     and context are destroyed; a signal during start-up ends the node once it is built.
     ``errors``: exceptions (ConfigError, InputRejected, bad parameter values, ...) that end
-    the node with their message and exit code 2 instead of a traceback.
+    the node with their message and exit code 2 instead of a traceback.  SIGUSR1 prints
+    every thread's stack (faulthandler) and the node goes on.
     """
     executor = InterruptibleExecutor(None)
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, executor.on_signal)
+    faulthandler.register(signal.SIGUSR1, all_threads=True)  # a silent node: where it is
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
