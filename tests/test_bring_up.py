@@ -124,6 +124,8 @@ def test_the_plant_starts_on_every_listed_reader_matched_not_on_a_count():
                        own_writes=True)
     assert not matched_all(plant, [], readers, 3, own_writes=True)  # its own not listed yet
     assert not matched_all(plant, own, [], 0, own_writes=True)  # nobody to start for
+    assert matched_all(plant, own, [], 0, own_writes=True, at_least=0)  # none required
+    assert not matched_all(plant, own, readers[:1], 1, own_writes=True, at_least=2)
 
 
 def test_a_reader_waits_for_every_listed_writer():

@@ -207,9 +207,8 @@ class PlantNode(ros_io.ManagedNode):
         reader misses the first samples), with the required /amb/state readers among them."""
         return (ros_io.readers_matched(self, self.pub_displacement)
                 and ros_io.writers_matched(self, self.currents_input.subscription)
-                and ros_io.readers_matched(self, self.pub_state)
-                and self.pub_state.get_subscription_count()
-                >= max(self.min_state_subscribers, len(self.state_readers))
+                and ros_io.readers_matched(self, self.pub_state, at_least=max(
+                    self.min_state_subscribers, len(self.state_readers)))
                 and self.named_readers_present())
 
     def named_readers_present(self) -> bool:
