@@ -61,6 +61,13 @@ class ControlOutput:
     saturated: bool
 
 
+def limited(raw: np.ndarray, limit: float) -> ControlOutput:
+    """``raw`` currents clipped to +-``limit`` [A], saturated when any was clipped (as
+    ``np.clip`` and ``np.any(clipped != raw)``, in the ufuncs and lists of a 4-vector's cost)."""
+    currents = np.minimum(np.maximum(raw, -limit), limit)
+    return ControlOutput(currents, currents.tolist() != raw.tolist())
+
+
 @runtime_checkable
 class Controller(Protocol):
     """What ``controller_node``, ``amb_controller.switching`` and the analysis use."""

@@ -67,7 +67,12 @@ import control
 import numpy as np
 import scipy.linalg
 
-from amb_controller.interface import Controller, ControlOutput, DiscreteController
+from amb_controller.interface import (
+    Controller,
+    ControlOutput,
+    DiscreteController,
+    limited,
+)
 from amb_controller.modal import ModalForm, ReducedModalForm, modal_form
 from amb_observer.static_recollocation import recollocation_matrix
 from amb_plant.config import BenchConfig
@@ -606,10 +611,10 @@ class LQRController(Controller):
             y = x
         estimate = self._predicted + self.estimator_gain @ (y - self.cy @ self._predicted)
         raw = -(self.kx @ estimate + self.kz @ self._integral)
-        currents = np.clip(raw, -self.current_limit, self.current_limit)
-        self._predicted = self.ad @ estimate + self.bd @ currents
+        output = limited(raw, self.current_limit)
+        self._predicted = self.ad @ estimate + self.bd @ output.currents
         self._integral = self._integral + self.sample_time * (self.integral_map @ y)
-        return ControlOutput(currents, bool(np.any(currents != raw)))
+        return output
 
     def discrete_system(self, measured_velocity: bool | None = None) -> DiscreteController:
         """The estimator-controller (A_c, B_c, C_c, D_c, dt = T) from y to currents, clipping

@@ -14,7 +14,12 @@ import math
 import control
 import numpy as np
 
-from amb_controller.interface import Controller, ControlOutput, DiscreteController
+from amb_controller.interface import (
+    Controller,
+    ControlOutput,
+    DiscreteController,
+    limited,
+)
 from amb_plant.config import BenchConfig
 from amb_plant.lti import per_axis
 from amb_plant.validation import check_vector
@@ -105,8 +110,7 @@ class DecentralizedPD(FilteredDifference, Controller):
         v = self._velocity_estimate(x) if velocity is None else \
             check_vector(velocity, self.n_axes, "velocity")
         raw = -(self.k_p * x + self.k_d * v)
-        currents = np.clip(raw, -self.current_limit, self.current_limit)
-        return ControlOutput(currents, bool(np.any(currents != raw)))
+        return limited(raw, self.current_limit)
 
     def discrete_system(self, measured_velocity: bool) -> DiscreteController:
         """The controller as a discrete LTI system (A_c, B_c, C_c, D_c, dt = T), clipping aside.

@@ -45,7 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from amb_controller.interface import Controller, ControlOutput, DiscreteController
+from amb_controller.interface import Controller, ControlOutput, DiscreteController, limited
 from amb_controller.lqr import bench_measurement, closed_loop_eigenvalues
 from amb_controller.registry import build_controller
 from amb_observer.recollocation import ObserverRecollocation, build_recollocation
@@ -256,11 +256,11 @@ class ControllerHost:
                 return output
             limit = self.config.bearings.current_limit
             raw = output.currents + self.offset
-            currents = np.clip(raw, -limit, limit)
+            clipped = limited(raw, limit)
             self.offset = self.offset * self.decay
             self._transferring = bool(np.max(np.abs(self.offset)) > 1e-12)
-            self.last_current = currents
-            return ControlOutput(currents, output.saturated or bool(np.any(currents != raw)))
+            self.last_current = clipped.currents
+            return ControlOutput(clipped.currents, output.saturated or clipped.saturated)
 
     def observe(self, position: np.ndarray, velocity: np.ndarray | None,
                 current: np.ndarray) -> None:

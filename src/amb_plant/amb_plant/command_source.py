@@ -53,6 +53,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 DEFAULT_NODE = "controller_node"
 
 
@@ -125,11 +127,21 @@ class RigKey:
             mac, self.mac(identity, sample, payload))
 
 
+def native_doubles(values: object) -> bool:
+    """``values`` hold native float64 in a flat buffer: their bytes are the payload's."""
+    if type(values) is array:
+        return values.typecode == "d"
+    return type(values) is np.ndarray and values.dtype is NATIVE_DOUBLE and values.ndim == 1
+
+
+NATIVE_DOUBLE = np.dtype(float)
+
+
 def signed_payload(*vectors: Sequence[float]) -> bytes:
     """The bytes a MAC covers: the vectors' lengths, then their float64 values (an rclpy
     array, a float64 numpy array or a list give the same bytes)."""
-    raws = [values.tobytes() if type(values) is array and values.typecode == "d"
-            else array("d", values).tobytes() for values in vectors]
+    raws = [values.tobytes() if native_doubles(values) else array("d", values).tobytes()
+            for values in vectors]
     return struct.pack(f"<{len(raws)}I", *map(len, raws)) + b"".join(raws)
 
 

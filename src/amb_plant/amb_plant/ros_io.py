@@ -721,8 +721,9 @@ OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.E
 
 def spin_until_shutdown(node: Node, executor) -> None:
     """spin_once until SIGINT (EventsExecutor.spin() does not return on SIGINT)."""
-    while rclpy.ok(context=node.context):
-        executor.spin_once(timeout_sec=0.1)
+    ok, spin_once = node.context.ok, executor.spin_once
+    while ok():
+        spin_once(timeout_sec=0.1)
 
 
 class Interrupted(Exception):

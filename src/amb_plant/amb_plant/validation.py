@@ -40,10 +40,13 @@ def check_vector(values: Sequence[float] | np.ndarray, length: int, what: str) -
 
     Plain Python for the few values of a message (a fraction of numpy's per-call cost).
     """
-    if isinstance(values, np.ndarray) and values.ndim != 1:
-        raise InputRejected("length", f"{what}: expected {length} values, got {values.size}")
+    items = values
+    if isinstance(values, np.ndarray):
+        if values.ndim != 1:
+            raise InputRejected("length", f"{what}: expected {length} values, got {values.size}")
+        items = values.tolist()  # Python numbers: no numpy scalar per element
     try:
-        finite = len(values) == length and all(map(math.isfinite, values))
+        finite = len(items) == length and all(map(math.isfinite, items))
     except TypeError:  # not numbers
         raise InputRejected("nan", f"{what}: not a sequence of numbers: {values!r}") from None
     if len(values) != length:
