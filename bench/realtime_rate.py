@@ -52,7 +52,7 @@ from amb_bench.graph import (
 from amb_interfaces.msg import Displacement
 from amb_plant import ros_io
 from amb_plant.config import load_config
-from amb_plant.timing import AnswerTiming, Deadlines, TimingSummary
+from amb_plant.timing import AnswerTiming, Deadlines, TimingSummary, precise_timers
 
 NODE_NAMES = tuple(name for _, name in NODES)
 SOFT_BEARINGS = ["bearings.k_s=2e3", "controller.k_d=1.0"]  # tests/test_graph.py, realtime
@@ -212,6 +212,7 @@ def relay_ring(rate: float, seconds: float, domain_id: int) -> tuple[TimingSumma
             send(warm_up)
             executor.spin_once(timeout_sec=0.2)
         gc.freeze()
+        precise_timers()  # as the plant's deadline loop
         k = 0
         cpu = [cpu_seconds(child.pid) for child in children]
         timing.sent(0, sent := send(0))

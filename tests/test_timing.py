@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import ctypes
 import math
+import sys
+import threading
 
 import numpy as np
 import pytest
 
-from amb_plant.timing import AnswerTiming, Deadlines
+from amb_plant.timing import AnswerTiming, Deadlines, precise_timers
+
+PR_GET_TIMERSLACK = 30  # prctl(2)
 
 
 def test_deadlines_keep_the_grid_despite_late_wake_ups():
@@ -32,6 +37,25 @@ def test_an_overrun_is_counted_and_the_grid_resumes_after_it():
     assert clock.remaining(3.5e-3) == pytest.approx(0.5e-3)
     clock.advance(4e-3 + 1e-4)
     assert clock.overruns == 1 and clock.next == pytest.approx(5e-3)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="timer slack is Linux's")
+def test_precise_timers_set_the_calling_threads_timer_slack_to_one_nanosecond():
+    """prctl(PR_GET_TIMERSLACK) reads 1 ns in the thread that asked, the default elsewhere."""
+    libc = ctypes.CDLL(None)
+    seen = {}
+
+    def deadline_thread() -> None:
+        seen["before"] = libc.prctl(PR_GET_TIMERSLACK, 0, 0, 0, 0)
+        seen["set"] = precise_timers()
+        seen["after"] = libc.prctl(PR_GET_TIMERSLACK, 0, 0, 0, 0)
+
+    thread = threading.Thread(target=deadline_thread)
+    thread.start()
+    thread.join()
+    assert seen["set"] and seen["after"] == 1
+    assert seen["before"] > 1  # the default (50 us unless the system changed it)
+    assert libc.prctl(PR_GET_TIMERSLACK, 0, 0, 0, 0) == seen["before"]  # this thread's kept
 
 
 def test_deadlines_refuse_a_period_that_is_not_positive():

@@ -16,7 +16,6 @@ from __future__ import annotations
 import math
 import time
 
-import rclpy
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import FloatingPointRange, SetParametersResult
 from rclpy.clock import Clock, ClockType
@@ -28,7 +27,7 @@ from amb_plant import ros_io
 from amb_plant.command_source import watchdog_time
 from amb_plant.lti import BEARING_AXES
 from amb_plant.simulator import PlantDiverged, PlantSimulator
-from amb_plant.timing import AnswerTiming, Deadlines
+from amb_plant.timing import AnswerTiming, Deadlines, precise_timers
 from amb_plant.validation import InputRejected
 
 
@@ -427,15 +426,16 @@ def deadline_spin(node: PlantNode, executor) -> None:
     executor taking the answers and every other callback until then.  Lockstep (or not
     yet configured): as every node (``ros_io.spin_until_shutdown``)."""
     node.clock_by_spin()
-    monotonic = time.monotonic
-    while rclpy.ok(context=node.context):
+    precise_timers()  # the waits below end at the deadline, not a timer slack after it
+    monotonic, ok, spin_once = time.monotonic, node.context.ok, executor.spin_once
+    while ok():
         deadlines = node.deadlines
         if deadlines is None or node.finished or not node.running:
-            executor.spin_once(timeout_sec=0.1)  # a lifecycle transition wakes it
+            spin_once(timeout_sec=0.1)  # a lifecycle transition wakes it
             continue
         wait = deadlines.remaining(monotonic())
         if wait > 0:
-            executor.spin_once(timeout_sec=wait)
+            spin_once(timeout_sec=wait)
         else:
             node.on_deadline()
 

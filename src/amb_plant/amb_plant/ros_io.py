@@ -373,7 +373,8 @@ class CheckedInput:
         self.payload, self.log_ignored = payload, log_ignored
         self.callback = callback
         self.rejections = rejections or RejectionLog(node)
-        self.decode = wire.Codec(msg_type, expect={"axes": tuple(axes)} if axes else {}).decode
+        self.decode = wire.Codec(msg_type, expect={"axes": tuple(axes)} if axes else {}
+                                 ).compile().decode
         if not subscribe:
             return
         self.subscription = node.create_subscription(msg_type, topic, self.on_bytes,

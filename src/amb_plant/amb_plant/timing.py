@@ -10,7 +10,9 @@ sample.
 
 from __future__ import annotations
 
+import ctypes
 import math
+import sys
 from array import array
 from dataclasses import dataclass
 
@@ -52,6 +54,21 @@ class Deadlines:
         if now >= self.next:
             self.overruns += 1
             self.next += (math.floor((now - self.next) / self.period) + 1) * self.period
+
+
+#: prctl(2) option: the calling thread's timer slack [ns]
+PR_SET_TIMERSLACK = 29
+
+
+def precise_timers() -> bool:
+    """The calling thread's timed waits end at their deadline instead of up to the default
+    timer slack (50 us on Linux) after it; False where the system does not allow it."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        return ctypes.CDLL(None, use_errno=True).prctl(PR_SET_TIMERSLACK, 1, 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
 
 
 @dataclass(frozen=True)

@@ -300,10 +300,16 @@ class Codec:
                   for name, field in zip(self.names, self.fields, strict=True)]
         return f"{reader.constant(self.value)}({', '.join(values)})"
 
+    def compile(self) -> Codec:
+        """Write the decoder now (a node's configure), not at the first message."""
+        if self._read is None:
+            self._read = Reader(self.expect).function(self)
+        return self
+
     def decode(self, data: bytes):
         """The message in ``data`` (trailing bytes ignored, as rclpy does); Malformed else."""
         if self._read is None:
-            self._read = Reader(self.expect).function(self)
+            self.compile()
         if data[:2] != ENCAPSULATION[:2]:
             raise Malformed(f"encapsulation {bytes(data[:4]).hex()}: not little-endian CDR")
         try:
