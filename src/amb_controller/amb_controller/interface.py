@@ -62,8 +62,9 @@ class ControlOutput:
 
 
 def limited(raw: np.ndarray, limit: float) -> ControlOutput:
-    """``raw`` currents clipped to +-``limit`` [A], saturated when any was clipped (as
-    ``np.clip`` and ``np.any(clipped != raw)``, in the ufuncs and lists of a 4-vector's cost)."""
+    """``raw`` currents clipped to +-``limit`` [A], saturated when any was clipped: the
+    values of ``np.clip`` and ``np.any(clipped != raw)`` at a fraction of their per-call cost
+    for a few currents."""
     currents = np.minimum(np.maximum(raw, -limit), limit)
     return ControlOutput(currents, currents.tolist() != raw.tolist())
 
