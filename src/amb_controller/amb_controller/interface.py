@@ -61,6 +61,14 @@ class ControlOutput:
     saturated: bool
 
 
+def limited(raw: np.ndarray, limit: float) -> ControlOutput:
+    """``raw`` currents clipped to +-``limit`` [A], saturated when any was clipped: the
+    values of ``np.clip`` and ``np.any(clipped != raw)`` at a fraction of their per-call cost
+    for a few currents."""
+    currents = np.minimum(np.maximum(raw, -limit), limit)
+    return ControlOutput(currents, currents.tolist() != raw.tolist())
+
+
 @runtime_checkable
 class Controller(Protocol):
     """What ``controller_node``, ``amb_controller.switching`` and the analysis use."""

@@ -449,7 +449,8 @@ class CheckedInput:
         self.throttle = Throttle()
         self.callback = callback
         self.rejections = rejections or RejectionLog(node)
-        self.decode = wire.Codec(msg_type, expect={"axes": tuple(axes)} if axes else {}).decode
+        self.decode = wire.Codec(msg_type, expect={"axes": tuple(axes)} if axes else {}
+                                 ).compile().decode
         resolved = node.resolve_topic_name(topic)
         if subscribe:
             self.subscription = node.create_subscription(msg_type, topic, self.on_bytes,
@@ -848,8 +849,9 @@ OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.E
 
 def spin_until_shutdown(node: Node, executor) -> None:
     """spin_once until SIGINT (EventsExecutor.spin() does not return on SIGINT)."""
-    while rclpy.ok(context=node.context):
-        executor.spin_once(timeout_sec=0.1)
+    ok, spin_once = node.context.ok, executor.spin_once
+    while ok():
+        spin_once(timeout_sec=0.1)
 
 
 class Interrupted(Exception):
