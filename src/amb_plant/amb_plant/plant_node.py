@@ -72,6 +72,7 @@ def parse_impulse_schedule(items: list[str]) -> dict[int, dict[str, float]]:
 SKIPPED = ros_io.CONTROLLER_SECTIONS | ros_io.ASSESSMENT_SECTIONS | {"recollocation"}
 #: parameters the plant can change while running (on_parameters); all others are read-only
 RUNTIME = ("duration", "lockstep_timeout", "clock_period")
+HELD_RESEND = 0.1  # [s] realtime: sample 0 is sent again this often until it is answered
 
 
 class PlantNode(ros_io.ManagedNode):
@@ -265,8 +266,11 @@ class PlantNode(ros_io.ManagedNode):
         if currents is None or not self.running:
             return
         if self.mode == "realtime":
+            now = time.monotonic()
+            if self.answered < 0 and self.deadlines is not None:
+                self.deadlines.start(now)  # the loop is closed: t_0, the clock starts
             self.currents, self.answered = currents, msg.sample
-            self.timing.answered(msg.sample, time.monotonic())
+            self.timing.answered(msg.sample, now)
             return
         if self.finished or msg.sample != self.sim.sample:
             if msg.sample > self.sim.sample:
@@ -305,14 +309,21 @@ class PlantNode(ros_io.ManagedNode):
         if not self.started:
             self.started = self.graph_ready()
             if self.started:
-                self.publish_sample()
-                self.timing.sent(self.sim.sample, self.sent_at)
-                self.deadlines.start(self.sent_at)
+                self.send_held()
+            return
+        if self.answered < 0:  # the loop is not closed yet: sample 0 waits for its answer
+            if time.monotonic() - self.sent_at > HELD_RESEND:
+                self.send_held()
             return
         self.timing.due(self.sim.sample)  # late unless the currents answering it are in
         if not self.step(self.currents):
             return
         self.apply_scheduled()
+        self.publish_sample()
+        self.timing.sent(self.sim.sample, self.sent_at)
+
+    def send_held(self) -> None:
+        """Sample 0 (again): the clock starts when it is answered (``on_currents``)."""
         self.publish_sample()
         self.timing.sent(self.sim.sample, self.sent_at)
 
