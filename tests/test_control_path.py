@@ -67,7 +67,8 @@ class Graph:
     """Plant, recollocation and controller processes and a RunCollector probe."""
 
     def __init__(self, domain_id: int, overrides: list[str], duration: float,
-                 mode: str = "lockstep", plugin_overrides: tuple[str, ...] = ()) -> None:
+                 mode: str = "lockstep", plugin_overrides: tuple[str, ...] = (),
+                 stall_answer: bool | None = None) -> None:
         import rclpy
         from rclpy.context import Context
         from rclpy.experimental import EventsExecutor
@@ -82,6 +83,8 @@ class Graph:
         # keys naming the plug-in go to the nodes only (it is not on this process's path)
         params = node_parameters(self.config, [*overrides, *plugin_overrides], duration,
                                  {"x_a": 0.005}, mode)
+        if stall_answer is not None:
+            params["controller_node"]["stall_answer"] = stall_answer
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain_id)
         self.executor = EventsExecutor(context=self.context)
@@ -171,9 +174,11 @@ def test_a_slow_switch_design_does_not_hold_the_samples(plugin_path, domain_id):
 
 def test_a_stalled_sample_callback_trips_the_watchdog_within_its_time(plugin_path, domain_id):
     """stalling_pd hangs in its 300th update for 1.5 s (6 watchdog times of 0.25 s): the
-    stall monitor answers that sample with the safe current within the watchdog time, the
-    lockstep plant applies it and the run completes levitated."""
-    graph = Graph(domain_id, [], 0.1, plugin_overrides=("controller.type=stalling_pd",))
+    stall monitor answers that sample with the safe current within the watchdog time (as
+    for a plant that does not wait: ``stall_answer`` true), the lockstep plant applies it and
+    the run completes levitated."""
+    graph = Graph(domain_id, [], 0.1, plugin_overrides=("controller.type=stalling_pd",),
+                  stall_answer=True)
     try:
         assert graph.spin_until(lambda: graph.collector.complete(graph.last), 120)
         trajectory = graph.collector.trajectory(graph.config, graph.last)

@@ -32,7 +32,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from amb_bench.bag.graph_recording import RECORDER, recorder_parameters, wait_for_recorder
-from amb_bench.rig import RIG_NODES, clock_remapping, rig_namespace
+from amb_bench.rig import RIG_NODES, clock_remapping, rig_namespace, stall_answer
 from amb_bench.simulation import Trajectory
 from amb_interfaces.msg import CoilCurrents, ControllerStatus, Displacement, PlantState
 from amb_plant import ros_io
@@ -228,7 +228,9 @@ def node_parameters(config: BenchConfig, overrides: Sequence[str], duration: flo
     if impulses:
         plant["impulses"] = [f"{axis}={value!r}" for axis, value in impulses.items()]
     sim_time = {**common, "use_sim_time": True, "duration": float(duration)}
-    return {node.executable: dict(sim_time) if node.sim_time else plant for node in RIG_NODES}
+    params = {node.executable: dict(sim_time) if node.sim_time else plant for node in RIG_NODES}
+    params["controller_node"]["stall_answer"] = stall_answer(mode)
+    return params
 
 
 def executable(package: str, name: str) -> str:

@@ -50,6 +50,13 @@ def new_rig_key_file() -> Path:
     return RigKey.generate().write(Path(folder) / "rig.key")
 
 
+def stall_answer(mode: str) -> bool:
+    """controller_node's ``stall_answer`` for a plant in ``mode``: a lockstep plant waits for
+    every real answer, so a stalled sample is reported but not answered with the safe
+    current (the trajectory stays the library's)."""
+    return mode != "lockstep"
+
+
 def launch_parameters(config: str, controller: str = "", mode: str = "lockstep",
                       rig_key_file: str = "") -> dict[str, dict[str, Any]]:
     """Parameters per node of the launch file's arguments (node name -> parameters);
@@ -63,6 +70,7 @@ def launch_parameters(config: str, controller: str = "", mode: str = "lockstep",
             values["use_sim_time"] = True
         result[node.executable] = values
     result["plant_node"]["mode"] = mode
+    result["controller_node"]["stall_answer"] = stall_answer(mode)
     if controller:
         result["controller_node"]["controller"] = controller
     return result

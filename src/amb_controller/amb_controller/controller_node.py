@@ -132,6 +132,12 @@ class ControllerNode(ros_io.ManagedNode):
         self.measurement_input = ros_io.MeasurementInput(  # the plant's or recollocation's only
             self, self.config, self.topic, self.on_sample, self.rejections,
             "recollocation_node" if self.input == "collocated" else "plant_node", self.axes)
+        self.stall_answer = ros_io.declare(
+            self, "stall_answer", True, "answer a sample whose callback has been computing for "
+            "longer than the watchdog time with the safe current (free-running plant or "
+            "hardware, which do not wait); false with a lockstep plant, which waits for the "
+            "real answer (a safe one would change the trajectory): the stall is reported only",
+            read_only=True)
         self.stall_monitor = StallMonitor(self.watchdog.timeout, self.on_stall)
         self.stall_monitor.start(f"{self.get_name()} stall monitor")
         self.requests.create_service(SelectController, ros_io.SERVICE_SELECT_CONTROLLER,
@@ -283,16 +289,19 @@ class ControllerNode(ros_io.ManagedNode):
 
     def on_stall(self, msg: Displacement) -> None:
         """From the stall monitor's thread: the sample callback has been computing ``msg``
-        for longer than the watchdog time; answer it with the safe current and report."""
+        for longer than the watchdog time; answer it with the safe current (``stall_answer``)
+        and report."""
         if not self.running or self.done:
             return
-        self.pub.publish(ros_io.currents_msg(msg.sample, msg.header.stamp, BEARING_AXES,
-                                             self.watchdog.safe_current, self.source))
+        if self.stall_answer:
+            self.pub.publish(ros_io.currents_msg(msg.sample, msg.header.stamp, BEARING_AXES,
+                                                 self.watchdog.safe_current, self.source))
         if self.watchdog.trip():
+            output = f"output {self.watchdog.safe_current.tolist()} A" if self.stall_answer \
+                else "the lockstep plant waits for its answer (stall_answer false)"
             self.get_logger().error(
                 f"watchdog: the sample callback has been computing sample {msg.sample} for "
-                f"more than {self.watchdog.timeout:g} s (stalled); output "
-                f"{self.watchdog.safe_current.tolist()} A")
+                f"more than {self.watchdog.timeout:g} s (stalled); {output}")
             self.status.watchdog_tripped = True
             self.publish_status()
             self.publish_diagnostics()
