@@ -283,9 +283,12 @@ class ControllerNode(ros_io.ManagedNode):
             self.publish_diagnostics()
         if self.watchdog.tripped and self.last_answer is not None:
             # the answered sample again: a lockstep plant ignores it, a realtime one holds it
-            self.pub.publish(ros_io.currents_msg(
-                self.last_answer.sample, self.last_answer.header.stamp, BEARING_AXES,
-                self.watchdog.safe_current, self.source))
+            self.publish_safe(self.last_answer)
+
+    def publish_safe(self, msg) -> None:
+        """The safe current as the answer to the sample of ``msg`` (its index and stamp)."""
+        self.pub.publish(ros_io.currents_msg(msg.sample, msg.header.stamp, BEARING_AXES,
+                                             self.watchdog.safe_current, self.source))
 
     def on_stall(self, msg: Displacement) -> None:
         """From the stall monitor's thread: the sample callback has been computing ``msg``
@@ -294,8 +297,7 @@ class ControllerNode(ros_io.ManagedNode):
         if not self.running or self.done:
             return
         if self.stall_answer:
-            self.pub.publish(ros_io.currents_msg(msg.sample, msg.header.stamp, BEARING_AXES,
-                                                 self.watchdog.safe_current, self.source))
+            self.publish_safe(msg)
         if self.watchdog.trip():
             output = f"output {self.watchdog.safe_current.tolist()} A" if self.stall_answer \
                 else "the lockstep plant waits for its answer (stall_answer false)"
