@@ -143,8 +143,8 @@ def test_diverging_plant_ends_the_run_at_once_with_its_reason(domain_id):
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason=(
-    "free-running at 1 kHz is not reached yet: the nodes' CPU per sample (plant about 1 ms, "
-    "recollocation 0.45 ms, controller 0.6 ms at 1 kHz, bench/realtime_rate.py) exceeds the "
+    "free-running at 1 kHz is not reached yet: the nodes' CPU per sample (plant about 1.3 ms, "
+    "recollocation 0.6 ms, controller 0.8 ms at 1 kHz, bench/realtime_rate.py) exceeds the "
     "period, so most answers are late and seed 000's sampled PD touches down; strict: the "
     "test reports it once it passes"))
 def test_seed000_at_1_ms_levitates_free_running_in_three_processes(domain_id):
