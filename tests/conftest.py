@@ -7,6 +7,7 @@ import random
 import subprocess
 
 import pytest
+from domains import fresh_domain
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("ROS_LOCALHOST_ONLY", None)
@@ -22,8 +23,8 @@ def seed000():
 
 @pytest.fixture
 def domain_id() -> int:
-    """A fresh ROS domain per DDS test, away from the default 0."""
-    return random.randint(101, 200)
+    """A fresh ROS domain per DDS test, away from the default 0 (tests/domains.py)."""
+    return fresh_domain()
 
 
 @pytest.fixture

@@ -8,7 +8,6 @@ with all its messages.
 from __future__ import annotations
 
 import os
-import random
 import shutil
 import signal
 import struct
@@ -18,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from domains import fresh_domain
 
 from amb_bench.bag.reader import open_bag
 from amb_bench.bag.recover import recover
@@ -181,7 +181,7 @@ def test_recovery_after_sigkill_saves_every_complete_chunk(tmp_path):
     from amb_interfaces.msg import Displacement
     from amb_plant import ros_io
 
-    domain = random.randint(101, 200)
+    domain = fresh_domain()
     folder = tmp_path / "killed"
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     recorder = subprocess.Popen(
@@ -248,7 +248,7 @@ def test_kill_of_a_small_recording_loses_at_most_the_chunk_period(tmp_path):
     from amb_plant import ros_io
 
     margin = 0.3  # [s] delivery to the recorder and its timer's period (0.1 s)
-    domain = random.randint(101, 200)
+    domain = fresh_domain()
     folder = tmp_path / "small"
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     recorder = subprocess.Popen(

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from domains import fresh_domain
 from mcap.reader import make_reader
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
@@ -31,14 +32,13 @@ def scenario_bags(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def dds_bag(tmp_path_factory):
-    import random
 
     from amb_bench.graph import run_graph
     from amb_plant.config import load_config
 
     folder = tmp_path_factory.mktemp("dds") / "run"
     config = load_config("rigid_seed000")
-    run = run_graph(config, [], 0.02, {"x_a": 0.01}, domain_id=random.randint(101, 200),
+    run = run_graph(config, [], 0.02, {"x_a": 0.01}, domain_id=fresh_domain(),
                     record=str(folder))
     return folder, run
 

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import random
 import signal
 import subprocess
 import time
 
 import numpy as np
 import pytest
+from domains import fresh_domain
 
 from amb_bench.bag.reader import open_bag
 from amb_bench.graph import graph_environment
@@ -22,7 +22,7 @@ def test_amb_record_until_sigint_keeps_every_message(tmp_path):
 
     from amb_plant import ros_io
 
-    domain = random.randint(101, 200)
+    domain = fresh_domain()
     folder = tmp_path / "recorded"
     recorder = subprocess.Popen(["amb", "record", "/amb/displacement", "-o", str(folder)],
                                 env=graph_environment(domain), stdout=subprocess.PIPE,
@@ -73,7 +73,7 @@ def test_best_effort_publisher_is_recorded_with_its_offered_qos(tmp_path):
 
     from amb_plant import ros_io
 
-    domain = random.randint(101, 200)
+    domain = fresh_domain()
     folder = tmp_path / "best_effort"
     recorder = subprocess.Popen(["amb", "record", "/amb/displacement", "-o", str(folder)],
                                 env=graph_environment(domain), stdout=subprocess.PIPE,
@@ -131,7 +131,7 @@ def test_external_recorder_does_not_start_amb_run(tmp_path):
     sample, the external bag holds samples equal to the run's own recording."""
     import json
 
-    domain = random.randint(101, 200)
+    domain = fresh_domain()
     external = tmp_path / "external"
     recorder = subprocess.Popen(["amb", "record", "-o", str(external)],
                                 env=graph_environment(domain), stdout=subprocess.PIPE,
@@ -170,7 +170,7 @@ def test_recorder_stopping_at_until_sample_keeps_a_late_message(tmp_path):
     from amb_bench.graph import executable
     from amb_plant import ros_io
 
-    domain = random.randint(101, 200)
+    domain = fresh_domain()
     folder = tmp_path / "until"
     params = tmp_path / "params.yaml"
     params.write_text(yaml.safe_dump({"recorder_node": {"ros__parameters": {
@@ -241,7 +241,7 @@ def test_killed_recorder_leaves_the_run_json_with_the_failure(tmp_path):
     from amb_interfaces.msg import PlantState
     from amb_plant import ros_io
 
-    domain = random.randint(101, 200)
+    domain = fresh_domain()
     run = subprocess.Popen(["amb", "run", "rigid_seed000", "--duration", "0.3", "--impulse",
                             "x_a=0.01", "--domain-id", str(domain), "--record",
                             str(tmp_path / "bag"), "--json"], stdout=subprocess.PIPE,

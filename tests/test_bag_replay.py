@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import random
 import subprocess
 import time
 
 import numpy as np
 import pytest
+from domains import fresh_domain
 
 from amb_bench.bag.reader import open_bag
 from amb_bench.bag.replay import RECORDED_CURRENTS, replay_through
@@ -58,7 +58,7 @@ def test_lockstep_replay_over_dds_delivers_every_message(pd_bag, tmp_path):
     from amb_bench.bag.replay_node import BagPlayer
     from amb_bench.graph import executable, graph_environment
 
-    domain = random.randint(101, 200)
+    domain = fresh_domain()
     original = open_bag(pd_bag)
     topics = sorted(original.topics)
     out = tmp_path / "again"

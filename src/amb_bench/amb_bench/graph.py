@@ -218,13 +218,20 @@ def isolated_domain_id() -> int:
     return random.Random(os.getpid() ^ time.time_ns()).randint(1, 100)
 
 
+#: [s] the plant's ``start_delay`` in amb run: a writer can have matched a reader before that
+#: reader has matched the writer (discovery runs on each side), and a volatile reader drops
+#: what came before; a recorder lost its first 37 and 137 samples without it under load
+START_SETTLE = 0.5
+
+
 def node_parameters(config: BenchConfig, overrides: Sequence[str], duration: float,
                     impulses: Mapping[str, float], mode: str) -> dict[str, dict]:
     """Parameters per node, in the layout of a ROS 2 params file."""
     common = {"config": config.source}
     if overrides:
         common["overrides"] = list(overrides)
-    plant = {**common, "mode": mode, "duration": float(duration), "min_state_subscribers": 1}
+    plant = {**common, "mode": mode, "duration": float(duration), "min_state_subscribers": 1,
+             "start_delay": START_SETTLE}
     if impulses:
         plant["impulses"] = [f"{axis}={value!r}" for axis, value in impulses.items()]
     sim_time = {**common, "use_sim_time": True, "duration": float(duration)}

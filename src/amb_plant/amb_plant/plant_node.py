@@ -307,7 +307,7 @@ class PlantNode(ros_io.ManagedNode):
         if self.finished or not self.running:
             return
         if not self.started:
-            self.started = self.graph_ready()
+            self.started = self.graph_ready_for(self.start_delay)
             if self.started:
                 self.send_held()
             return
