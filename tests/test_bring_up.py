@@ -13,7 +13,7 @@ from lifecycle_msgs.srv import GetState
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 
-from amb_bench.graph import TARGET_STATE, GraphError, state_of, transition
+from amb_bench.graph import GraphError, state_of, transition
 from amb_plant.ros_io import BENCH_QOS, matched_all
 
 
@@ -45,11 +45,6 @@ def answered(success: bool) -> Future:
     future = Future()
     future.set_result(ChangeState.Response(success=success))
     return future
-
-
-def test_target_states_are_the_lifecycle_primary_states():
-    assert TARGET_STATE == {"configure": State.PRIMARY_STATE_INACTIVE,
-                            "activate": State.PRIMARY_STATE_ACTIVE}
 
 
 @pytest.mark.parametrize("success", [True, False])

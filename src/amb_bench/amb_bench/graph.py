@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 import rclpy
 import yaml
+from lifecycle_msgs.msg import State as LifecycleStateMsg
 from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
@@ -104,7 +105,7 @@ class RunCollector(Node):
         subscription = self.create_subscription(
             ros_io.DiagnosticArray, ros_io.TOPIC_DIAGNOSTICS, self.on_diagnostics, 10)
         self.diagnostics_input = ros_io.DiagnosticsInput(
-            self, self.rig, [name for _, name in NODES], key, release_after,
+            self, self.rig, {name: self.check(name) for _, name in NODES},
             subscription.get_publisher_count)
 
     def check(self, node: str) -> SourceCheck:
@@ -370,8 +371,9 @@ def run_graph(config: BenchConfig, overrides: Sequence[str], duration: float,
 #: a service answer is lost when it is sent before the client's response reader is matched
 #: (Fast DDS waits 100 ms for it), which a loaded machine's discovery can outlast
 ANSWER_WAIT = 2.0
-#: a transition's target state (lifecycle_msgs/msg/State)
-TARGET_STATE = {"configure": 2, "activate": 3}  # PRIMARY_STATE_INACTIVE, _ACTIVE
+#: a transition's target state
+TARGET_STATE = {"configure": LifecycleStateMsg.PRIMARY_STATE_INACTIVE,
+                "activate": LifecycleStateMsg.PRIMARY_STATE_ACTIVE}
 
 
 def bring_up(executor: EventsExecutor, collector: Node, names: Sequence[str],

@@ -127,14 +127,14 @@ class RigKey:
             mac, self.mac(identity, sample, payload))
 
 
+NATIVE_DOUBLE = np.dtype(float)
+
+
 def native_doubles(values: object) -> bool:
     """``values`` hold native float64 in a flat buffer: their bytes are the payload's."""
     if type(values) is array:
         return values.typecode == "d"
     return type(values) is np.ndarray and values.dtype is NATIVE_DOUBLE and values.ndim == 1
-
-
-NATIVE_DOUBLE = np.dtype(float)
 
 
 def signed_payload(*vectors: Sequence[float]) -> bytes:

@@ -309,21 +309,20 @@ class PlantNode(ros_io.ManagedNode):
         if not self.started:
             self.started = self.graph_ready_for(self.start_delay)
             if self.started:
-                self.send_held()
+                self.send_timed()  # sample 0: the clock starts when it is answered
             return
         if self.answered < 0:  # the loop is not closed yet: sample 0 waits for its answer
             if time.monotonic() - self.sent_at > HELD_RESEND:
-                self.send_held()
+                self.send_timed()
             return
         self.timing.due(self.sim.sample)  # late unless the currents answering it are in
         if not self.step(self.currents):
             return
         self.apply_scheduled()
-        self.publish_sample()
-        self.timing.sent(self.sim.sample, self.sent_at)
+        self.send_timed()
 
-    def send_held(self) -> None:
-        """Sample 0 (again): the clock starts when it is answered (``on_currents``)."""
+    def send_timed(self) -> None:
+        """Publish the present sample and note its send time (answer latency)."""
         self.publish_sample()
         self.timing.sent(self.sim.sample, self.sent_at)
 

@@ -14,7 +14,7 @@ import signal
 import threading
 import time
 from collections import Counter
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 import rclpy
@@ -794,14 +794,14 @@ def diagnostics_payload(status: DiagnosticStatus) -> bytes:
 class DiagnosticsInput:
     """``/diagnostics`` of a rig's nodes only: each status is checked against its node's
     source check (its value ``source``: the node's claim on /diagnostics, with the MAC of
-    ``key`` over ``diagnostics_payload``).  ``rig``: the rig's namespace ("" the root),
-    ``nodes``: the bare names of its nodes; a status of any other name is not the rig's."""
+    the check's key over ``diagnostics_payload``).  ``rig``: the rig's namespace ("" the
+    root), ``checks``: a source check per bare node name of the rig; a status of any other
+    name is not the rig's."""
 
-    def __init__(self, node: Node, rig: str, nodes: Sequence[str], key: RigKey | None,
-                 release_after: float, count: Callable[[], int] | None = None) -> None:
+    def __init__(self, node: Node, rig: str, checks: Mapping[str, SourceCheck],
+                 count: Callable[[], int] | None = None) -> None:
         self.prefix = rig.rstrip("/") + "/"
-        self.checks = {name: SourceCheck(release_after, qualified(name, rig or "/"), key)
-                       for name in nodes}
+        self.checks = dict(checks)
         self.publishers = PublisherNodes(
             count or functools.partial(node.count_publishers, TOPIC_DIAGNOSTICS),
             lambda: node.get_publishers_info_by_topic(TOPIC_DIAGNOSTICS))
